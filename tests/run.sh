@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# The lbssd test command (README "Tests"; CI's .ci/run calls exactly this).
+# Installs what a fresh machine with only the Rust toolchain lacks, then runs every check.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+step() { printf '\n==> %s\n' "$*"; }
+
+step "toolchain components and targets"
+need_targets=()
+for t in thumbv7em-none-eabihf wasm32-unknown-unknown; do
+    rustup target list --installed | grep -qx "$t" || need_targets+=("$t")
+done
+if ((${#need_targets[@]})); then rustup target add "${need_targets[@]}"; fi
+for c in rustfmt clippy; do
+    rustup component list --installed | grep -q "^$c" || rustup component add "$c"
+done
+
+step "cargo fmt --check"
+cargo fmt --all --check
+
+step "cargo clippy (workspace, all targets, -D warnings)"
+cargo clippy --workspace --all-targets -- -D warnings
+
+step "cargo doc (lbssd-core, -D warnings)"
+RUSTDOCFLAGS="-D warnings" cargo doc -p lbssd-core --no-deps --quiet
+
+step "lbssd-core for bare metal and WASM"
+cargo build -p lbssd-core --release --target thumbv7em-none-eabihf
+cargo build -p lbssd-core --release --target wasm32-unknown-unknown
+cargo clippy -p lbssd-core --target thumbv7em-none-eabihf -- -D warnings
+# No dependency of lbssd-core may switch on a std or alloc feature.
+if cargo tree -p lbssd-core -e normal,features --target thumbv7em-none-eabihf \
+    | grep -E 'feature "(std|alloc|use-std)"'; then
+    echo "error: a dependency of lbssd-core enables std or alloc" >&2
+    exit 1
+fi
+
+step "cargo test --workspace"
+# The cross-crate tests run the real `lbssd` binary: build it first.
+cargo build --workspace --bins
+cargo test --workspace
+
+echo
+echo "tests/run.sh: all checks passed"
