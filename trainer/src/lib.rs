@@ -1,0 +1,15 @@
+//! # lbssd-trainer
+//!
+//! The host (std) side of lbssd: triangle-mesh I/O, the cotangent Laplace–Beltrami operator and
+//! lumped mass matrix, the generalised eigenproblem `L φ = λ M φ`, geodesic distances, training
+//! of the binary descriptor network, evaluation, and the `lbssd` command-line tool.
+//!
+//! The no_std encoder and Hamming matcher live in [`lbssd_core`]; this crate produces the model
+//! files that `lbssd-core` reads.
+#![deny(missing_docs)]
+
+pub mod mesh;
+pub mod operators;
+pub mod shapes;
+
+pub use lbssd_core as core_api;
