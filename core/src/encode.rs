@@ -9,8 +9,12 @@
 //!
 //! # Memory
 //! Encoding uses two stack arrays of [`MAX_WIDTH`] `f32` (2 KiB) plus a few words; no heap, no
-//! statics. The caller provides the per-shape taps (`s` × [`SplineTap`], 20 bytes each: 6 KiB
-//! for s = 300). The closing measurement for a 150-100-80-64 model is in the crate README.
+//! statics. Worst-case stack of [`Model::encode`] / [`Model::forward`] on `thumbv7em-none-eabihf`
+//! (release): about 2.3 KiB — a 2,112-byte frame holding the two arrays, 128 bytes for the layer
+//! loop, and at most 64 bytes in the geometry vector and the `libm` leaves (frame sizes read from
+//! the compiler's assembly; the firmware simulation paints the stack to confirm). It does not
+//! depend on the model's size. The caller provides the per-shape taps (`s` × [`SplineTap`],
+//! 20 bytes each: 6,000 bytes for s = 300) and the row (`s` × 4 bytes).
 
 use crate::code::Code;
 use crate::error::{Error, Result};

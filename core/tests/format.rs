@@ -66,6 +66,8 @@ fn round_trip_is_exact_and_zero_copy() {
     assert_eq!(decoded.bits(), 64);
     assert_eq!(decoded.eigenpairs(), 300);
     assert_eq!(decoded.max_width(), 150);
+    // 20-byte header + 28,664 f32 + varint lengths and dimensions (the README quotes this size).
+    assert_eq!(file.len(), 114_720);
     // The weights are borrowed from the file buffer, not copied.
     let w = decoded.layers()[0].weights.bytes();
     let range = file.as_ptr_range();
