@@ -8,6 +8,7 @@
 //! files that `lbssd-core` reads.
 #![deny(missing_docs)]
 
+pub mod dataset;
 pub mod mesh;
 pub mod operators;
 pub mod shapes;

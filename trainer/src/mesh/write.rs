@@ -1,0 +1,135 @@
+//! OFF and PLY writers; both write a temporary file next to the destination and rename it.
+
+use super::error::{Location, MeshError, MeshErrorKind};
+use super::Mesh;
+use std::fs::{self, File};
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// Writes `mesh` as ASCII OFF (`OFF`, `#V #F 0`, `x y z` lines in shortest round-trip decimal
+/// form, `3 i j k` lines). Reading the file back gives exactly the same mesh.
+///
+/// # Errors
+/// [`MeshErrorKind::Io`] if the temporary file cannot be created, written or renamed; the
+/// destination is then untouched and the temporary file removed.
+pub fn write_off(path: impl AsRef<Path>, mesh: &Mesh) -> Result<(), MeshError> {
+    atomically(path.as_ref(), |w| {
+        writeln!(w, "OFF")?;
+        writeln!(w, "{} {} 0", mesh.vertices.len(), mesh.faces.len())?;
+        for p in &mesh.vertices {
+            writeln!(w, "{} {} {}", p[0], p[1], p[2])?;
+        }
+        for f in &mesh.faces {
+            writeln!(w, "3 {} {} {}", f[0], f[1], f[2])?;
+        }
+        Ok(())
+    })
+}
+
+/// Writes `mesh` as binary little-endian PLY: `vertex` with `double x, y, z` (plus
+/// `uchar red, green, blue` when `colors` is given, one `[r, g, b]` per vertex), and `face` with
+/// `list uchar int vertex_indices`. Reading the file back gives exactly the same mesh.
+///
+/// # Errors
+/// [`MeshErrorKind::ColorCount`] if `colors` is not `#V` long (nothing is written);
+/// [`MeshErrorKind::Io`] as for [`write_off`].
+pub fn write_ply(
+    path: impl AsRef<Path>,
+    mesh: &Mesh,
+    colors: Option<&[[u8; 3]]>,
+) -> Result<(), MeshError> {
+    let path = path.as_ref();
+    if let Some(c) = colors {
+        if c.len() != mesh.vertices.len() {
+            return Err(MeshError::new(
+                path,
+                Location::None,
+                MeshErrorKind::ColorCount {
+                    colors: c.len(),
+                    vertices: mesh.vertices.len(),
+                },
+            ));
+        }
+    }
+    atomically(path, |w| {
+        writeln!(w, "ply")?;
+        writeln!(w, "format binary_little_endian 1.0")?;
+        writeln!(w, "comment written by lbssd")?;
+        writeln!(w, "element vertex {}", mesh.vertices.len())?;
+        for c in ["x", "y", "z"] {
+            writeln!(w, "property double {c}")?;
+        }
+        if colors.is_some() {
+            for c in ["red", "green", "blue"] {
+                writeln!(w, "property uchar {c}")?;
+            }
+        }
+        writeln!(w, "element face {}", mesh.faces.len())?;
+        writeln!(w, "property list uchar int vertex_indices")?;
+        writeln!(w, "end_header")?;
+        for (k, p) in mesh.vertices.iter().enumerate() {
+            for x in p {
+                w.write_all(&x.to_le_bytes())?;
+            }
+            if let Some(c) = colors {
+                w.write_all(&c[k])?;
+            }
+        }
+        for f in &mesh.faces {
+            w.write_all(&[3])?;
+            for &i in f {
+                // PLY's `int` is signed 32-bit: refuse an index that does not fit rather than
+                // write a negative one.
+                let i = i32::try_from(i).map_err(|_| {
+                    std::io::Error::new(
+                        std::io::ErrorKind::InvalidInput,
+                        "vertex index above 2^31 - 1 cannot be stored as PLY int",
+                    )
+                })?;
+                w.write_all(&i.to_le_bytes())?;
+            }
+        }
+        Ok(())
+    })
+}
+
+static COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// Runs `body` on a buffered temporary file in `path`'s directory, then renames it to `path`.
+fn atomically(
+    path: &Path,
+    body: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
+) -> Result<(), MeshError> {
+    let err = |e| MeshError::new(path, Location::None, MeshErrorKind::Io(e));
+    let tmp = temporary_path(path);
+    let result = (|| {
+        let file = File::options().write(true).create_new(true).open(&tmp)?;
+        let mut w = BufWriter::new(file);
+        body(&mut w)?;
+        let file = w.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+        fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        // Best effort: the temporary may not exist if creating it was what failed.
+        let _ = fs::remove_file(&tmp);
+    }
+    result.map_err(err)
+}
+
+fn temporary_path(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let unique = format!(
+        ".{name}.{}.{}.tmp",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    );
+    match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir.join(unique),
+        _ => PathBuf::from(unique),
+    }
+}
