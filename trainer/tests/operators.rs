@@ -270,29 +270,6 @@ fn fixtures() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures")
 }
 
-/// Reads the fixture meshes, which are plain triangle OFF files with one `#` comment line.
-fn read_simple_off(name: &str) -> Mesh {
-    let text = std::fs::read_to_string(fixtures().join(name)).unwrap();
-    let mut tokens = text
-        .lines()
-        .filter(|s| !s.starts_with('#'))
-        .flat_map(str::split_whitespace)
-        .skip(1);
-    let mut next = || tokens.next().unwrap();
-    let (nv, nf): (usize, usize) = (next().parse().unwrap(), next().parse().unwrap());
-    next();
-    let vertices = (0..nv)
-        .map(|_| [0; 3].map(|_| next().parse().unwrap()))
-        .collect();
-    let faces = (0..nf)
-        .map(|_| {
-            assert_eq!(next(), "3");
-            [0; 3].map(|_| next().parse().unwrap())
-        })
-        .collect();
-    Mesh { vertices, faces }
-}
-
 /// Reads a fixture of `L i j value` / `M i value` lines (see `scripts/make_operator_fixture.py`).
 fn read_reference(name: &str) -> (Vec<(usize, usize, f64)>, Vec<f64>) {
     let text = std::fs::read_to_string(fixtures().join(name)).unwrap();
@@ -318,7 +295,9 @@ fn read_reference(name: &str) -> (Vec<(usize, usize, f64)>, Vec<f64>) {
 #[test]
 fn agrees_with_libigl_cotmatrix_and_barycentric_massmatrix() {
     for name in ["operator_grid", "operator_torus"] {
-        let mesh = read_simple_off(&format!("{name}.off"));
+        let mesh = lbssd_trainer::mesh::read(fixtures().join(format!("{name}.off")))
+            .unwrap()
+            .mesh;
         let ops = build_with(&mesh, &raw()).unwrap();
         let (reference, mass) = read_reference(&format!("{name}_libigl.txt"));
         // Same pattern: ours has every upper-triangle entry libigl has (and explicit zeros only on
