@@ -9,6 +9,7 @@
 #![deny(missing_docs)]
 
 pub mod dataset;
+pub mod eigen;
 pub mod mesh;
 pub mod operators;
 pub mod shapes;

@@ -1,0 +1,394 @@
+//! Thick-restarted block Lanczos on the shift-inverted operator `T = D (L − σM)⁻¹ D`, `D = M^½`,
+//! followed by one refinement step and a Rayleigh–Ritz projection with `(L, M)`.
+//!
+//! Invariant of the basis `Q` (`n × (m + b)`, orthonormal): `T Q[:, ..m] = Q[:, ..m+b] H[..m+b, ..m]`,
+//! where column block `j` of `H` holds the Gram–Schmidt coefficients of `T Q_j` against all of
+//! `Q` (the upper part, block tridiagonal in exact arithmetic or "arrowhead" right after a
+//! restart) and the `b × b` triangle `R` of the new block just below the diagonal. The last `b`
+//! columns of `Q` form the pending block whose image has not been computed yet.
+
+use super::sparse_ops::{col_slice, scale_rows, spmm, SplitMix64};
+use super::{EigenError, EigenParams, SolveStats, SpdFactor};
+use faer::linalg::matmul::matmul;
+use faer::prelude::{IntoConst, Reborrow, ReborrowMut};
+use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
+use sprs::CsMat;
+
+struct ShiftInvert<'a> {
+    factor: SpdFactor,
+    sqrt_mass: &'a [f64],
+    par: Par,
+    columns: usize,
+}
+
+impl ShiftInvert<'_> {
+    /// `x ← T x`.
+    fn apply(&mut self, mut x: MatMut<'_, f64>) {
+        scale_rows(x.rb_mut(), self.sqrt_mass);
+        self.factor.solve_in_place(x.rb_mut(), self.par);
+        scale_rows(x.rb_mut(), self.sqrt_mass);
+        self.columns += x.ncols();
+    }
+}
+
+/// Returns `(values ascending, M-orthonormal vectors, stats)` before the sign rule and checks.
+pub(super) fn solve(
+    l: &CsMat<f64>,
+    mass: &[f64],
+    params: &EigenParams,
+    subspace: usize,
+    par: Par,
+) -> Result<(Vec<f64>, Mat<f64>, SolveStats), EigenError> {
+    let n = mass.len();
+    let k = params.k;
+    let b = params.block_size;
+    let sigma = params.shift;
+    let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
+    let shifted: Vec<f64> = mass.iter().map(|m| -sigma * m).collect();
+    let factor = SpdFactor::new(l, 1.0, &shifted)?;
+    drop(shifted);
+    let factor_nnz = factor.factor_nnz();
+    let mut op = ShiftInvert {
+        factor,
+        sqrt_mass: &sqrt_mass,
+        par,
+        columns: 0,
+    };
+    let mmax = subspace.div_ceil(b) * b;
+    let mut q = Mat::<f64>::zeros(n, mmax + b);
+    let mut h = Mat::<f64>::zeros(mmax + b, mmax + b);
+    let mut rng = SplitMix64::new(params.seed);
+
+    // Starting block: random, orthonormalised.
+    for j in 0..b {
+        for x in col_slice(q.as_mut(), j) {
+            *x = rng.next_signed();
+        }
+    }
+    {
+        let mut r = Mat::<f64>::zeros(b, b);
+        orthonormalize_block(
+            q_empty(n),
+            q.as_mut().subcols_mut(0, b),
+            r.as_mut(),
+            &[],
+            &mut rng,
+            par,
+        );
+    }
+    let mut m = 0usize; // processed columns
+    let mut restarts = 0usize;
+    // Ritz data of the last check.
+    loop {
+        // Expand until the subspace is full.
+        while m + b <= mmax {
+            expand(&mut op, q.as_mut(), h.as_mut(), m, b, &mut rng, par);
+            m += b;
+        }
+        // Ritz pairs of the symmetrised projection H[..m, ..m] (upper triangle is authoritative).
+        let hs = Mat::from_fn(m, m, |i, j| if i <= j { h[(i, j)] } else { h[(j, i)] });
+        let evd = hs
+            .self_adjoint_eigen(Side::Upper)
+            .map_err(|_| EigenError::DenseEigen)?;
+        // Descending θ.
+        let theta: Vec<f64> = (0..m).rev().map(|i| evd.S()[i]).collect();
+        let u = evd.U();
+        let y = Mat::from_fn(m, m, |i, j| u[(i, m - 1 - j)]);
+        // Residual coupling: rows m..m+b of H, columns m-b..m (the last R).
+        let r_last = h.as_ref().submatrix(m, m - b, b, b);
+        let y_tail = y.as_ref().submatrix(m - b, 0, b, m);
+        let mut coupling = Mat::<f64>::zeros(b, m);
+        matmul(coupling.as_mut(), Accum::Replace, r_last, y_tail, 1.0, par);
+        let mut converged = 0;
+        for (j, t) in theta.iter().enumerate().take(k) {
+            if coupling.col(j).norm_l2() <= params.tolerance * t.abs() {
+                converged += 1;
+            } else {
+                break;
+            }
+        }
+        if converged == k {
+            let stats = SolveStats {
+                subspace_dim: mmax,
+                restarts,
+                operator_columns: 0,
+                factor_nnz,
+                dense: false,
+            };
+            return refine(
+                l,
+                mass,
+                &sqrt_mass,
+                &mut op,
+                q.as_ref(),
+                y.as_ref(),
+                &theta,
+                m,
+                params,
+                par,
+                stats,
+            );
+        }
+        if restarts >= params.max_restarts {
+            return Err(EigenError::NotConverged {
+                converged,
+                wanted: k,
+                restarts,
+            });
+        }
+        restarts += 1;
+        // Thick restart: keep p Ritz vectors, p between k + b and m - b.
+        let p = ((k + mmax) / 2).clamp(k.min(mmax - b), mmax - b);
+        let mut kept = Mat::<f64>::zeros(n, p);
+        matmul(
+            kept.as_mut(),
+            Accum::Replace,
+            q.as_ref().subcols(0, m),
+            y.as_ref().subcols(0, p),
+            1.0,
+            par,
+        );
+        let pending = q.as_ref().subcols(m, b).to_owned();
+        q.as_mut().subcols_mut(0, p).copy_from(&kept);
+        q.as_mut().subcols_mut(p, b).copy_from(&pending);
+        drop(kept);
+        h.fill(0.0);
+        for j in 0..p {
+            h[(j, j)] = theta[j];
+        }
+        for j in 0..p {
+            for i in 0..b {
+                h[(p + i, j)] = coupling[(i, j)];
+                h[(j, p + i)] = coupling[(i, j)];
+            }
+        }
+        m = p;
+    }
+}
+
+fn q_empty(n: usize) -> MatRef<'static, f64> {
+    MatRef::from_column_major_slice(&[], n, 0)
+}
+
+/// Computes the image of the pending block `Q[:, m..m+b]`, orthogonalises it against
+/// `Q[:, ..m+b]`, stores the coefficients in `H` and the new block in `Q[:, m+b..m+2b]`.
+fn expand(
+    op: &mut ShiftInvert<'_>,
+    mut q: MatMut<'_, f64>,
+    mut h: MatMut<'_, f64>,
+    m: usize,
+    b: usize,
+    rng: &mut SplitMix64,
+    par: Par,
+) {
+    let mut w = q.rb().subcols(m, b).to_owned();
+    op.apply(w.as_mut());
+    let norms: Vec<f64> = (0..b).map(|j| w.col(j).norm_l2()).collect();
+    let basis = q.rb().subcols(0, m + b);
+    let mut c = Mat::<f64>::zeros(m + b, b);
+    let mut c2 = Mat::<f64>::zeros(m + b, b);
+    for pass in 0..2 {
+        let dst = if pass == 0 { c.as_mut() } else { c2.as_mut() };
+        matmul(dst, Accum::Replace, basis.transpose(), w.as_ref(), 1.0, par);
+        let coef = if pass == 0 { c.as_ref() } else { c2.as_ref() };
+        matmul(w.as_mut(), Accum::Add, basis, coef, -1.0, par);
+    }
+    for j in 0..b {
+        for i in 0..m + b {
+            h[(i, m + j)] = c[(i, j)] + c2[(i, j)];
+        }
+    }
+    let mut r = Mat::<f64>::zeros(b, b);
+    orthonormalize_block(basis, w.as_mut(), r.as_mut(), &norms, rng, par);
+    q.rb_mut().subcols_mut(m + b, b).copy_from(&w);
+    for j in 0..b {
+        for i in 0..b {
+            h[(m + b + i, m + j)] = r[(i, j)];
+        }
+    }
+}
+
+/// Orthonormalises the columns of `w` (already orthogonal to `basis`) in place, `w_in = w_out·r`
+/// with `r` upper triangular. Columns that have (numerically) vanished — norm below `1e-10` of
+/// `norms[j]` before the projection, an invariant subspace — are replaced by random vectors
+/// orthogonal to `basis` and to the earlier columns, with a zero column in `r`.
+fn orthonormalize_block(
+    basis: MatRef<'_, f64>,
+    mut w: MatMut<'_, f64>,
+    mut r: MatMut<'_, f64>,
+    norms: &[f64],
+    rng: &mut SplitMix64,
+    par: Par,
+) {
+    let b = w.ncols();
+    r.fill(0.0);
+    for j in 0..b {
+        let before = norms
+            .get(j)
+            .copied()
+            .unwrap_or(0.0)
+            .max(w.rb().col(j).norm_l2());
+        for _ in 0..2 {
+            for i in 0..j {
+                let dot = w.rb().col(i).transpose() * w.rb().col(j);
+                r[(i, j)] += dot;
+                let (wi, wj) = two_cols(w.rb_mut(), i, j);
+                for (x, y) in wj.iter_mut().zip(wi.iter()) {
+                    *x -= dot * y;
+                }
+            }
+        }
+        let nrm = w.rb().col(j).norm_l2();
+        if nrm > 1e-10 * before && nrm > 0.0 {
+            r[(j, j)] = nrm;
+            for x in col_slice(w.rb_mut(), j) {
+                *x /= nrm;
+            }
+            continue;
+        }
+        // Breakdown: replace by a fresh random direction orthogonal to everything so far.
+        for x in col_slice(w.rb_mut(), j) {
+            *x = rng.next_signed();
+        }
+        for _ in 0..2 {
+            if basis.ncols() > 0 {
+                let mut c = Mat::<f64>::zeros(basis.ncols(), 1);
+                matmul(
+                    c.as_mut(),
+                    Accum::Replace,
+                    basis.transpose(),
+                    w.rb().subcols(j, 1),
+                    1.0,
+                    par,
+                );
+                matmul(
+                    w.rb_mut().subcols_mut(j, 1),
+                    Accum::Add,
+                    basis,
+                    c.as_ref(),
+                    -1.0,
+                    par,
+                );
+            }
+            for i in 0..j {
+                let dot = w.rb().col(i).transpose() * w.rb().col(j);
+                let (wi, wj) = two_cols(w.rb_mut(), i, j);
+                for (x, y) in wj.iter_mut().zip(wi.iter()) {
+                    *x -= dot * y;
+                }
+            }
+        }
+        let nrm = w.rb().col(j).norm_l2();
+        for x in col_slice(w.rb_mut(), j) {
+            *x /= nrm;
+        }
+    }
+}
+
+/// Column `i` (read) and column `j` (write), `i < j`, as slices.
+fn two_cols(w: MatMut<'_, f64>, i: usize, j: usize) -> (&[f64], &mut [f64]) {
+    let (left, right) = w.split_at_col_mut(j);
+    let wi = left
+        .into_const()
+        .col(i)
+        .try_as_col_major()
+        .expect("column-major")
+        .as_slice();
+    let wj = col_slice(right, 0);
+    (wi, wj)
+}
+
+/// Refinement and final Rayleigh–Ritz with `(L, M)`.
+#[allow(clippy::too_many_arguments)]
+fn refine(
+    l: &CsMat<f64>,
+    mass: &[f64],
+    sqrt_mass: &[f64],
+    op: &mut ShiftInvert<'_>,
+    q: MatRef<'_, f64>,
+    y: MatRef<'_, f64>,
+    theta: &[f64],
+    m: usize,
+    params: &EigenParams,
+    par: Par,
+    mut stats: SolveStats,
+) -> Result<(Vec<f64>, Mat<f64>, SolveStats), EigenError> {
+    let n = mass.len();
+    let k = params.k;
+    let kk = (k + params.block_size).min(m);
+    // X = Q Y[:, ..kk], then Z = T X / θ (one inverse-iteration step, columns stay ≈ unit).
+    let mut z = Mat::<f64>::zeros(n, kk);
+    matmul(
+        z.as_mut(),
+        Accum::Replace,
+        q.subcols(0, m),
+        y.subcols(0, kk),
+        1.0,
+        par,
+    );
+    op.apply(z.as_mut());
+    for (j, t) in theta.iter().enumerate().take(kk) {
+        let s = 1.0 / t;
+        for x in col_slice(z.as_mut(), j) {
+            *x *= s;
+        }
+    }
+    // Gram matrix S = ZᵀZ and projected stiffness G = Zᵀ C Z, C = D⁻¹ L D⁻¹.
+    let mut s = Mat::<f64>::zeros(kk, kk);
+    matmul(
+        s.as_mut(),
+        Accum::Replace,
+        z.transpose(),
+        z.as_ref(),
+        1.0,
+        par,
+    );
+    let inv_sqrt: Vec<f64> = sqrt_mass.iter().map(|d| 1.0 / d).collect();
+    let mut zs = z.clone();
+    scale_rows(zs.as_mut(), &inv_sqrt);
+    let mut cz = spmm(l, zs.as_ref(), params.threads > 1);
+    drop(zs);
+    scale_rows(cz.as_mut(), &inv_sqrt);
+    let mut g = Mat::<f64>::zeros(kk, kk);
+    matmul(
+        g.as_mut(),
+        Accum::Replace,
+        z.transpose(),
+        cz.as_ref(),
+        1.0,
+        par,
+    );
+    drop(cz);
+    let s = Mat::from_fn(kk, kk, |i, j| 0.5 * (s[(i, j)] + s[(j, i)]));
+    let g = Mat::from_fn(kk, kk, |i, j| 0.5 * (g[(i, j)] + g[(j, i)]));
+    // S = LLᵀ; G' = L⁻¹ G L⁻ᵀ; G' = V Λ Vᵀ; Φ-coefficients W = L⁻ᵀ V.
+    let llt = s.llt(Side::Lower).map_err(|_| EigenError::DenseEigen)?;
+    let lo = llt.L().to_owned();
+    let mut gp = g;
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(lo.as_ref(), gp.as_mut(), par);
+    let mut gpt = gp.transpose().to_owned();
+    faer::linalg::triangular_solve::solve_lower_triangular_in_place(lo.as_ref(), gpt.as_mut(), par);
+    let gsym = Mat::from_fn(kk, kk, |i, j| 0.5 * (gpt[(i, j)] + gpt[(j, i)]));
+    let evd = gsym
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|_| EigenError::DenseEigen)?;
+    let values: Vec<f64> = (0..k).map(|j| evd.S()[j]).collect();
+    let mut wcoef = evd.U().subcols(0, k).to_owned();
+    faer::linalg::triangular_solve::solve_upper_triangular_in_place(
+        lo.transpose(),
+        wcoef.as_mut(),
+        par,
+    );
+    let mut phi = Mat::<f64>::zeros(n, k);
+    matmul(
+        phi.as_mut(),
+        Accum::Replace,
+        z.as_ref(),
+        wcoef.as_ref(),
+        1.0,
+        par,
+    );
+    scale_rows(phi.as_mut(), &inv_sqrt);
+    stats.operator_columns = op.columns;
+    Ok((values, phi, stats))
+}

@@ -1,0 +1,423 @@
+//! The generalised Laplace–Beltrami eigenproblem `L φ = λ M φ`: the `k` smallest eigenpairs.
+//!
+//! # Conventions
+//! - `L` is the **positive semi-definite** cotangent stiffness matrix (`L_ii > 0`, `L_ij ≤ 0` for
+//!   Delaunay edges; `L·1 = 0`), `M` the lumped (diagonal, positive) mass matrix. Eigenvalues are
+//!   therefore `≥ 0`, the first one ≈ 0 with a constant eigenvector on a connected mesh.
+//! - Eigenvalues come in **ascending** order.
+//! - Eigenvectors are **M-orthonormal**: `Φᵀ M Φ = I`, *not* `ΦᵀΦ = I`. On a unit-area mesh the
+//!   constant eigenvector is therefore `±1` everywhere.
+//! - **Sign rule**: each eigenvector is flipped so that its entry of largest absolute value is
+//!   positive; among entries whose absolute values are within a relative `1e-9` of that maximum
+//!   (symmetric shapes produce near ties) the one with the lowest vertex index decides. Inside a
+//!   repeated eigenvalue (e.g. a sphere) the basis of the eigenspace is arbitrary but
+//!   deterministic for a given input and [`EigenParams::seed`].
+//!
+//! # Method
+//! Shift-invert: with `D = M^½`, the pencil becomes the standard symmetric operator
+//! `T = D (L − σM)⁻¹ D` (σ < 0 makes `L − σM` positive definite), whose largest eigenvalues
+//! `θ = 1/(λ − σ)` are the wanted smallest `λ`. `L − σM` is factored once with faer's supernodal
+//! sparse Cholesky ([`SpdFactor`]). A thick-restarted block Lanczos on `T` with full
+//! re-orthogonalisation (two classical Gram–Schmidt passes as dense matrix products) runs until the
+//! `k` wanted Ritz pairs have relative residual `‖T y − θ y‖ ≤ tol·θ`; then the Ritz vectors are
+//! refined by one more application of `T` and a final Rayleigh–Ritz step with `(L, M)` itself,
+//! and every returned pair is checked against `L` and `M` directly.
+
+mod factor;
+mod lanczos;
+pub(crate) mod sparse_ops;
+
+pub use factor::{FactorError, SpdFactor};
+
+use faer::{Mat, MatRef};
+use sprs::CsMat;
+
+/// Tuning of [`solve`], with documented defaults (see [`EigenParams::default`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EigenParams {
+    /// Number of eigenpairs wanted, the smallest ones. Default 300. Must satisfy `1 ≤ k < n`.
+    pub k: usize,
+    /// Shift σ of the shift-invert transform; must be negative so that `L − σM` is positive
+    /// definite. Default −0.01 (as pyFM; suits unit-area meshes, whose λ₁ is of order 1–10).
+    pub shift: f64,
+    /// Lanczos block size (vectors per operator application). Default 16. Must be ≥ 1; it also
+    /// bounds the eigenvalue multiplicity found reliably in one sweep.
+    pub block_size: usize,
+    /// Maximum Krylov subspace dimension before a thick restart. `None` (the default) picks
+    /// `k + max(k, 64) + 4·block_size`-ish rounded up to a multiple of the block size (824 for
+    /// `k = 300`, block 16); it is always capped below `n`.
+    pub subspace_dim: Option<usize>,
+    /// Lanczos convergence tolerance on the relative shift-inverted residual
+    /// `‖T y − θ y‖ / θ`. Default 1e-10.
+    pub tolerance: f64,
+    /// Acceptance tolerance on the final max relative residual (see [`Spectrum::residuals`]);
+    /// a solve whose residual exceeds it returns [`EigenError::ResidualTooLarge`]. Default 1e-8.
+    pub residual_tolerance: f64,
+    /// Maximum number of thick restarts before [`EigenError::NotConverged`]. Default 50.
+    pub max_restarts: usize,
+    /// Seed of the random starting block (SplitMix64). Default 0x5EED. Same seed, same input ⇒
+    /// bit-identical output on the same machine and thread count.
+    pub seed: u64,
+    /// Threads for dense products and solves (1 = sequential). Default 1: on a small shared
+    /// machine faer's multi-threading degrades badly when the cores are busy.
+    pub threads: usize,
+}
+
+impl Default for EigenParams {
+    fn default() -> Self {
+        Self {
+            k: 300,
+            shift: -0.01,
+            block_size: 16,
+            subspace_dim: None,
+            tolerance: 1e-10,
+            residual_tolerance: 1e-8,
+            max_restarts: 50,
+            seed: 0x5EED,
+            threads: 1,
+        }
+    }
+}
+
+/// Counters describing how a solve went.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SolveStats {
+    /// Subspace dimension used before each restart (0 for the dense path).
+    pub subspace_dim: usize,
+    /// Thick restarts performed.
+    pub restarts: usize,
+    /// Columns to which `(L − σM)⁻¹` was applied (one column = one pair of triangular solves).
+    pub operator_columns: usize,
+    /// Stored entries of the sparse Cholesky factor (0 for the dense path).
+    pub factor_nnz: usize,
+    /// True when the problem was small enough (`n` at most the subspace size) to be solved as a
+    /// dense eigenproblem instead.
+    pub dense: bool,
+}
+
+/// The `k` smallest eigenpairs of `L φ = λ M φ`.
+#[derive(Clone, Debug)]
+pub struct Spectrum {
+    /// Eigenvalues λ, ascending, in the units of `L`/`M` (1/area for a cotangent Laplacian).
+    pub values: Vec<f64>,
+    /// Eigenvectors, `#V × k`, column `j` belongs to `values[j]`; M-orthonormal and signed by
+    /// the module's sign rule.
+    pub vectors: Mat<f64>,
+    /// Per-pair relative residual
+    /// `‖Lφ − λMφ‖ / max(|λ|‖Mφ‖ + ‖Lφ‖, 1e-6·‖|L|·|φ|‖)` (Euclidean norms; `|L|·|φ|` is the
+    /// product of the entrywise absolute values, the scale of the rounding error of `Lφ`). The
+    /// floor only matters for (numerically) zero eigenvalues such as the constant vector's, whose
+    /// `Lφ` is pure rounding noise and would otherwise give a ratio near 1 however accurate the
+    /// vector is; for a smooth eigenvector `‖|L|·|φ|‖ ≈ 2‖diag(L)φ‖`, so the floor is far below
+    /// the plain denominator for every eigenvalue that is not at rounding level.
+    pub residuals: Vec<f64>,
+    /// `max(residuals)`.
+    pub max_residual: f64,
+    /// `max |ΦᵀMΦ − I|` over all entries.
+    pub orthogonality_error: f64,
+    /// Diagnostics.
+    pub stats: SolveStats,
+}
+
+impl Spectrum {
+    /// Number of vertices `#V` (rows of [`vectors`](Self::vectors)).
+    pub fn n(&self) -> usize {
+        self.vectors.nrows()
+    }
+
+    /// Number of eigenpairs `k`.
+    pub fn k(&self) -> usize {
+        self.values.len()
+    }
+}
+
+/// Why [`solve`] returned no eigenpairs.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum EigenError {
+    /// `L` is not square or `M` has a different length.
+    #[error("shape mismatch: stiffness is {rows}×{cols} but the mass has {mass} entries")]
+    ShapeMismatch {
+        /// Rows of `L`.
+        rows: usize,
+        /// Columns of `L`.
+        cols: usize,
+        /// Entries of the lumped mass.
+        mass: usize,
+    },
+    /// A mass entry is zero, negative or not finite.
+    #[error("mass entry {index} is {value}; lumped masses must be positive and finite")]
+    BadMass {
+        /// Vertex index.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// `k` is zero or not smaller than the number of vertices.
+    #[error("asked for {k} eigenpairs of a problem of order {n}; need 1 ≤ k < n")]
+    BadK {
+        /// Requested number of eigenpairs.
+        k: usize,
+        /// Problem order `#V`.
+        n: usize,
+    },
+    /// A parameter is out of range.
+    #[error("invalid eigensolver parameter: {0}")]
+    BadParams(&'static str),
+    /// Factoring `L − σM` failed (e.g. `L` has NaNs or is not positive semi-definite).
+    #[error("factoring L − σM: {0}")]
+    Factor(#[from] FactorError),
+    /// The dense eigensolver (small problems, Rayleigh–Ritz) failed to converge.
+    #[error("dense symmetric eigensolver did not converge")]
+    DenseEigen,
+    /// The Lanczos iteration hit `max_restarts` with fewer than `k` converged pairs.
+    #[error("Lanczos did not converge: {converged} of {wanted} pairs after {restarts} restarts")]
+    NotConverged {
+        /// Pairs converged (leading ones).
+        converged: usize,
+        /// Pairs wanted.
+        wanted: usize,
+        /// Restarts performed.
+        restarts: usize,
+    },
+    /// The final check against `L` and `M` failed: the eigenpairs are not trustworthy.
+    #[error("max relative residual {max_residual:.3e} exceeds the tolerance {tolerance:.1e}")]
+    ResidualTooLarge {
+        /// Worst relative residual measured.
+        max_residual: f64,
+        /// The tolerance it was checked against.
+        tolerance: f64,
+    },
+    /// A dense problem larger than [`DENSE_LIMIT`] would be needed (k too close to n).
+    #[error("k = {k} is too close to n = {n} for Lanczos and n exceeds the dense limit")]
+    TooDenseForLanczos {
+        /// Requested number of eigenpairs.
+        k: usize,
+        /// Problem order.
+        n: usize,
+    },
+}
+
+/// Largest order solved as a dense eigenproblem when the Krylov subspace would not fit (`8·n²`
+/// bytes, 128 MiB at this limit).
+pub const DENSE_LIMIT: usize = 4096;
+
+/// Floor factor of the residual denominator, see [`Spectrum::residuals`].
+const NULL_FLOOR: f64 = 1e-6;
+
+/// Computes the `params.k` smallest eigenpairs of `stiffness · φ = λ · diag(mass) · φ`.
+///
+/// - `stiffness`: `L`, `#V × #V`, symmetric positive semi-definite (CSR or CSC). Only its lower
+///   triangle enters the factorisation; the whole matrix is used for the final residual check, so
+///   an asymmetric `L` is caught there.
+/// - `mass`: the lumped mass diagonal, `#V` positive entries.
+///
+/// Memory: about `8·#V·(subspace + 2·block)` bytes for the Krylov basis plus the Cholesky
+/// factor (≈ 0.5 GiB for 52,565 vertices and `k = 300`).
+///
+/// # Errors
+/// [`EigenError::ShapeMismatch`], [`EigenError::BadMass`], [`EigenError::BadK`] (including
+/// `k ≥ #V`), [`EigenError::BadParams`], [`EigenError::Factor`], [`EigenError::NotConverged`],
+/// [`EigenError::ResidualTooLarge`], [`EigenError::DenseEigen`],
+/// [`EigenError::TooDenseForLanczos`].
+pub fn solve(
+    stiffness: &CsMat<f64>,
+    mass: &[f64],
+    params: &EigenParams,
+) -> Result<Spectrum, EigenError> {
+    let n = stiffness.rows();
+    if stiffness.cols() != n || mass.len() != n {
+        return Err(EigenError::ShapeMismatch {
+            rows: n,
+            cols: stiffness.cols(),
+            mass: mass.len(),
+        });
+    }
+    if let Some((index, &value)) = mass
+        .iter()
+        .enumerate()
+        .find(|(_, m)| !(m.is_finite() && **m > 0.0))
+    {
+        return Err(EigenError::BadMass { index, value });
+    }
+    let k = params.k;
+    if k == 0 || k >= n {
+        return Err(EigenError::BadK { k, n });
+    }
+    if !(params.shift < 0.0 && params.shift.is_finite()) {
+        return Err(EigenError::BadParams("shift must be negative and finite"));
+    }
+    if params.block_size == 0 {
+        return Err(EigenError::BadParams("block_size must be at least 1"));
+    }
+    if !(params.tolerance > 0.0 && params.tolerance < 1.0) {
+        return Err(EigenError::BadParams("tolerance must be in (0, 1)"));
+    }
+    if params.residual_tolerance.is_nan() || params.residual_tolerance <= 0.0 {
+        return Err(EigenError::BadParams("residual_tolerance must be positive"));
+    }
+    if params.threads == 0 {
+        return Err(EigenError::BadParams("threads must be at least 1"));
+    }
+    let b = params.block_size;
+    let subspace = match params.subspace_dim {
+        Some(m) => {
+            if m < k + b {
+                return Err(EigenError::BadParams(
+                    "subspace_dim must be at least k + block_size",
+                ));
+            }
+            m
+        }
+        None => {
+            let m = k + k.max(64) + 4 * b;
+            m.div_ceil(b) * b
+        }
+    };
+    let par = if params.threads > 1 {
+        faer::Par::rayon(params.threads)
+    } else {
+        faer::Par::Seq
+    };
+    let (values, vectors, stats) = if subspace + 2 * b >= n {
+        if n > DENSE_LIMIT {
+            return Err(EigenError::TooDenseForLanczos { k, n });
+        }
+        let (v, x) = dense_solve(stiffness, mass, k)?;
+        (
+            v,
+            x,
+            SolveStats {
+                dense: true,
+                ..Default::default()
+            },
+        )
+    } else {
+        lanczos::solve(stiffness, mass, params, subspace, par)?
+    };
+    finish(stiffness, mass, values, vectors, stats, params)
+}
+
+/// Dense fallback: `C = M^-½ L M^-½`, full symmetric eigendecomposition, first `k` pairs.
+fn dense_solve(l: &CsMat<f64>, mass: &[f64], k: usize) -> Result<(Vec<f64>, Mat<f64>), EigenError> {
+    let n = mass.len();
+    let isq: Vec<f64> = mass.iter().map(|m| 1.0 / m.sqrt()).collect();
+    let mut c = Mat::<f64>::zeros(n, n);
+    for (&v, (r, col)) in l.iter() {
+        if !v.is_finite() {
+            return Err(EigenError::Factor(FactorError::NonFinite));
+        }
+        c[(r, col)] += v * isq[r] * isq[col];
+    }
+    let sym = Mat::from_fn(n, n, |i, j| 0.5 * (c[(i, j)] + c[(j, i)]));
+    let evd = sym
+        .self_adjoint_eigen(faer::Side::Lower)
+        .map_err(|_| EigenError::DenseEigen)?;
+    let s = evd.S();
+    let values: Vec<f64> = (0..k).map(|j| s[j]).collect();
+    let u = evd.U();
+    let vectors = Mat::from_fn(n, k, |i, j| u[(i, j)] * isq[i]);
+    Ok((values, vectors))
+}
+
+/// Applies the sign rule, measures residuals and orthogonality, and enforces the tolerance.
+fn finish(
+    l: &CsMat<f64>,
+    mass: &[f64],
+    values: Vec<f64>,
+    mut vectors: Mat<f64>,
+    stats: SolveStats,
+    params: &EigenParams,
+) -> Result<Spectrum, EigenError> {
+    let n = vectors.nrows();
+    let k = vectors.ncols();
+    for j in 0..k {
+        let col = sparse_ops::col_slice(vectors.as_mut(), j);
+        apply_sign_rule(col);
+    }
+    let lphi = sparse_ops::spmm(l, vectors.as_ref(), params.threads > 1);
+    let abs_lphi = sparse_ops::spmm_abs(l, vectors.as_ref(), params.threads > 1);
+    let mut residuals = Vec::with_capacity(k);
+    for (j, &lam) in values.iter().enumerate() {
+        let (mut r2, mut lp2, mut mp2, mut a2) = (0.0, 0.0, 0.0, 0.0);
+        for i in 0..n {
+            let mphi = mass[i] * vectors[(i, j)];
+            let lp = lphi[(i, j)];
+            r2 += (lp - lam * mphi).powi(2);
+            lp2 += lp * lp;
+            mp2 += mphi * mphi;
+            a2 += abs_lphi[(i, j)].powi(2);
+        }
+        let mnorm = mp2.sqrt();
+        let denom = (lam.abs() * mnorm + lp2.sqrt()).max(NULL_FLOOR * a2.sqrt());
+        let res = if denom > 0.0 {
+            r2.sqrt() / denom
+        } else {
+            f64::INFINITY
+        };
+        residuals.push(if res.is_nan() { f64::INFINITY } else { res });
+    }
+    let max_residual = residuals.iter().fold(0.0f64, |a, &r| a.max(r));
+    let orthogonality_error = m_orthogonality_error(vectors.as_ref(), mass, params.threads);
+    if max_residual.is_nan()
+        || max_residual > params.residual_tolerance
+        || !orthogonality_error.is_finite()
+    {
+        return Err(EigenError::ResidualTooLarge {
+            max_residual,
+            tolerance: params.residual_tolerance,
+        });
+    }
+    Ok(Spectrum {
+        values,
+        vectors,
+        residuals,
+        max_residual,
+        orthogonality_error,
+        stats,
+    })
+}
+
+/// Flips `v` so that its entry of largest magnitude is positive (ties within 1e-9 relative go to
+/// the lowest index). See the module docs.
+pub fn apply_sign_rule(v: &mut [f64]) {
+    let max = v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    if let Some(first) = v.iter().find(|x| x.abs() >= max * (1.0 - 1e-9)) {
+        if *first < 0.0 {
+            v.iter_mut().for_each(|x| *x = -*x);
+        }
+    }
+}
+
+/// `max |ΦᵀMΦ − I|` for an `n × k` block `phi` and a diagonal mass.
+pub fn m_orthogonality_error(phi: MatRef<'_, f64>, mass: &[f64], threads: usize) -> f64 {
+    let sq: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
+    let mut y = phi.to_owned();
+    sparse_ops::scale_rows(y.as_mut(), &sq);
+    let k = y.ncols();
+    let mut g = Mat::<f64>::zeros(k, k);
+    let par = if threads > 1 {
+        faer::Par::rayon(threads)
+    } else {
+        faer::Par::Seq
+    };
+    faer::linalg::matmul::matmul(
+        g.as_mut(),
+        faer::Accum::Replace,
+        y.transpose(),
+        y.as_ref(),
+        1.0,
+        par,
+    );
+    let mut err = 0.0f64;
+    for j in 0..k {
+        for i in 0..k {
+            let e = g[(i, j)] - if i == j { 1.0 } else { 0.0 };
+            err = err.max(e.abs());
+        }
+    }
+    if err.is_nan() {
+        f64::INFINITY
+    } else {
+        err
+    }
+}

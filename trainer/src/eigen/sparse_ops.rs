@@ -1,0 +1,102 @@
+//! Small dense/sparse kernels shared by the eigensolver and the heat method.
+
+use faer::prelude::ReborrowMut;
+use faer::{Mat, MatMut, MatRef};
+use rayon::prelude::*;
+use sprs::CsMat;
+
+/// `y = A x` for a sparse `A` (CSR or CSC, used as stored, not assumed symmetric) and a dense
+/// column-major block `x`. Columns are processed in parallel when `parallel` is true.
+pub(crate) fn spmm(a: &CsMat<f64>, x: MatRef<'_, f64>, parallel: bool) -> Mat<f64> {
+    spmm_with(a, x, parallel, |v| v)
+}
+
+/// `y = |A| |x|` (entrywise absolute values), the scale of the rounding error of `A x`.
+pub(crate) fn spmm_abs(a: &CsMat<f64>, x: MatRef<'_, f64>, parallel: bool) -> Mat<f64> {
+    let ax = x.to_owned();
+    let ax = Mat::from_fn(ax.nrows(), ax.ncols(), |i, j| ax[(i, j)].abs());
+    spmm_with(a, ax.as_ref(), parallel, f64::abs)
+}
+
+fn spmm_with(
+    a: &CsMat<f64>,
+    x: MatRef<'_, f64>,
+    parallel: bool,
+    f: impl Fn(f64) -> f64 + Sync,
+) -> Mat<f64> {
+    let mut y = Mat::<f64>::zeros(a.rows(), x.ncols());
+    let kernel = |j: usize, yj: &mut [f64]| {
+        let xj = x.col(j);
+        let indptr = a.indptr();
+        let indices = a.indices();
+        let data = a.data();
+        if a.is_csr() {
+            for (o, yo) in yj.iter_mut().enumerate() {
+                let mut s = 0.0;
+                for p in indptr.outer_inds_sz(o) {
+                    s += f(data[p]) * xj[indices[p]];
+                }
+                *yo = s;
+            }
+        } else {
+            for o in 0..a.outer_dims() {
+                let xo = xj[o];
+                for p in indptr.outer_inds_sz(o) {
+                    yj[indices[p]] += f(data[p]) * xo;
+                }
+            }
+        }
+    };
+    if parallel {
+        y.as_mut()
+            .par_col_chunks_mut(1)
+            .enumerate()
+            .for_each(|(j, mut col)| kernel(j, col_slice(col.as_mut(), 0)));
+    } else {
+        for j in 0..x.ncols() {
+            kernel(j, col_slice(y.as_mut(), j));
+        }
+    }
+    y
+}
+
+/// The contiguous slice of column `j` of a column-major `MatMut` (every matrix this crate makes
+/// is column-major with unit row stride).
+pub(crate) fn col_slice(m: MatMut<'_, f64>, j: usize) -> &mut [f64] {
+    m.col_mut(j)
+        .try_as_col_major_mut()
+        .expect("column-major storage")
+        .as_slice_mut()
+}
+
+/// Multiplies row `i` of `m` by `d[i]`.
+pub(crate) fn scale_rows(mut m: MatMut<'_, f64>, d: &[f64]) {
+    for j in 0..m.ncols() {
+        for (x, s) in col_slice(m.rb_mut(), j).iter_mut().zip(d) {
+            *x *= s;
+        }
+    }
+}
+
+/// Deterministic SplitMix64 generator for starting blocks (no external RNG crate needed, and the
+/// stream is fixed forever, so results do not change with a dependency upgrade).
+pub(crate) struct SplitMix64(u64);
+
+impl SplitMix64 {
+    pub(crate) fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+
+    pub(crate) fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[-1, 1)`.
+    pub(crate) fn next_signed(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (2.0 / (1u64 << 53) as f64) - 1.0
+    }
+}
