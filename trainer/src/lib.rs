@@ -9,8 +9,11 @@
 #![deny(missing_docs)]
 
 pub mod dataset;
+pub mod descriptors;
 pub mod eigen;
+pub mod eval;
 pub mod mesh;
+pub mod nn;
 pub mod operators;
 pub mod shapes;
 
