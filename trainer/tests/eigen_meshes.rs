@@ -76,10 +76,10 @@ fn rectangle_spectrum_matches_neumann_modes() {
         .collect();
     exact.sort_by(f64::total_cmp);
     let mut worst = 0.0f64;
-    for j in 1..k {
-        let rel = (s.values[j] - exact[j]).abs() / exact[j];
+    for (j, (v, e)) in s.values.iter().zip(&exact).enumerate().skip(1) {
+        let rel = (v - e).abs() / e;
         worst = worst.max(rel);
-        assert!(rel < 0.01, "pair {j}: {} vs {}", s.values[j], exact[j]);
+        assert!(rel < 0.01, "pair {j}: {v} vs {e}");
     }
     eprintln!(
         "rectangle 81x41: worst relative error over 19 modes {worst:.2e}, residual {:.2e}",
