@@ -8,10 +8,12 @@
 //! files that `lbssd-core` reads.
 #![deny(missing_docs)]
 
+pub mod atomic;
 pub mod dataset;
 pub mod descriptors;
 pub mod eigen;
 pub mod eval;
+pub mod export;
 pub mod mesh;
 pub mod nn;
 pub mod operators;
