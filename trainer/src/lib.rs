@@ -18,5 +18,7 @@ pub mod mesh;
 pub mod nn;
 pub mod operators;
 pub mod shapes;
+pub mod spectrum_file;
+pub mod train;
 
 pub use lbssd_core as core_api;
