@@ -18,10 +18,14 @@
 //!   them, see [`crate::operators::IsolatedVertexPolicy`]), non-manifold edges and vertices
 //!   (kept; the cotangent Laplacian is defined face by face and works on them), boundary edges.
 //!
+//! Compatible decimation of a class (simplify one pose, reuse the kept vertex ids and connectivity
+//! for all poses) is in [`decimate`].
+//!
 //! Writing ([`write_off`], [`write_ply`]): always to a temporary file in the destination
 //! directory, renamed over the destination only once complete, so a crash never leaves a
 //! half-written mesh.
 
+pub mod decimate;
 mod error;
 mod obj;
 mod off;
