@@ -17,6 +17,7 @@ pub mod export;
 pub mod mesh;
 pub mod nn;
 pub mod operators;
+pub mod pairs;
 pub mod shapes;
 pub mod spectrum_file;
 pub mod train;
