@@ -293,6 +293,12 @@ fn hostile_text_inputs_are_errors_with_places() {
         ("ply\nformat ascii 2.0\nend_header\n", Format::Ply, Location::Line(2), |k| {
             matches!(k, K::BadHeader(_))
         }),
+        (
+            "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nelement vertex 1\nend_header\n",
+            Format::Ply,
+            Location::Line(5),
+            |k| matches!(k, K::BadHeader(_)),
+        ),
         ("plx\n", Format::Ply, Location::Line(1), |k| matches!(k, K::BadHeader(_))),
         (
             "ply\nformat ascii 1.0\nelement vertex 3\nproperty floot x\nend_header\n",

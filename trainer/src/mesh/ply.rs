@@ -283,6 +283,9 @@ fn parse_header(bytes: &[u8]) -> Result<(Encoding, Vec<Element>, usize, usize), 
                 };
                 let count = super::text::parse_u64(count, "element count")
                     .map_err(|e| (Location::Line(line_no), e))?;
+                if elements.iter().any(|e| e.name == *name) {
+                    return Err(here(format!("element {:?} declared twice", shown(name))));
+                }
                 elements.push(Element {
                     name: name.to_vec(),
                     count,
