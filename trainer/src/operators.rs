@@ -22,7 +22,7 @@
 //! [`MAX_COTANGENT`] and [`IsolatedVertexPolicy`].
 
 use crate::mesh::Mesh;
-use sprs::{CsMat, TriMat};
+use sprs::CsMat;
 
 /// A face is treated as zero-area (skipped: it adds nothing to `L` or `M`, and its index is
 /// reported in [`Operators::degenerate_faces`]) when `|e₁ × e₂| ≤ DEGENERATE_FACE_TOLERANCE ·
@@ -82,8 +82,9 @@ impl Default for OperatorParams {
 /// Cotangent stiffness and lumped mass of a mesh, see the [module docs](self) for conventions.
 #[derive(Clone, Debug)]
 pub struct Operators {
-    /// `L`, `#V × #V`, symmetric positive semi-definite, **CSC**, both triangles stored.
-    /// Dimensionless (cotangents do not change with scale).
+    /// `L`, `#V × #V`, symmetric (bit for bit) positive semi-definite, **CSC**, both triangles
+    /// stored, sorted row indices, every diagonal entry stored. Dimensionless (cotangents do not
+    /// change with scale).
     pub stiffness: CsMat<f64>,
     /// Diagonal of the lumped barycentric mass `M`, `#V`, all entries `> 0`. Sums to 1 when
     /// built with unit-area scaling (up to isolated vertices' tiny masses).
@@ -209,7 +210,8 @@ pub fn build_with(mesh: &Mesh, params: &OperatorParams) -> Result<Operators, Ope
     let mut mass = vec![0.0; n];
     let mut degenerate_faces = Vec::new();
     let mut clamped_faces = 0;
-    let mut tri = TriMat::with_capacity((n, n), 12 * mesh.faces.len() + n);
+    // Off-diagonal entries as (column << 32 | row, value); the diagonal is derived at the end.
+    let mut entries: Vec<(u64, f64)> = Vec::with_capacity(6 * mesh.faces.len());
     for (fi, f) in mesh.faces.iter().enumerate() {
         let p = f.map(|i| mesh.vertices[i as usize]);
         let Some((double_area, mut cots)) = face_geometry(&p) else {
@@ -231,10 +233,8 @@ pub fn build_with(mesh: &Mesh, params: &OperatorParams) -> Result<Operators, Ope
             // Corner k is opposite the edge (k+1, k+2).
             let (i, j) = (f[(k + 1) % 3] as usize, f[(k + 2) % 3] as usize);
             let w = 0.5 * cots[k];
-            tri.add_triplet(i, j, -w);
-            tri.add_triplet(j, i, -w);
-            tri.add_triplet(i, i, w);
-            tri.add_triplet(j, j, w);
+            entries.push((key(j, i), -w));
+            entries.push((key(i, j), -w));
         }
     }
     if !(area_sum > 0.0 && area_sum.is_finite()) {
@@ -265,15 +265,8 @@ pub fn build_with(mesh: &Mesh, params: &OperatorParams) -> Result<Operators, Ope
     }
     for &v in &isolated_vertices {
         mass[v as usize] = ISOLATED_MASS_FRACTION * area_sum * s2;
-        tri.add_triplet(v as usize, v as usize, 1.0);
     }
-    // Every column gets an explicit (possibly zero) diagonal entry, so the sparsity pattern of
-    // L − σM equals that of L.
-    for v in 0..n {
-        tri.add_triplet(v, v, 0.0);
-    }
-    // Duplicates are summed on conversion; the result has sorted indices.
-    let stiffness = tri.to_csc();
+    let stiffness = assemble(n, entries, &isolated_vertices);
 
     Ok(Operators {
         stiffness,
@@ -284,6 +277,67 @@ pub fn build_with(mesh: &Mesh, params: &OperatorParams) -> Result<Operators, Ope
         clamped_faces,
         isolated_vertices,
     })
+}
+
+/// Sort key of entry (row, column) in column-major order.
+fn key(row: usize, col: usize) -> u64 {
+    ((col as u64) << 32) | row as u64
+}
+
+/// Builds the CSC matrix from off-diagonal entries (duplicates summed in insertion order, i.e.
+/// face order, so `L_ij` and `L_ji` are the same sum, bit for bit), with every diagonal entry
+/// stored and set to `−Σ_{j≠i} L_ij` (1 for isolated vertices). Sorting the keys directly is
+/// several times faster than a triplet matrix for these sizes.
+fn assemble(n: usize, mut entries: Vec<(u64, f64)>, isolated: &[u32]) -> CsMat<f64> {
+    // Stable, so equal keys keep face order.
+    entries.sort_by_key(|e| e.0);
+    let mut indptr = Vec::with_capacity(n + 1);
+    let mut indices = Vec::with_capacity(entries.len() / 2 + n);
+    let mut data = Vec::with_capacity(entries.len() / 2 + n);
+    let mut next_isolated = isolated.iter().peekable();
+    let mut k = 0;
+    indptr.push(0);
+    for col in 0..n {
+        // Position of this column's diagonal entry, once placed.
+        let mut diag_pos = None;
+        let mut column_sum = 0.0;
+        while k < entries.len() && (entries[k].0 >> 32) as usize == col {
+            let row = (entries[k].0 & 0xffff_ffff) as usize;
+            let mut v = 0.0;
+            while k < entries.len()
+                && (entries[k].0 & 0xffff_ffff) as usize == row
+                && (entries[k].0 >> 32) as usize == col
+            {
+                v += entries[k].1;
+                k += 1;
+            }
+            if diag_pos.is_none() && row > col {
+                diag_pos = Some(data.len());
+                indices.push(col);
+                data.push(0.0);
+            }
+            indices.push(row);
+            data.push(v);
+            column_sum += v;
+        }
+        let d = if next_isolated.peek().is_some_and(|&&v| v as usize == col) {
+            next_isolated.next();
+            1.0
+        } else {
+            -column_sum
+        };
+        match diag_pos {
+            Some(at) => data[at] = d,
+            None => {
+                indices.push(col);
+                data.push(d);
+            }
+        }
+        indptr.push(data.len());
+    }
+    // Indices are sorted and in range and `indptr` is monotone by construction, so the checked
+    // constructor cannot fail on any input mesh.
+    CsMat::new_csc((n, n), indptr, indices, data)
 }
 
 /// `|e₁ × e₂|` (twice the area) and the cotangents of the three corner angles, or `None` for a

@@ -104,7 +104,7 @@ fn max_rel_diff(a: &Operators, b: &Operators) -> f64 {
 }
 
 #[test]
-fn stiffness_is_csc_symmetric_with_zero_row_sums() {
+fn stiffness_is_csc_exactly_symmetric_with_zero_row_sums() {
     for (name, mesh) in meshes() {
         let ops = build(&mesh).unwrap();
         assert!(ops.stiffness.is_csc(), "{name}");
@@ -116,9 +116,8 @@ fn stiffness_is_csc_symmetric_with_zero_row_sums() {
             ops.stiffness.indptr().raw_storage()
         );
         assert_eq!(t.indices(), ops.stiffness.indices(), "{name}");
-        for (a, b) in t.data().iter().zip(ops.stiffness.data()) {
-            assert!((a - b).abs() <= 1e-15 * scale, "{name}: asymmetric");
-        }
+        // Symmetric bit for bit: L_ij and L_ji are the same sum in the same order.
+        assert_eq!(t.data(), ops.stiffness.data(), "{name}: asymmetric");
         let ones = vec![1.0; mesh.vertices.len()];
         let worst = mat_vec(&ops, &ones)
             .iter()
