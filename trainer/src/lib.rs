@@ -21,5 +21,6 @@ pub mod pairs;
 pub mod shapes;
 pub mod spectrum_file;
 pub mod train;
+pub mod web_pack;
 
 pub use lbssd_core as core_api;
