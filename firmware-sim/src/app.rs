@@ -1,0 +1,428 @@
+//! The firmware loop: parse the model in place, compute the spline taps of the query shape,
+//! encode the query rows, match them against the database (top-1 three ways, and top-k), compare
+//! everything with the host's expected results, and report.
+//!
+//! The loop owns no memory: the caller passes the inputs (flash on the device) and a
+//! [`Workspace`] (a `static` in the firmware's `.bss`), so the same code runs unchanged on the
+//! device and in the host simulation. Nothing here allocates or needs `std`.
+//!
+//! # Output
+//! One line per query, `q <i> target <t> code <16 hex digits> top1 <index>/<distance> topk
+//! <index>/<distance>,...` ([`write_result_line`]), then a `result` line; when a [`Clock`] is
+//! available, `cost` lines in instructions ([`Costs`]).
+
+use core::fmt::{self, Write};
+
+use lbssd_core::{nearest, nearest_all, top_k, Match, Model, SplineTap};
+
+use crate::limits::{DB_LEN, EIGENPAIRS, QUERIES, TOP_K};
+use crate::naive::nearest_naive;
+
+/// The results the host computed with `lbssd-core` for the same inputs.
+#[derive(Clone, Copy, Debug)]
+pub struct Expected<'a> {
+    /// The descriptor of each query, [`QUERIES`] values.
+    pub codes: &'a [u64],
+    /// The nearest database entry of each query.
+    pub top1: &'a [Match],
+    /// The [`TOP_K`] nearest entries of each query, best first.
+    pub topk: &'a [[Match; TOP_K]],
+}
+
+/// Everything the firmware reads: on the device these all live in flash and are used in place.
+#[derive(Clone, Copy, Debug)]
+pub struct Inputs<'a> {
+    /// The `.lbssd` model file.
+    pub model: &'a [u8],
+    /// The query shape's `s` eigenvalues (unit-area shape, ascending).
+    pub eigenvalues: &'a [f32],
+    /// [`QUERIES`] eigenvector rows of `s` values, row-major.
+    pub rows: &'a [f32],
+    /// The reference descriptors, [`DB_LEN`] codes.
+    pub db: &'a [u64],
+    /// The database index each query vertex truly corresponds to (for the hit count only).
+    pub targets: &'a [u32],
+    /// The host's results.
+    pub expected: Expected<'a>,
+}
+
+/// The firmware's working memory, all of fixed size: the per-shape taps (`s` × 20 bytes) and
+/// the per-query results.
+pub struct Workspace {
+    taps: [SplineTap; EIGENPAIRS],
+    codes: [u64; QUERIES],
+    top1: [Match; QUERIES],
+    top1_naive: [Match; QUERIES],
+    top1_batch: [Match; QUERIES],
+    topk: [[Match; TOP_K]; QUERIES],
+}
+
+// All-zero, so that a `static` workspace needs no initial image in flash and lands in `.bss`.
+const NO_MATCH: Match = Match {
+    distance: 0,
+    index: 0,
+};
+
+impl Workspace {
+    /// A zeroed workspace (a `const fn`, so a `static` of it lands in `.bss`).
+    pub const fn new() -> Self {
+        Workspace {
+            taps: [SplineTap {
+                first: 0,
+                weights: [0.0; 4],
+            }; EIGENPAIRS],
+            codes: [0; QUERIES],
+            top1: [NO_MATCH; QUERIES],
+            top1_naive: [NO_MATCH; QUERIES],
+            top1_batch: [NO_MATCH; QUERIES],
+            topk: [[NO_MATCH; TOP_K]; QUERIES],
+        }
+    }
+}
+
+impl Default for Workspace {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Size of a [`Workspace`] in bytes.
+pub const WORKSPACE_BYTES: usize = core::mem::size_of::<Workspace>();
+
+// The workspace and the minimum stack must fit the device's RAM together.
+const _: () = assert!(WORKSPACE_BYTES + crate::limits::MIN_STACK_BYTES <= crate::limits::RAM_BYTES);
+
+/// A source of instruction counts: on the device, a timer read under QEMU's `-icount shift=0`
+/// (one instruction per nanosecond of virtual time).
+pub trait Clock {
+    /// Instructions retired since some fixed origin, or `None` when this clock cannot count.
+    fn instructions(&mut self) -> Option<u64>;
+}
+
+/// A [`Clock`] that cannot count (the host simulation): every cost is reported as unknown.
+pub struct NoClock;
+
+impl Clock for NoClock {
+    fn instructions(&mut self) -> Option<u64> {
+        None
+    }
+}
+
+/// Instruction counts of the loop's phases (`None` without a [`Clock`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Costs {
+    /// `Model::from_bytes` on the flash image (header, CRC-32 of the payload, decode, validate).
+    pub parse: Option<u64>,
+    /// `Model::spectrum_basis` for the query shape (`s` taps).
+    pub taps: Option<u64>,
+    /// `Model::encode_rows`, per encoded vertex.
+    pub encode_per_vertex: Option<u64>,
+    /// `lbssd_core::nearest`, per query against 1,000 descriptors.
+    pub nearest_per_1000: Option<u64>,
+    /// The `count_ones` baseline ([`nearest_naive`]), per query against 1,000 descriptors.
+    pub naive_per_1000: Option<u64>,
+    /// `lbssd_core::nearest_all` (4 queries per database pass), per query against 1,000.
+    pub nearest_all_per_1000: Option<u64>,
+    /// `lbssd_core::top_k` with `k =` [`TOP_K`], per query against 1,000 descriptors.
+    pub topk_per_1000: Option<u64>,
+}
+
+/// What one run found.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Outcome {
+    /// Queries processed.
+    pub queries: usize,
+    /// Descriptors that differ from the host's.
+    pub code_mismatches: usize,
+    /// Top-1 results (`nearest`, the naive baseline and `nearest_all`, counted separately) that
+    /// differ from the host's.
+    pub top1_mismatches: usize,
+    /// Top-k lists that differ from the host's.
+    pub topk_mismatches: usize,
+    /// Queries whose top-1 is their true corresponding vertex (informational).
+    pub true_hits: usize,
+    /// Instruction counts.
+    pub costs: Costs,
+}
+
+impl Outcome {
+    /// `true` when every descriptor and every match equals the host's.
+    pub fn passed(&self) -> bool {
+        self.queries == QUERIES
+            && self.code_mismatches == 0
+            && self.top1_mismatches == 0
+            && self.topk_mismatches == 0
+    }
+}
+
+/// Why the loop could not run to the end.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Failure {
+    /// `lbssd-core` reported an error (bad model file, wrong dimensions, …).
+    Core(lbssd_core::Error),
+    /// An input does not have the size this firmware was built for; the text names it.
+    InputSize(&'static str),
+    /// The output channel failed.
+    Output,
+}
+
+impl From<lbssd_core::Error> for Failure {
+    fn from(e: lbssd_core::Error) -> Self {
+        Failure::Core(e)
+    }
+}
+
+impl From<fmt::Error> for Failure {
+    fn from(_: fmt::Error) -> Self {
+        Failure::Output
+    }
+}
+
+impl fmt::Display for Failure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Failure::Core(e) => write!(f, "lbssd-core: {e}"),
+            Failure::InputSize(what) => write!(f, "input has the wrong size: {what}"),
+            Failure::Output => f.write_str("output channel failed"),
+        }
+    }
+}
+
+/// Writes one result line (see the module docs). The firmware prints its own results with it;
+/// the host tool `fw-expect` prints the host's, so the two outputs can be compared line by line.
+///
+/// # Errors
+/// The writer's error.
+pub fn write_result_line<W: Write>(
+    out: &mut W,
+    query: usize,
+    target: u32,
+    code: u64,
+    top1: Match,
+    topk: &[Match],
+) -> fmt::Result {
+    write!(
+        out,
+        "q {query} target {target} code {code:016x} top1 {}/{} topk",
+        top1.index, top1.distance
+    )?;
+    for (i, m) in topk.iter().enumerate() {
+        let sep = if i == 0 { ' ' } else { ',' };
+        write!(out, "{sep}{}/{}", m.index, m.distance)?;
+    }
+    out.write_char('\n')
+}
+
+/// Runs `f` and returns its result with the instructions it took (`None` without a clock).
+fn timed<C: Clock, T>(clock: &mut C, f: impl FnOnce() -> T) -> (T, Option<u64>) {
+    let t0 = clock.instructions();
+    let value = f();
+    let t1 = clock.instructions();
+    let cost = t0.zip(t1).map(|(a, b)| b.saturating_sub(a));
+    (value, cost)
+}
+
+/// `total` instructions spent on `queries` queries against a database of `db_len` entries,
+/// scaled to one query against 1,000 entries (rounded to nearest).
+fn per_1000(total: Option<u64>, queries: usize, db_len: usize) -> Option<u64> {
+    let denom = (queries as u64).checked_mul(db_len as u64)?;
+    if denom == 0 {
+        return None;
+    }
+    total.map(|t| (t * 1000 + denom / 2) / denom)
+}
+
+fn per_item(total: Option<u64>, items: usize) -> Option<u64> {
+    let n = items as u64;
+    if n == 0 {
+        return None;
+    }
+    total.map(|t| (t + n / 2) / n)
+}
+
+fn check_sizes(inputs: &Inputs<'_>) -> Result<(), Failure> {
+    let checks: [(bool, &'static str); 7] = [
+        (inputs.eigenvalues.len() == EIGENPAIRS, "eigenvalues"),
+        (inputs.rows.len() == QUERIES * EIGENPAIRS, "query rows"),
+        (inputs.db.len() == DB_LEN, "database"),
+        (inputs.targets.len() == QUERIES, "targets"),
+        (inputs.expected.codes.len() == QUERIES, "expected codes"),
+        (inputs.expected.top1.len() == QUERIES, "expected top-1"),
+        (inputs.expected.topk.len() == QUERIES, "expected top-k"),
+    ];
+    match checks.iter().find(|(ok, _)| !ok) {
+        Some((_, what)) => Err(Failure::InputSize(what)),
+        None => Ok(()),
+    }
+}
+
+/// Runs the firmware loop on `inputs` with the working memory `ws`, writing the report to `out`
+/// and timing the phases with `clock`.
+///
+/// A mismatch is not a [`Failure`]: it is counted in the [`Outcome`] (see [`Outcome::passed`])
+/// and the report marks the line with `MISMATCH`.
+///
+/// # Errors
+/// [`Failure::InputSize`] when an input does not have this build's size; [`Failure::Core`] when
+/// the model does not decode or `lbssd-core` rejects an input; [`Failure::Output`] when `out`
+/// fails.
+pub fn run<W: Write, C: Clock>(
+    inputs: &Inputs<'_>,
+    ws: &mut Workspace,
+    out: &mut W,
+    clock: &mut C,
+) -> Result<Outcome, Failure> {
+    check_sizes(inputs)?;
+    let (model, parse) = timed(clock, || Model::from_bytes(inputs.model));
+    let model = model?;
+    writeln!(out, "model {}", model.summary())?;
+    if model.eigenpairs() != EIGENPAIRS || model.bits() != 64 {
+        return Err(Failure::InputSize(
+            "model (this firmware is built for s = 300, r = 64)",
+        ));
+    }
+
+    let (taps, taps_cost) = timed(clock, || {
+        model
+            .spectrum_basis(inputs.eigenvalues, &mut ws.taps)
+            .map(|t| t.len())
+    });
+    let taps = ws.taps.get(..taps?).ok_or(Failure::InputSize("taps"))?;
+
+    let (encoded, encode) = timed(clock, || {
+        model.encode_rows(taps, inputs.rows, &mut ws.codes)
+    });
+    encoded?;
+
+    let db = inputs.db;
+    let (found, nearest_cost) = timed(clock, || -> Result<(), Failure> {
+        for (code, slot) in ws.codes.iter().zip(ws.top1.iter_mut()) {
+            *slot = nearest(code, db)?;
+        }
+        Ok(())
+    });
+    found?;
+
+    let (found, naive_cost) = timed(clock, || -> Result<(), Failure> {
+        for (code, slot) in ws.codes.iter().zip(ws.top1_naive.iter_mut()) {
+            *slot = nearest_naive(*code, db).ok_or(Failure::InputSize("empty database"))?;
+        }
+        Ok(())
+    });
+    found?;
+
+    let (found, batch_cost) = timed(clock, || nearest_all(&ws.codes, db, &mut ws.top1_batch));
+    found?;
+
+    let (found, topk_cost) = timed(clock, || -> Result<(), Failure> {
+        for (code, slot) in ws.codes.iter().zip(ws.topk.iter_mut()) {
+            let top = top_k::<u64, TOP_K>(code, db)?;
+            if top.len() != TOP_K {
+                return Err(Failure::InputSize("database smaller than k"));
+            }
+            for (s, m) in slot.iter_mut().zip(top.iter()) {
+                *s = *m;
+            }
+        }
+        Ok(())
+    });
+    found?;
+
+    let mut outcome = Outcome {
+        queries: QUERIES,
+        costs: Costs {
+            parse,
+            taps: taps_cost,
+            encode_per_vertex: per_item(encode, QUERIES),
+            nearest_per_1000: per_1000(nearest_cost, QUERIES, db.len()),
+            naive_per_1000: per_1000(naive_cost, QUERIES, db.len()),
+            nearest_all_per_1000: per_1000(batch_cost, QUERIES, db.len()),
+            topk_per_1000: per_1000(topk_cost, QUERIES, db.len()),
+        },
+        ..Outcome::default()
+    };
+    let exp = &inputs.expected;
+    for q in 0..QUERIES {
+        let (Some(&code), Some(&top1), Some(topk), Some(&target)) = (
+            ws.codes.get(q),
+            ws.top1.get(q),
+            ws.topk.get(q),
+            inputs.targets.get(q),
+        ) else {
+            return Err(Failure::InputSize("queries"));
+        };
+        let code_ok = exp.codes.get(q) == Some(&code);
+        let top1_bad = [ws.top1.get(q), ws.top1_naive.get(q), ws.top1_batch.get(q)]
+            .iter()
+            .filter(|m| m.copied() != exp.top1.get(q).copied())
+            .count();
+        let topk_ok = exp.topk.get(q) == Some(topk);
+        outcome.code_mismatches += usize::from(!code_ok);
+        outcome.top1_mismatches += top1_bad;
+        outcome.topk_mismatches += usize::from(!topk_ok);
+        outcome.true_hits += usize::from(top1.index == target);
+        write_result_line(out, q, target, code, top1, topk)?;
+        if !code_ok || top1_bad > 0 || !topk_ok {
+            writeln!(
+                out,
+                "MISMATCH q {q}: code {} top1 {} topk {}",
+                ok(code_ok),
+                ok(top1_bad == 0),
+                ok(topk_ok)
+            )?;
+        }
+    }
+    writeln!(
+        out,
+        "result {} queries, {} code mismatches, {} top-1 mismatches, {} top-k mismatches, \
+         true top-1 {}/{}: {}",
+        outcome.queries,
+        outcome.code_mismatches,
+        outcome.top1_mismatches,
+        outcome.topk_mismatches,
+        outcome.true_hits,
+        outcome.queries,
+        if outcome.passed() { "PASS" } else { "FAIL" }
+    )?;
+    write_costs(out, &outcome.costs)?;
+    Ok(outcome)
+}
+
+fn ok(good: bool) -> &'static str {
+    if good {
+        "ok"
+    } else {
+        "DIFFERS"
+    }
+}
+
+/// Writes the `cost` lines (nothing when no cost is known).
+///
+/// # Errors
+/// The writer's error.
+pub fn write_costs<W: Write>(out: &mut W, c: &Costs) -> fmt::Result {
+    let rows: [(&str, Option<u64>); 7] = [
+        ("model parse (Model::from_bytes, CRC + validate)", c.parse),
+        ("spline taps for s = 300 (Model::spectrum_basis)", c.taps),
+        (
+            "encode, per vertex (150-100-80-64, s = 300)",
+            c.encode_per_vertex,
+        ),
+        (
+            "top-1 per 1000 matches, lbssd_core::nearest",
+            c.nearest_per_1000,
+        ),
+        ("top-1 per 1000 matches, naive count_ones", c.naive_per_1000),
+        (
+            "top-1 per 1000 matches, lbssd_core::nearest_all",
+            c.nearest_all_per_1000,
+        ),
+        ("top-5 per 1000 matches, lbssd_core::top_k", c.topk_per_1000),
+    ];
+    for (name, value) in rows {
+        if let Some(v) = value {
+            writeln!(out, "cost {v:>9} instructions: {name}")?;
+        }
+    }
+    Ok(())
+}

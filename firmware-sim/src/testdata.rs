@@ -1,0 +1,316 @@
+//! The firmware's deterministic test data and the host's expected results (feature `gen`).
+//!
+//! Everything comes from one fixed seed ([`SEED`]):
+//! - a random model [`LAYER_SIZES`] (tanh, z-score input, Xavier-scaled weights) with
+//!   `s =` [`EIGENPAIRS`] and spline spacing 25 (so the 150 bases cover eigenvalues up to
+//!   3,675);
+//! - shape A: a plausible unit-area spectrum (`λ_0 = 0`, then roughly `12 k` with ±10 % jitter, as
+//!   Weyl's law has for a unit-area surface) and [`DB_LEN`] random eigenvector rows, whose codes
+//!   form the database;
+//! - shape B (the query shape): A's spectrum with ±0.5 % jitter, and [`QUERIES`] rows copied from
+//!   A's rows at distinct target vertices plus Gaussian noise (σ = [`ROW_NOISE`]).
+//!
+//! The expected results are computed with `lbssd-core` on the host: `encode_rows`, `nearest`
+//! and `top_k`.
+
+use std::vec::Vec;
+
+use lbssd_core::{nearest, top_k, Activation, F32Le, Layer, Match, Model, Normalization};
+use lbssd_core::{SplineTable, SplineTap};
+
+use crate::app::{Expected, Inputs};
+use crate::limits::{DB_LEN, EIGENPAIRS, LAYER_SIZES, QUERIES, TOP_K};
+
+/// The seed of every random choice.
+pub const SEED: u64 = 0x1b55_d0f1_4a11_0004;
+/// Standard deviation of the noise added to a query row (rows have unit variance).
+pub const ROW_NOISE: f64 = 0.05;
+/// Spline knot spacing of the test model, in unit-area eigenvalue units.
+pub const SPACING: f32 = 25.0;
+
+/// splitmix64: a small, fixed, well-mixed generator (no dependency, the same on every host).
+struct Rng(u64);
+
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    /// Uniform in `[0, 1)`.
+    fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+    /// Standard normal (Box–Muller).
+    fn normal(&mut self) -> f64 {
+        let u1 = self.uniform().max(1e-300);
+        let u2 = self.uniform();
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
+
+/// The test data and the expected results, in owned memory.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TestData {
+    /// The `.lbssd` model file.
+    pub model: Vec<u8>,
+    /// Shape B's eigenvalues (the query shape), [`EIGENPAIRS`] values.
+    pub eigenvalues: Vec<f32>,
+    /// [`QUERIES`] query rows of shape B, row-major.
+    pub rows: Vec<f32>,
+    /// The database: codes of shape A's [`DB_LEN`] vertices.
+    pub db: Vec<u64>,
+    /// The vertex of A each query row was made from.
+    pub targets: Vec<u32>,
+    /// The host's descriptor of each query.
+    pub codes: Vec<u64>,
+    /// The host's nearest database entry of each query.
+    pub top1: Vec<Match>,
+    /// The host's [`TOP_K`] nearest entries of each query.
+    pub topk: Vec<[Match; TOP_K]>,
+}
+
+fn le(values: &[f32]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+/// The random test model's file.
+fn model_file(rng: &mut Rng) -> Vec<u8> {
+    let mut parts: Vec<(u16, u16, Vec<u8>, Vec<u8>)> = Vec::new();
+    for pair in LAYER_SIZES.windows(2) {
+        let (i, o) = (pair[0], pair[1]);
+        let scale = (1.0 / f64::from(i)).sqrt();
+        let w: Vec<f32> = (0..usize::from(i) * usize::from(o))
+            .map(|_| (rng.normal() * scale) as f32)
+            .collect();
+        let b: Vec<f32> = (0..o).map(|_| (rng.normal() * 0.1) as f32).collect();
+        parts.push((i, o, le(&w), le(&b)));
+    }
+    let m = usize::from(LAYER_SIZES[0]);
+    // Geometry-vector entries are L2-normalised over 150 bases: about 0.08 each.
+    let mean: Vec<f32> = (0..m)
+        .map(|_| (0.05 + rng.uniform() * 0.06) as f32)
+        .collect();
+    let inv_std: Vec<f32> = (0..m)
+        .map(|_| (10.0 + rng.uniform() * 20.0) as f32)
+        .collect();
+    let (mean, inv_std) = (le(&mean), le(&inv_std));
+    let layers: Vec<Layer<'_>> = parts
+        .iter()
+        .map(|(i, o, w, b)| Layer {
+            inputs: *i,
+            outputs: *o,
+            activation: Activation::Tanh,
+            weights: F32Le::new(w).expect("whole f32 values"),
+            bias: F32Le::new(b).expect("whole f32 values"),
+        })
+        .collect();
+    let model = Model::new(
+        LAYER_SIZES[3],
+        EIGENPAIRS as u16,
+        SplineTable {
+            bases: LAYER_SIZES[0],
+            origin: -3.0 * SPACING,
+            spacing: SPACING,
+        },
+        Normalization::ZScore {
+            mean: F32Le::new(&mean).expect("whole f32 values"),
+            inv_std: F32Le::new(&inv_std).expect("whole f32 values"),
+        },
+        &layers,
+    )
+    .expect("the test model is valid");
+    let mut file = std::vec![0u8; model.encoded_len()];
+    model.write(&mut file).expect("buffer of encoded_len bytes");
+    file
+}
+
+/// Codes of `n` rows with the host core.
+fn encode(model: &Model<'_>, eigenvalues: &[f32], rows: &[f32]) -> Vec<u64> {
+    let mut taps = std::vec![SplineTap::default(); EIGENPAIRS];
+    let taps = model
+        .spectrum_basis(eigenvalues, &mut taps)
+        .expect("finite spectrum of length s");
+    let mut codes = std::vec![0u64; rows.len() / EIGENPAIRS];
+    model
+        .encode_rows(taps, rows, &mut codes)
+        .expect("finite rows of length s");
+    codes
+}
+
+/// Generates the test data and the expected results (deterministic: the same bytes every time).
+///
+/// # Panics
+/// Only if `lbssd-core` rejected the generated model or inputs, which would be a bug here.
+pub fn generate() -> TestData {
+    let mut rng = Rng(SEED);
+    let model = model_file(&mut rng);
+
+    let mut spectrum_a: Vec<f32> = (0..EIGENPAIRS)
+        .map(|k| {
+            if k == 0 {
+                0.0
+            } else {
+                (12.0 * k as f64 * (1.0 + 0.2 * (rng.uniform() - 0.5))) as f32
+            }
+        })
+        .collect();
+    spectrum_a.sort_by(f32::total_cmp);
+    let mut spectrum_b: Vec<f32> = spectrum_a
+        .iter()
+        .map(|&l| (f64::from(l) * (1.0 + 0.01 * (rng.uniform() - 0.5))) as f32)
+        .collect();
+    spectrum_b.sort_by(f32::total_cmp);
+
+    let rows_a: Vec<f32> = (0..DB_LEN * EIGENPAIRS)
+        .map(|_| rng.normal() as f32)
+        .collect();
+    let mut targets: Vec<u32> = Vec::with_capacity(QUERIES);
+    while targets.len() < QUERIES {
+        let t = (rng.next_u64() % DB_LEN as u64) as u32;
+        if !targets.contains(&t) {
+            targets.push(t);
+        }
+    }
+    let rows_b: Vec<f32> = targets
+        .iter()
+        .flat_map(|&t| {
+            let start = t as usize * EIGENPAIRS;
+            rows_a[start..start + EIGENPAIRS].to_vec()
+        })
+        .map(|v| (f64::from(v) + ROW_NOISE * rng.normal()) as f32)
+        .collect();
+
+    let (db, codes) = {
+        let decoded = Model::from_bytes(&model).expect("the test model decodes");
+        (
+            encode(&decoded, &spectrum_a, &rows_a),
+            encode(&decoded, &spectrum_b, &rows_b),
+        )
+    };
+    let top1 = codes
+        .iter()
+        .map(|c| nearest(c, &db).expect("non-empty database"))
+        .collect();
+    let topk = codes
+        .iter()
+        .map(|c| {
+            let top = top_k::<u64, TOP_K>(c, &db).expect("non-empty database");
+            let mut a = [Match::default(); TOP_K];
+            a.copy_from_slice(&top);
+            a
+        })
+        .collect();
+    TestData {
+        model,
+        eigenvalues: spectrum_b,
+        rows: rows_b,
+        db,
+        targets,
+        codes,
+        top1,
+        topk,
+    }
+}
+
+impl TestData {
+    /// The borrowed inputs of [`crate::app::run`].
+    pub fn inputs(&self) -> Inputs<'_> {
+        Inputs {
+            model: &self.model,
+            eigenvalues: &self.eigenvalues,
+            rows: &self.rows,
+            db: &self.db,
+            targets: &self.targets,
+            expected: Expected {
+                codes: &self.codes,
+                top1: &self.top1,
+                topk: &self.topk,
+            },
+        }
+    }
+
+    /// Rust source declaring the data as `static`s for the firmware (flash). `model_path` is the
+    /// absolute path of the model file, embedded with `include_bytes!` as `MODEL: [u8; N]`.
+    /// Floats are written as their bit patterns, so the firmware sees exactly the host's values.
+    pub fn to_rust_source(&self, model_path: &str) -> std::string::String {
+        use std::fmt::Write;
+        let mut s = std::string::String::new();
+        let f32s = |s: &mut std::string::String, name: &str, doc: &str, v: &[f32]| {
+            let _ = writeln!(
+                s,
+                "#[doc = {doc:?}]\npub static {name}: [f32; {}] = [",
+                v.len()
+            );
+            for x in v {
+                let _ = writeln!(s, "    f32::from_bits({:#010x}),", x.to_bits());
+            }
+            s.push_str("];\n");
+        };
+        let matches = |m: &Match| format_match(m);
+        let _ = writeln!(
+            s,
+            "// Generated by lbssd_firmware_sim::testdata (seed {SEED:#x}); do not edit.\n\
+             /// The model file, used in place by `Model::from_bytes`.\n\
+             pub static MODEL: [u8; {}] = *include_bytes!({model_path:?});",
+            self.model.len()
+        );
+        f32s(
+            &mut s,
+            "EIGENVALUES",
+            "The query shape's eigenvalues.",
+            &self.eigenvalues,
+        );
+        f32s(&mut s, "ROWS", "The query rows, row-major.", &self.rows);
+        let _ = writeln!(
+            s,
+            "/// The reference descriptors.\npub static DB: [u64; {}] = [",
+            self.db.len()
+        );
+        for c in &self.db {
+            let _ = writeln!(s, "    {c:#018x},");
+        }
+        s.push_str("];\n");
+        let _ = writeln!(
+            s,
+            "/// The true database index of each query.\npub static TARGETS: [u32; {}] = {:?};",
+            self.targets.len(),
+            self.targets
+        );
+        let _ = writeln!(
+            s,
+            "/// The host's descriptors.\npub static EXPECTED_CODES: [u64; {}] = [",
+            self.codes.len()
+        );
+        for c in &self.codes {
+            let _ = writeln!(s, "    {c:#018x},");
+        }
+        s.push_str("];\n");
+        let _ = writeln!(
+            s,
+            "/// The host's top-1 matches.\npub static EXPECTED_TOP1: [Match; {}] = [",
+            self.top1.len()
+        );
+        for m in &self.top1 {
+            let _ = writeln!(s, "    {},", matches(m));
+        }
+        s.push_str("];\n");
+        let _ = writeln!(
+            s,
+            "/// The host's top-k lists.\npub static EXPECTED_TOPK: [[Match; {TOP_K}]; {}] = [",
+            self.topk.len()
+        );
+        for list in &self.topk {
+            let items: Vec<std::string::String> = list.iter().map(format_match).collect();
+            let _ = writeln!(s, "    [{}],", items.join(", "));
+        }
+        s.push_str("];\n");
+        s
+    }
+}
+
+fn format_match(m: &Match) -> std::string::String {
+    std::format!("Match {{ distance: {}, index: {} }}", m.distance, m.index)
+}
