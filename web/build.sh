@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Builds what the demo page and the web tests need, installing what is missing:
+#   web/lbssd.wasm          the module (core/wasm, release, wasm32-unknown-unknown), size-checked
+#   web/node_modules/       npm ci (three, playwright-core; versions in package-lock.json)
+#   web/vendor/             three.js copied from node_modules, so the page works offline
+#   web/demo/               the demo pack and the native core's expected results
+# Then serve web/ with any static server, e.g. `python3 -m http.server -d web 8000`.
+set -euo pipefail
+cd "$(dirname "$0")"
+step() { printf '\n==> %s\n' "$*"; }
+
+# The module's size budget (bytes): the issue's 64 KiB.
+WASM_BUDGET=65536
+
+step "rustup target wasm32-unknown-unknown"
+rustup target list --installed | grep -qx wasm32-unknown-unknown || rustup target add wasm32-unknown-unknown
+
+step "build the WASM module (core/wasm, release profile: opt-level s, fat LTO, panic abort)"
+(cd ../core/wasm && cargo build --locked --release --target wasm32-unknown-unknown -p lbssd-wasm)
+cp ../core/wasm/target/wasm32-unknown-unknown/release/lbssd_wasm.wasm lbssd.wasm
+size=$(stat -c %s lbssd.wasm)
+echo "lbssd.wasm: $size bytes (budget $WASM_BUDGET)"
+if ((size > WASM_BUDGET)); then
+    echo "error: lbssd.wasm is $size bytes, over the $WASM_BUDGET-byte budget" >&2
+    exit 1
+fi
+
+step "npm packages (web/package-lock.json)"
+if [[ ! -f node_modules/.package-lock.json || package-lock.json -nt node_modules/.package-lock.json ]]; then
+    npm ci --no-audit --no-fund
+fi
+
+step "vendor three.js into web/vendor"
+mkdir -p vendor/addons/controls
+cp node_modules/three/build/three.module.js node_modules/three/build/three.core.js vendor/
+cp node_modules/three/examples/jsm/controls/OrbitControls.js vendor/addons/controls/
+cp node_modules/three/LICENSE vendor/THREE-LICENSE
+
+step "demo pack (procedural pair, untrained model) and native expectations"
+(cd .. && cargo run --quiet -p lbssd-trainer --example web_demo_pack -- web/demo)
