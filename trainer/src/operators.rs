@@ -175,6 +175,17 @@ pub fn build(mesh: &Mesh) -> Result<Operators, OperatorError> {
 /// - [`OperatorError::NonFiniteCoordinate`] for a NaN or infinite coordinate;
 /// - [`OperatorError::ZeroArea`] if the non-degenerate faces have zero (or non-finite) total area;
 /// - [`OperatorError::IsolatedVertices`] under [`IsolatedVertexPolicy::Error`].
+///
+/// ```
+/// use lbssd_trainer::operators::{build_with, OperatorParams};
+/// use lbssd_trainer::shapes;
+/// // Unit square cells: the 5-point stencil, and masses of a third of the adjacent area.
+/// let raw = OperatorParams { unit_area: false, ..Default::default() };
+/// let ops = build_with(&shapes::rectangle(2.0, 2.0, 2, 2), &raw).unwrap();
+/// assert_eq!(ops.stiffness.get(4, 4), Some(&4.0));
+/// assert_eq!(ops.stiffness.get(4, 1), Some(&-1.0));
+/// assert!((ops.mass[4] - 1.0).abs() < 1e-15);
+/// ```
 pub fn build_with(mesh: &Mesh, params: &OperatorParams) -> Result<Operators, OperatorError> {
     let n = mesh.vertices.len();
     if n == 0 || mesh.faces.is_empty() {

@@ -102,6 +102,17 @@ impl Decimation {
 /// # Errors
 /// [`DecimateError::TargetTooSmall`] below 4; [`DecimateError::IndexOutOfRange`] for a face
 /// index `≥ #V`.
+///
+/// ```
+/// use lbssd_trainer::{mesh::decimate::decimate, shapes};
+/// let sphere = shapes::icosphere(3, 1.0);
+/// let d = decimate(&sphere, 100).unwrap();
+/// assert_eq!(d.kept.len(), 100);
+/// let small = d.apply(&sphere).unwrap();
+/// assert_eq!(small.vertices[7], sphere.vertices[d.kept[7] as usize]);
+/// // Closed genus 0: F = 2V − 4.
+/// assert_eq!(small.faces.len(), 196);
+/// ```
 pub fn decimate(mesh: &Mesh, target_vertices: usize) -> Result<Decimation, DecimateError> {
     if target_vertices < 4 {
         return Err(DecimateError::TargetTooSmall(target_vertices));

@@ -157,6 +157,24 @@ pub fn read(path: impl AsRef<Path>) -> Result<LoadedMesh, MeshError> {
 ///
 /// # Errors
 /// As [`read`], except I/O.
+///
+/// ```
+/// use lbssd_trainer::mesh::{parse, Format, Location};
+/// use std::path::Path;
+/// // A quad: fan-triangulated into two triangles, with a warning.
+/// let quad = b"OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n";
+/// let m = parse(quad, Format::Off, Path::new("quad.off")).unwrap();
+/// assert_eq!(m.mesh.faces, vec![[0, 1, 2], [0, 2, 3]]);
+/// assert_eq!(m.report.polygons_triangulated, 1);
+/// // A bad index names the file and the line.
+/// let bad = b"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n";
+/// let e = parse(bad, Format::Off, Path::new("bad.off")).unwrap_err();
+/// assert_eq!(e.location, Location::Line(6));
+/// assert_eq!(
+///     e.to_string(),
+///     "bad.off: line 6: vertex index 5 is out of range (the mesh has 3 vertices)"
+/// );
+/// ```
 pub fn parse(bytes: &[u8], format: Format, name: &Path) -> Result<LoadedMesh, MeshError> {
     let raw = match format {
         Format::Off => off::parse(bytes),

@@ -35,6 +35,13 @@ pub struct MeshReport {
 impl MeshReport {
     /// Analyses `mesh` (indices must be in range; out-of-range faces are ignored). Cost
     /// `O(#F log #F)`; deterministic.
+    ///
+    /// ```
+    /// use lbssd_trainer::{mesh::MeshReport, shapes};
+    /// let r = MeshReport::analyze(&shapes::rectangle(2.0, 1.0, 4, 2));
+    /// assert_eq!(r.boundary_edges, 12); // 2·(4 + 2)
+    /// assert!(r.non_manifold_vertices.is_empty() && r.unreferenced_vertices.is_empty());
+    /// ```
     pub fn analyze(mesh: &Mesh) -> MeshReport {
         let n = mesh.vertices.len();
         let faces: Vec<[u32; 3]> = mesh

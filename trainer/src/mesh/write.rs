@@ -13,6 +13,15 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// # Errors
 /// [`MeshErrorKind::Io`] if the temporary file cannot be created, written or renamed; the
 /// destination is then untouched and the temporary file removed.
+///
+/// ```
+/// use lbssd_trainer::{mesh, shapes};
+/// let path = std::env::temp_dir().join(format!("lbssd-doc-{}.off", std::process::id()));
+/// let m = shapes::torus(2.0, 0.5, 8, 6);
+/// mesh::write_off(&path, &m).unwrap();
+/// assert_eq!(mesh::read(&path).unwrap().mesh, m);
+/// # std::fs::remove_file(&path).unwrap();
+/// ```
 pub fn write_off(path: impl AsRef<Path>, mesh: &Mesh) -> Result<(), MeshError> {
     atomically(path.as_ref(), |w| {
         writeln!(w, "OFF")?;
