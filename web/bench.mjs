@@ -1,7 +1,7 @@
 // Benchmark of the WASM module in Node next to the native core, on the same inputs.
 //   node bench.mjs DIR    (DIR from `lbssd-wasm-native bench DIR`; web/bench.sh does both)
 // Matching: 10k × 10k 64-bit codes, top-1 (lbssd_core::nearest_all in both). Encoding: the
-// README's 150-100-80-64 model, s = 300, 2,000 vertices. Best of 3 runs each, single thread.
+// README's 150-100-80-64 model, s = 300, 2,000 vertices. Best of 5 runs each, single thread.
 // The results must be bit-identical to the native ones, or the benchmark fails.
 import { readFileSync } from 'node:fs';
 import path from 'node:path';
@@ -37,7 +37,7 @@ function sameBytes(a, b) {
 // Matching through the JS API (copies in and out included).
 const q = new Descriptors(64, file('match_q.bin'));
 const db = new Descriptors(64, file('match_db.bin'));
-const [matchS, m] = bestOf(3, () => lb.match(q, db));
+const [matchS, m] = bestOf(5, () => lb.match(q, db));
 const expectIndex = new Uint32Array(file('match_index.u32').buffer);
 if (!sameBytes(m.index, expectIndex)) throw new Error('WASM match indices differ from the native core');
 const pairs = q.count * db.count;
@@ -46,7 +46,7 @@ const pairs = q.count * db.count;
 const model = lb.loadModel(file('encode_model.lbssd'));
 const eig = new Float32Array(file('encode_eig.f32').buffer);
 const rows = new Float32Array(file('encode_rows.f32').buffer);
-const [encodeS, codes] = bestOf(3, () => {
+const [encodeS, codes] = bestOf(5, () => {
   const s = lb.loadSpectrum(eig, rows);
   const c = model.encode(s);
   s.release();
@@ -61,7 +61,7 @@ const row = (what, nat, wasm, unit) =>
 console.log(`lbssd WASM benchmark (Node ${process.version}), results bit-identical to native`);
 console.log(`${''.padEnd(44)} ${'native'.padStart(15)} ${'wasm (node)'.padStart(15)} ${'ratio'.padStart(8)}`);
 row(`match top-1, ${q.count}×${db.count}, 64-bit`, native.match.pairsPerSecond, pairs / matchS, 'pairs/s');
-console.log(`${'  wall time, best of 3 (ms)'.padEnd(44)} ${(native.match.seconds * 1e3).toFixed(1).padStart(15)} ${(matchS * 1e3).toFixed(1).padStart(15)}`);
+console.log(`${'  wall time, best of 5 (ms)'.padEnd(44)} ${(native.match.seconds * 1e3).toFixed(1).padStart(15)} ${(matchS * 1e3).toFixed(1).padStart(15)}`);
 row(`encode, ${native.encode.layers}, s = ${eig.length}`, native.encode.verticesPerSecond, vertices / encodeS, 'vertices/s');
 console.log(
   JSON.stringify({

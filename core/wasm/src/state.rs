@@ -626,3 +626,83 @@ impl State {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write_f32(s: &mut State, values: &[f32]) -> usize {
+        let addr = s.alloc(values.len() * 4).unwrap();
+        let (_, buf) = s.buffers.iter_mut().find(|(a, _)| *a == addr).unwrap();
+        view_mut::<f32>(buf, values.len(), "test")
+            .unwrap()
+            .copy_from_slice(values);
+        addr
+    }
+
+    #[test]
+    fn buffers_are_found_only_by_their_start_and_freed_once() {
+        let mut s = State::new();
+        let a = s.alloc(10).unwrap();
+        assert_eq!(s.live_buffers(), 1);
+        assert_eq!(s.crc32(a, 16).unwrap(), lbssd_core::crc32(&[0; 16]));
+        assert_eq!(s.crc32(a, 17).unwrap_err().code, code::BAD_BUFFER);
+        assert_eq!(s.crc32(a + 8, 1).unwrap_err().code, code::BAD_BUFFER);
+        s.free(a).unwrap();
+        assert_eq!(s.free(a).unwrap_err().code, code::BAD_BUFFER);
+        assert_eq!(s.live_buffers(), 0);
+    }
+
+    #[test]
+    fn spectrum_errors_name_the_bad_value() {
+        let mut s = State::new();
+        let eig = write_f32(&mut s, &[0.0, 1.0, 2.0]);
+        let rows = write_f32(&mut s, &[1.0, 2.0, 3.0, 4.0, f32::INFINITY, 6.0]);
+        let e = s.spectrum_load(eig, 3, rows, 6).unwrap_err();
+        assert_eq!(e.code, code::NON_FINITE);
+        assert_eq!(
+            e.message,
+            "row value 4 (vertex 1, eigenpair 1) is +infinity (must be finite)"
+        );
+        assert_eq!(
+            s.spectrum_load(eig, 3, rows, 5).unwrap_err().code,
+            code::DIMENSION_MISMATCH
+        );
+        let h = s.spectrum_load(eig, 3, rows, 3).unwrap();
+        assert_eq!(s.spectrum_dims(h).unwrap(), [1, 3]);
+        s.release(h).unwrap();
+        assert_eq!(s.release(h).unwrap_err().code, code::BAD_HANDLE);
+    }
+
+    #[test]
+    fn finish_records_and_clears_errors() {
+        let mut s = State::new();
+        let r: Result<()> = Err(ExportError::bad_argument("nope"));
+        assert_eq!(s.finish(r, |()| 0), -1);
+        assert_eq!(
+            (s.error_code, s.error_message.as_str()),
+            (code::BAD_ARGUMENT, "nope")
+        );
+        assert_eq!(s.finish(Ok(7), |v| v), 7);
+        assert_eq!((s.error_code, s.error_message.as_str()), (code::OK, ""));
+    }
+
+    #[test]
+    fn unsupported_widths_and_k_are_rejected() {
+        let mut s = State::new();
+        let q = s.alloc(64).unwrap();
+        let (i, d) = (s.alloc(64).unwrap(), s.alloc(64).unwrap());
+        let e = s.nearest(48, (q, 1), (q, 1), i, d).unwrap_err();
+        assert_eq!(e.code, code::BAD_ARGUMENT);
+        assert!(e.message.contains("48 bits"), "{}", e.message);
+        assert_eq!(
+            s.top_k(64, MAX_TOP_K + 1, (q, 1), (q, 1), i, d)
+                .unwrap_err()
+                .code,
+            code::BAD_ARGUMENT
+        );
+        assert_eq!(s.top_k(64, 3, (q, 2), (q, 2), i, d).unwrap(), 2);
+        // Outputs went back into the table after the calls.
+        assert_eq!(s.live_buffers(), 3);
+    }
+}

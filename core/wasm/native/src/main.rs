@@ -346,7 +346,7 @@ fn bench(dir: &Path) -> Res<()> {
     let mut rng = Rng(0xbe7c_0001);
     let q: Vec<u64> = (0..n).map(|_| rng.next_u64()).collect();
     let db: Vec<u64> = (0..n).map(|_| rng.next_u64()).collect();
-    let (match_s, found) = best_of(3, || {
+    let (match_s, found) = best_of(5, || {
         let mut m = vec![Match::default(); n];
         nearest_all(&q, &db, &mut m)?;
         Ok(m)
@@ -366,7 +366,7 @@ fn bench(dir: &Path) -> Res<()> {
     let model = Model::from_bytes(&model_bytes)?;
     let eig = spectrum(s, &mut rng);
     let r = rows(nv, s, &mut rng);
-    let (encode_s, codes) = best_of(3, || encode::<u64>(&model, &eig, &r))?;
+    let (encode_s, codes) = best_of(5, || encode::<u64>(&model, &eig, &r))?;
     w.put("encode_model.lbssd", &model_bytes)?;
     w.put("encode_eig.f32", &le(&eig))?;
     w.put("encode_rows.f32", &le(&r))?;
