@@ -15,6 +15,8 @@
 //! The data is never copied into this repository: tests look it up with [`data_root`] and skip
 //! (printing why) when it is absent.
 
+use crate::mesh::decimate::{decimate, DecimateError, Decimation};
+use crate::mesh::{self, Mesh, MeshError};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -107,6 +109,95 @@ pub enum DatasetError {
     /// No class of that name.
     #[error("no class {0:?} in the dataset")]
     UnknownClass(String),
+    /// [`load_class`] was given no shapes.
+    #[error("no shapes to load")]
+    EmptyClass,
+    /// A mesh file could not be read.
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    /// A pose's vertex count differs from the first pose's, so ids cannot correspond.
+    #[error("{shape} has {found} vertices, the first pose of its class has {expected}")]
+    VertexCountMismatch {
+        /// The shape's name.
+        shape: String,
+        /// The first pose's vertex count.
+        expected: usize,
+        /// This pose's.
+        found: usize,
+    },
+    /// Decimating the first pose failed.
+    #[error("decimating {shape}: {source}")]
+    Decimate {
+        /// The shape's name.
+        shape: String,
+        /// The cause.
+        source: DecimateError,
+    },
+}
+
+/// The meshes of one class, ready for correspondence: vertex `i` of every mesh is the same point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClassMeshes {
+    /// The shapes, in the order given.
+    pub shapes: Vec<Shape>,
+    /// One mesh per shape, in the same order. When decimated, all share the same faces.
+    pub meshes: Vec<Mesh>,
+    /// The compatible decimation applied (made on the first shape), if any: decimated vertex `i`
+    /// is original vertex `decimation.kept[i]`.
+    pub decimation: Option<Decimation>,
+}
+
+/// Reads the meshes of `shapes` (normally one class, e.g. [`Dataset::class`]) and, when
+/// `max_vertices` is given and the class has more vertices than that, applies the same
+/// compatible decimation to every pose: the first shape is simplified to `max_vertices`
+/// vertices ([`decimate`]), and every pose keeps those vertex ids with that connectivity, so the
+/// same-vertex-id ground truth stays exact. Without decimation each mesh keeps its own faces.
+///
+/// # Errors
+/// [`DatasetError::EmptyClass`], [`DatasetError::Mesh`] for a file that does not load,
+/// [`DatasetError::VertexCountMismatch`] if the poses' vertex counts differ, and
+/// [`DatasetError::Decimate`] (e.g. for `max_vertices < 4`).
+pub fn load_class(
+    shapes: &[Shape],
+    max_vertices: Option<usize>,
+) -> Result<ClassMeshes, DatasetError> {
+    let first = shapes.first().ok_or(DatasetError::EmptyClass)?;
+    let mut meshes = Vec::with_capacity(shapes.len());
+    for s in shapes {
+        let m = mesh::read(&s.path)?.mesh;
+        if let Some(m0) = meshes.first().map(|m: &Mesh| m.vertices.len()) {
+            if m.vertices.len() != m0 {
+                return Err(DatasetError::VertexCountMismatch {
+                    shape: s.name.clone(),
+                    expected: m0,
+                    found: m.vertices.len(),
+                });
+            }
+        }
+        meshes.push(m);
+    }
+    let n = meshes[0].vertices.len();
+    let decimation = match max_vertices {
+        Some(target) if n > target => {
+            let d = decimate(&meshes[0], target).map_err(|source| DatasetError::Decimate {
+                shape: first.name.clone(),
+                source,
+            })?;
+            for (m, s) in meshes.iter_mut().zip(shapes) {
+                *m = d.apply(m).map_err(|source| DatasetError::Decimate {
+                    shape: s.name.clone(),
+                    source,
+                })?;
+            }
+            Some(d)
+        }
+        _ => None,
+    };
+    Ok(ClassMeshes {
+        shapes: shapes.to_vec(),
+        meshes,
+        decimation,
+    })
 }
 
 impl Dataset {
@@ -298,6 +389,62 @@ mod tests {
         assert!(matches!(
             Dataset::open(root.join("scape")),
             Err(DatasetError::NotADataset(_))
+        ));
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    #[test]
+    fn a_class_is_loaded_and_decimated_compatibly() {
+        let root = std::env::temp_dir().join(format!("lbssd-class-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        std::fs::create_dir_all(root.join("tosca/Meshes")).unwrap();
+        // Three "poses" of one sphere: same vertex ids, different positions and face order.
+        let base = crate::shapes::icosphere(3, 1.0);
+        for (k, stretch) in [1.0, 1.5, 0.7].into_iter().enumerate() {
+            let mut m = base.clone();
+            for p in &mut m.vertices {
+                p[2] *= stretch;
+            }
+            m.faces.rotate_left(k * 100);
+            crate::mesh::write_off(root.join(format!("tosca/Meshes/blob{k}.off")), &m).unwrap();
+        }
+        std::fs::write(
+            root.join("tosca/Meshes/odd0.off"),
+            "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
+        )
+        .unwrap();
+        let ds = Dataset::open(&root).unwrap();
+        let class = load_class(ds.class("blob"), Some(300)).unwrap();
+        let d = class.decimation.as_ref().unwrap();
+        assert_eq!(d.kept.len(), 300);
+        for (k, m) in class.meshes.iter().enumerate() {
+            assert_eq!(m.faces, d.faces);
+            let stretch = [1.0, 1.5, 0.7][k];
+            for (i, &v) in d.kept.iter().enumerate() {
+                let p = base.vertices[v as usize];
+                assert_eq!(m.vertices[i], [p[0], p[1], p[2] * stretch]);
+            }
+        }
+        // No decimation needed: own faces kept.
+        let full = load_class(ds.class("blob"), Some(10_000)).unwrap();
+        assert!(full.decimation.is_none());
+        assert_eq!(full.meshes[1].faces[0], base.faces[100]);
+        assert!(matches!(
+            load_class(&[], None),
+            Err(DatasetError::EmptyClass)
+        ));
+        let mixed = [ds.class("blob")[0].clone(), ds.class("odd")[0].clone()];
+        assert!(matches!(
+            load_class(&mixed, None),
+            Err(DatasetError::VertexCountMismatch {
+                expected: 642,
+                found: 3,
+                ..
+            })
+        ));
+        assert!(matches!(
+            load_class(ds.class("blob"), Some(2)),
+            Err(DatasetError::Decimate { .. })
         ));
         std::fs::remove_dir_all(&root).unwrap();
     }

@@ -1,6 +1,8 @@
 //! The benchmark layout on the real data, when `../shared/data` or `$LBSSD_DATA` is present.
 
-use lbssd_trainer::dataset::{data_root, ground_truth, Collection, Dataset, GroundTruth};
+use lbssd_trainer::dataset::{
+    data_root, ground_truth, load_class, Collection, Dataset, GroundTruth,
+};
 use lbssd_trainer::mesh;
 
 #[test]
@@ -52,4 +54,29 @@ fn real_data_classes_counts_and_feature_points() {
     let (d, m) = (ds.find("david0").unwrap(), ds.find("michael0").unwrap());
     assert_eq!(ground_truth(d, m), GroundTruth::None);
     assert_eq!(ds.find("horse5").unwrap().class, "horse");
+}
+
+#[test]
+fn real_data_wolf_class_decimates_compatibly() {
+    let Some(root) = data_root() else {
+        println!("skipping: no benchmark data (set LBSSD_DATA or provide ../shared/data)");
+        return;
+    };
+    let ds = Dataset::open(&root).unwrap();
+    let wolves = ds.class("wolf");
+    let full = load_class(wolves, None).unwrap();
+    let small = load_class(wolves, Some(2000)).unwrap();
+    let d = small.decimation.as_ref().unwrap();
+    assert_eq!(d.kept.len(), 2000);
+    for (m, f) in small.meshes.iter().zip(&full.meshes) {
+        assert_eq!(m.faces, d.faces);
+        // Decimated vertex i is original vertex kept[i] in every pose.
+        for (i, &v) in d.kept.iter().enumerate() {
+            assert_eq!(m.vertices[i], f.vertices[v as usize]);
+        }
+        let (a0, a1) = (f.area(), m.area());
+        assert!((a1 - a0).abs() < 0.03 * a0, "area {a1} vs {a0}");
+        let r = mesh::MeshReport::analyze(m);
+        assert!(r.non_manifold_edges.is_empty() && r.non_manifold_vertices.is_empty());
+    }
 }
