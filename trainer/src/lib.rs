@@ -10,6 +10,7 @@
 
 pub mod atomic;
 pub mod dataset;
+pub mod demo_shapes;
 pub mod descriptors;
 pub mod eigen;
 pub mod eval;
