@@ -9,6 +9,7 @@
 #![deny(missing_docs)]
 
 pub mod atomic;
+pub mod codes;
 pub mod dataset;
 pub mod demo_shapes;
 pub mod descriptors;
