@@ -768,6 +768,46 @@ mod tests {
     }
 
     #[test]
+    fn small_demo_round_trips_and_its_counts_follow_from_the_matches() {
+        let params = DemoParams {
+            subdivisions: 2,
+            eigenpairs: 20,
+            bases: 12,
+            hidden: vec![32],
+            seed: 7,
+        };
+        let d = demo(&params).unwrap();
+        let bytes = d.pack.to_bytes().unwrap();
+        assert_eq!(WebPack::from_bytes(&bytes).unwrap(), d.pack);
+        let [a, b] = &d.pack.shapes[..] else {
+            panic!("two shapes expected")
+        };
+        assert_eq!((a.positions.len(), b.positions.len()), (162, 162));
+        assert_eq!(a.eigenvalues.len(), 20);
+        assert!(a.eigenvalues.windows(2).all(|w| w[0] <= w[1]));
+        assert!(a.eigenvalues[0].abs() < 1e-3 && a.eigenvalues[1] > 1.0);
+        let model = Model::from_bytes(&d.pack.model).unwrap();
+        assert_eq!((model.bits(), model.eigenpairs()), (64, 20));
+        // Codes vary over the shape, and the counts are those of the stored matches.
+        let mut distinct = d.codes_a.clone();
+        distinct.sort_unstable();
+        distinct.dedup();
+        assert!(distinct.len() > 40, "{} distinct codes", distinct.len());
+        let correct = (0..162)
+            .filter(|&i| d.a_to_b[i].index as usize == i)
+            .count();
+        assert_eq!(d.correct, correct);
+        let json = d.expected_json();
+        assert!(json.contains(&format!("\"correct\": {correct},")), "{json}");
+        assert!(
+            json.contains(&format!("\"mutual\": {},", d.mutual)),
+            "{json}"
+        );
+        // Same parameters, same bytes.
+        assert_eq!(demo(&params).unwrap().pack.to_bytes().unwrap(), bytes);
+    }
+
+    #[test]
     fn demo_shapes_share_vertex_ids_and_differ_in_geometry() {
         let a = demo_shape_a(2);
         let b = demo_shape_b(&a);
