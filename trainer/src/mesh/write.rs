@@ -2,10 +2,9 @@
 
 use super::error::{Location, MeshError, MeshErrorKind};
 use super::Mesh;
-use std::fs::{self, File};
+use std::fs::File;
 use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::Path;
 
 /// Writes `mesh` as ASCII OFF (`OFF`, `#V #F 0`, `x y z` lines in shortest round-trip decimal
 /// form, `3 i j k` lines). Reading the file back gives exactly the same mesh.
@@ -103,42 +102,11 @@ pub fn write_ply(
     })
 }
 
-static COUNTER: AtomicU64 = AtomicU64::new(0);
-
-/// Runs `body` on a buffered temporary file in `path`'s directory, then renames it to `path`.
+/// [`crate::atomic::write_atomic`] with its I/O error named after `path`.
 fn atomically(
     path: &Path,
     body: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
 ) -> Result<(), MeshError> {
-    let err = |e| MeshError::new(path, Location::None, MeshErrorKind::Io(e));
-    let tmp = temporary_path(path);
-    let result = (|| {
-        let file = File::options().write(true).create_new(true).open(&tmp)?;
-        let mut w = BufWriter::new(file);
-        body(&mut w)?;
-        let file = w.into_inner().map_err(|e| e.into_error())?;
-        file.sync_all()?;
-        fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        // Best effort: the temporary may not exist if creating it was what failed.
-        let _ = fs::remove_file(&tmp);
-    }
-    result.map_err(err)
-}
-
-fn temporary_path(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let unique = format!(
-        ".{name}.{}.{}.tmp",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    );
-    match path.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() => dir.join(unique),
-        _ => PathBuf::from(unique),
-    }
+    crate::atomic::write_atomic(path, body)
+        .map_err(|e| MeshError::new(path, Location::None, MeshErrorKind::Io(e)))
 }
