@@ -10,6 +10,7 @@
 
 pub mod atomic;
 pub mod codes;
+pub mod correspond;
 pub mod dataset;
 pub mod demo_shapes;
 pub mod descriptors;
