@@ -534,3 +534,56 @@ pub fn write_npz(
     let bytes = zip_stored(&members)?;
     write_atomically(path, &bytes)
 }
+
+/// Why [`compute`] failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ComputeError {
+    /// The operators could not be built (empty mesh, zero area, …).
+    #[error("building the Laplacian: {0}")]
+    Operators(#[from] crate::operators::OperatorError),
+    /// The eigensolver failed or its result did not pass the residual check.
+    #[error("eigensolver: {0}")]
+    Eigen(#[from] crate::eigen::EigenError),
+}
+
+/// A mesh's operators, spectrum and how long each took.
+#[derive(Clone, Debug)]
+pub struct Computed {
+    /// Unit-area cotangent stiffness and lumped mass.
+    pub operators: crate::operators::Operators,
+    /// The eigenpairs with their metadata, ready for [`SpectrumRecord::write`].
+    pub record: SpectrumRecord,
+    /// Solver diagnostics.
+    pub stats: crate::eigen::SolveStats,
+    /// Wall time of the operator assembly, seconds.
+    pub operator_seconds: f64,
+    /// Wall time of the eigensolve (factorisation included), seconds.
+    pub eigen_seconds: f64,
+}
+
+/// The whole `lbssd spectrum` computation: unit-area operators of `mesh`
+/// ([`crate::operators::build`]), then [`crate::eigen::solve`] with `params`.
+///
+/// # Errors
+/// [`ComputeError::Operators`] or [`ComputeError::Eigen`].
+pub fn compute(mesh: &Mesh, params: &crate::eigen::EigenParams) -> Result<Computed, ComputeError> {
+    let t0 = std::time::Instant::now();
+    let operators = crate::operators::build(mesh)?;
+    let operator_seconds = t0.elapsed().as_secs_f64();
+    let t1 = std::time::Instant::now();
+    let spectrum = crate::eigen::solve(&operators.stiffness, &operators.mass, params)?;
+    let eigen_seconds = t1.elapsed().as_secs_f64();
+    let record = SpectrumRecord::new(
+        &spectrum,
+        mesh_checksum(mesh),
+        operators.area_scale,
+        params.shift,
+    );
+    Ok(Computed {
+        operators,
+        record,
+        stats: spectrum.stats,
+        operator_seconds,
+        eigen_seconds,
+    })
+}

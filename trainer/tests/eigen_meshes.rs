@@ -19,6 +19,8 @@ fn icosphere_spectrum_matches_spherical_harmonics() {
         &ops.mass,
         &EigenParams {
             k: 40,
+            // Multiplicity up to 11 (l = 5): the block must be at least that wide.
+            block_size: 16,
             ..Default::default()
         },
     )

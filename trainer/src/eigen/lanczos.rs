@@ -14,6 +14,12 @@ use faer::prelude::{IntoConst, Reborrow, ReborrowMut};
 use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
 use sprs::CsMat;
 
+/// See [`expand`]: a column whose norm drops below this fraction in the first Gram–Schmidt pass
+/// triggers a second pass for its block (the Daniel–Gragg–Kaufman–Stewart criterion). A looser
+/// threshold (1e-2) was tried: single classical passes then lose enough orthogonality over a
+/// sweep that graph Laplacians with clustered eigenvalues fail the final residual check.
+const REORTH_DROP: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
 struct ShiftInvert<'a> {
     factor: SpdFactor,
     sqrt_mass: &'a [f64],
@@ -85,6 +91,7 @@ pub(super) fn solve(
             expand(&mut op, q.as_mut(), h.as_mut(), m, b, &mut rng, par);
             m += b;
         }
+
         // Ritz pairs of the symmetrised projection H[..m, ..m] (upper triangle is authoritative).
         let hs = Mat::from_fn(m, m, |i, j| if i <= j { h[(i, j)] } else { h[(j, i)] });
         let evd = hs
@@ -114,6 +121,7 @@ pub(super) fn solve(
                 operator_columns: 0,
                 factor_nnz,
                 dense: false,
+                tightenings: 0,
             };
             return refine(
                 l,
@@ -187,11 +195,29 @@ fn expand(
     let basis = q.rb().subcols(0, m + b);
     let mut c = Mat::<f64>::zeros(m + b, b);
     let mut c2 = Mat::<f64>::zeros(m + b, b);
-    for pass in 0..2 {
-        let dst = if pass == 0 { c.as_mut() } else { c2.as_mut() };
-        matmul(dst, Accum::Replace, basis.transpose(), w.as_ref(), 1.0, par);
-        let coef = if pass == 0 { c.as_ref() } else { c2.as_ref() };
-        matmul(w.as_mut(), Accum::Add, basis, coef, -1.0, par);
+    matmul(
+        c.as_mut(),
+        Accum::Replace,
+        basis.transpose(),
+        w.as_ref(),
+        1.0,
+        par,
+    );
+    matmul(w.as_mut(), Accum::Add, basis, c.as_ref(), -1.0, par);
+    let worst = (0..b)
+        .map(|j| w.col(j).norm_l2() / norms[j].max(f64::MIN_POSITIVE))
+        .fold(f64::INFINITY, f64::min);
+    // Second Gram–Schmidt pass unless every column kept most of its norm.
+    if worst < REORTH_DROP {
+        matmul(
+            c2.as_mut(),
+            Accum::Replace,
+            basis.transpose(),
+            w.as_ref(),
+            1.0,
+            par,
+        );
+        matmul(w.as_mut(), Accum::Add, basis, c2.as_ref(), -1.0, par);
     }
     for j in 0..b {
         for i in 0..m + b {
@@ -315,7 +341,8 @@ fn refine(
 ) -> Result<(Vec<f64>, Mat<f64>, SolveStats), EigenError> {
     let n = mass.len();
     let k = params.k;
-    let kk = (k + params.block_size).min(m);
+    // Guard vectors beyond k: the refinement step damps the error of pair i by θ_kk/θ_i.
+    let kk = (k + params.block_size.max(16)).min(m);
     // X = Q Y[:, ..kk], then Z = T X / θ (one inverse-iteration step, columns stay ≈ unit).
     let mut z = Mat::<f64>::zeros(n, kk);
     matmul(

@@ -18,7 +18,8 @@
 //! `T = D (L − σM)⁻¹ D` (σ < 0 makes `L − σM` positive definite), whose largest eigenvalues
 //! `θ = 1/(λ − σ)` are the wanted smallest `λ`. `L − σM` is factored once with faer's supernodal
 //! sparse Cholesky ([`SpdFactor`]). A thick-restarted block Lanczos on `T` with full
-//! re-orthogonalisation (two classical Gram–Schmidt passes as dense matrix products) runs until the
+//! re-orthogonalisation (classical Gram–Schmidt as dense matrix products, with a second pass
+//! by the DGKS criterion) runs until the
 //! `k` wanted Ritz pairs have relative residual `‖T y − θ y‖ ≤ tol·θ`; then the Ritz vectors are
 //! refined by one more application of `T` and a final Rayleigh–Ritz step with `(L, M)` itself,
 //! and every returned pair is checked against `L` and `M` directly.
@@ -40,15 +41,19 @@ pub struct EigenParams {
     /// Shift σ of the shift-invert transform; must be negative so that `L − σM` is positive
     /// definite. Default −0.01 (as pyFM; suits unit-area meshes, whose λ₁ is of order 1–10).
     pub shift: f64,
-    /// Lanczos block size (vectors per operator application). Default 16. Must be ≥ 1; it also
-    /// bounds the eigenvalue multiplicity found reliably in one sweep.
+    /// Lanczos block size (vectors per operator application). Default 8. Must be ≥ 1. It also
+    /// bounds the multiplicity of a repeated eigenvalue that is found reliably: use 16 or more for
+    /// exactly symmetric shapes such as spheres (multiplicity 2l+1).
     pub block_size: usize,
     /// Maximum Krylov subspace dimension before a thick restart. `None` (the default) picks
-    /// `k + max(k, 64) + 4·block_size`-ish rounded up to a multiple of the block size (824 for
-    /// `k = 300`, block 16); it is always capped below `n`.
+    /// `⌈8k/3⌉ + 4·block_size`, at least `k + 64`, rounded up to a multiple of the block size
+    /// (832 for `k = 300`, block 8: enough to converge 300 pairs of a SCAPE pose without a
+    /// restart). When it reaches `#V` the problem is solved densely instead.
     pub subspace_dim: Option<usize>,
     /// Lanczos convergence tolerance on the relative shift-inverted residual
-    /// `‖T y − θ y‖ / θ`. Default 1e-10.
+    /// `‖T y − θ y‖ / θ`. Default 1e-8: the refinement step after convergence brings the final
+    /// residuals to about 1e-10 on real meshes whatever this is, and the acceptance check
+    /// ([`residual_tolerance`](Self::residual_tolerance)) is applied anyway.
     pub tolerance: f64,
     /// Acceptance tolerance on the final max relative residual (see [`Spectrum::residuals`]);
     /// a solve whose residual exceeds it returns [`EigenError::ResidualTooLarge`]. Default 1e-8.
@@ -68,9 +73,9 @@ impl Default for EigenParams {
         Self {
             k: 300,
             shift: -0.01,
-            block_size: 16,
+            block_size: 8,
             subspace_dim: None,
-            tolerance: 1e-10,
+            tolerance: 1e-8,
             residual_tolerance: 1e-8,
             max_restarts: 50,
             seed: 0x5EED,
@@ -90,6 +95,8 @@ pub struct SolveStats {
     pub operator_columns: usize,
     /// Stored entries of the sparse Cholesky factor (0 for the dense path).
     pub factor_nnz: usize,
+    /// How many times the Lanczos tolerance was tightened 100× after a failed residual check.
+    pub tightenings: usize,
     /// True when the problem was small enough (`n` at most the subspace size) to be solved as a
     /// dense eigenproblem instead.
     pub dense: bool,
@@ -269,7 +276,7 @@ pub fn solve(
             m
         }
         None => {
-            let m = k + k.max(64) + 4 * b;
+            let m = ((8 * k).div_ceil(3) + 4 * b).max(k + 64);
             m.div_ceil(b) * b
         }
     };
@@ -292,7 +299,20 @@ pub fn solve(
             },
         )
     } else {
-        lanczos::solve(stiffness, mass, params, subspace, par)?
+        // Hard pencils (tiny, tightly clustered eigenvalues) can fail the final check at the
+        // default Lanczos tolerance; retry with a 100× tighter one, down to 1e-12, before
+        // giving up. Real meshes pass on the first try.
+        let mut p = params.clone();
+        loop {
+            let (values, vectors, mut stats) = lanczos::solve(stiffness, mass, &p, subspace, par)?;
+            stats.tightenings = ((params.tolerance / p.tolerance).log10() / 2.0).round() as usize;
+            match finish(stiffness, mass, values, vectors, stats, params) {
+                Err(EigenError::ResidualTooLarge { .. }) if p.tolerance > 1.5e-12 => {
+                    p.tolerance = (p.tolerance * 1e-2).max(1e-12);
+                }
+                other => return other,
+            }
+        }
     };
     finish(stiffness, mass, values, vectors, stats, params)
 }

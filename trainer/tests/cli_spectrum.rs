@@ -1,0 +1,73 @@
+//! `lbssd spectrum` run as a real process on a generated mesh.
+
+use lbssd_trainer::spectrum_file::{mesh_checksum, SpectrumRecord};
+use lbssd_trainer::{mesh, shapes};
+use std::path::PathBuf;
+use std::process::Command;
+
+fn dir() -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli_spectrum");
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn spectrum_command_writes_a_readable_spec_and_npz() {
+    let d = dir();
+    let m = shapes::icosphere(3, 2.0);
+    let off = d.join("sphere.off");
+    mesh::write_off(&off, &m).unwrap();
+    let spec = d.join("sphere.spec");
+    let npz = d.join("sphere.npz");
+    let out = Command::new(env!("CARGO_BIN_EXE_lbssd"))
+        .args(["spectrum", off.to_str().unwrap(), "-k", "12", "-o"])
+        .arg(&spec)
+        .arg("--npz")
+        .arg(&npz)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("eigenpairs: 12 in"), "{stdout}");
+    let rec = SpectrumRecord::read(&spec).unwrap();
+    assert_eq!(rec.k(), 12);
+    assert_eq!(rec.n(), 642);
+    // The checksum is of the mesh as read back from the OFF file.
+    let reread = mesh::read(&off).unwrap().mesh;
+    assert_eq!(rec.mesh_checksum, mesh_checksum(&reread));
+    assert!(rec.max_residual < 1e-8);
+    // λ₁ of the unit-area sphere ≈ 2·4π (coarse mesh: within 2%).
+    assert!((rec.values[1] / (8.0 * std::f64::consts::PI) - 1.0).abs() < 0.02);
+    assert!(std::fs::metadata(&npz).unwrap().len() > 642 * 12 * 8);
+}
+
+#[test]
+fn spectrum_command_maps_errors_to_exit_codes() {
+    let d = dir();
+    let missing = Command::new(env!("CARGO_BIN_EXE_lbssd"))
+        .args(["spectrum", "/nonexistent/mesh.off", "-o"])
+        .arg(d.join("x.spec"))
+        .output()
+        .unwrap();
+    assert_eq!(missing.status.code(), Some(1));
+    // k ≥ #V is an eigensolver error: exit code 3, no panic.
+    let m = shapes::icosphere(0, 1.0);
+    let off = d.join("ico.off");
+    mesh::write_off(&off, &m).unwrap();
+    let too_many = Command::new(env!("CARGO_BIN_EXE_lbssd"))
+        .args(["spectrum", off.to_str().unwrap(), "-k", "12", "-o"])
+        .arg(d.join("y.spec"))
+        .output()
+        .unwrap();
+    assert_eq!(too_many.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&too_many.stderr).contains("need 1 ≤ k < n"));
+    let usage = Command::new(env!("CARGO_BIN_EXE_lbssd"))
+        .args(["spectrum"])
+        .output()
+        .unwrap();
+    assert_eq!(usage.status.code(), Some(2));
+}
