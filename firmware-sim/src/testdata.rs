@@ -1,9 +1,9 @@
 //! The firmware's deterministic test data and the host's expected results (feature `gen`).
 //!
 //! Everything comes from one fixed seed ([`SEED`]):
-//! - a random model [`LAYER_SIZES`] (tanh, z-score input, Xavier-scaled weights) with
-//!   `s =` [`EIGENPAIRS`] and spline spacing 25 (so the 150 bases cover eigenvalues up to
-//!   3,675);
+//! - a random model [`LAYER_SIZES`] (tanh, Xavier-scaled weights) with `s =` [`EIGENPAIRS`] and
+//!   spline spacing 25 (so the 150 bases cover eigenvalues up to 3,675), whose z-score input
+//!   statistics are those of shape A's geometry vectors, as a trainer would store them;
 //! - shape A: a plausible unit-area spectrum (`λ_0 = 0`, then roughly `12 k` with ±10 % jitter, as
 //!   Weyl's law has for a unit-area surface) and [`DB_LEN`] random eigenvector rows, whose codes
 //!   form the database;
@@ -76,28 +76,36 @@ fn le(values: &[f32]) -> Vec<u8> {
     values.iter().flat_map(|v| v.to_le_bytes()).collect()
 }
 
-/// The random test model's file.
-fn model_file(rng: &mut Rng) -> Vec<u8> {
-    let mut parts: Vec<(u16, u16, Vec<u8>, Vec<u8>)> = Vec::new();
-    for pair in LAYER_SIZES.windows(2) {
-        let (i, o) = (pair[0], pair[1]);
-        let scale = (1.0 / f64::from(i)).sqrt();
-        let w: Vec<f32> = (0..usize::from(i) * usize::from(o))
-            .map(|_| (rng.normal() * scale) as f32)
-            .collect();
-        let b: Vec<f32> = (0..o).map(|_| (rng.normal() * 0.1) as f32).collect();
-        parts.push((i, o, le(&w), le(&b)));
-    }
-    let m = usize::from(LAYER_SIZES[0]);
-    // Geometry-vector entries are L2-normalised over 150 bases: about 0.08 each.
-    let mean: Vec<f32> = (0..m)
-        .map(|_| (0.05 + rng.uniform() * 0.06) as f32)
-        .collect();
-    let inv_std: Vec<f32> = (0..m)
-        .map(|_| (10.0 + rng.uniform() * 20.0) as f32)
-        .collect();
-    let (mean, inv_std) = (le(&mean), le(&inv_std));
-    let layers: Vec<Layer<'_>> = parts
+/// One layer's weights and biases as little-endian bytes: `(inputs, outputs, weights, bias)`.
+type LayerBytes = (u16, u16, Vec<u8>, Vec<u8>);
+
+/// Random Xavier-scaled weights and small biases for [`LAYER_SIZES`].
+fn random_layers(rng: &mut Rng) -> Vec<LayerBytes> {
+    LAYER_SIZES
+        .windows(2)
+        .map(|pair| {
+            let (i, o) = (pair[0], pair[1]);
+            let scale = (1.0 / f64::from(i)).sqrt();
+            let w: Vec<f32> = (0..usize::from(i) * usize::from(o))
+                .map(|_| (rng.normal() * scale) as f32)
+                .collect();
+            let b: Vec<f32> = (0..o).map(|_| (rng.normal() * 0.1) as f32).collect();
+            (i, o, le(&w), le(&b))
+        })
+        .collect()
+}
+
+/// The model file of `layers` with the given z-score statistics (`None`: no normalisation).
+fn model_file(layers: &[LayerBytes], zscore: Option<(&[f32], &[f32])>) -> Vec<u8> {
+    let stats = zscore.map(|(mean, inv_std)| (le(mean), le(inv_std)));
+    let normalization = match &stats {
+        None => Normalization::None,
+        Some((mean, inv_std)) => Normalization::ZScore {
+            mean: F32Le::new(mean).expect("whole f32 values"),
+            inv_std: F32Le::new(inv_std).expect("whole f32 values"),
+        },
+    };
+    let layers: Vec<Layer<'_>> = layers
         .iter()
         .map(|(i, o, w, b)| Layer {
             inputs: *i,
@@ -115,16 +123,45 @@ fn model_file(rng: &mut Rng) -> Vec<u8> {
             origin: -3.0 * SPACING,
             spacing: SPACING,
         },
-        Normalization::ZScore {
-            mean: F32Le::new(&mean).expect("whole f32 values"),
-            inv_std: F32Le::new(&inv_std).expect("whole f32 values"),
-        },
+        normalization,
         &layers,
     )
     .expect("the test model is valid");
     let mut file = std::vec![0u8; model.encoded_len()];
     model.write(&mut file).expect("buffer of encoded_len bytes");
     file
+}
+
+/// Per-dimension mean and reciprocal standard deviation of the geometry vectors of `rows`, as
+/// a trainer stores them (training-set statistics), so the random network sees centred inputs
+/// and its bits are about balanced, like a trained model's.
+fn zscore_stats(layers: &[LayerBytes], eigenvalues: &[f32], rows: &[f32]) -> (Vec<f32>, Vec<f32>) {
+    let file = model_file(layers, None);
+    let model = Model::from_bytes(&file).expect("the test model decodes");
+    let mut taps = std::vec![SplineTap::default(); EIGENPAIRS];
+    let taps = model
+        .spectrum_basis(eigenvalues, &mut taps)
+        .expect("finite spectrum of length s");
+    let m = usize::from(LAYER_SIZES[0]);
+    let (mut sum, mut sum2) = (std::vec![0f64; m], std::vec![0f64; m]);
+    let mut g = std::vec![0f32; m];
+    let n = rows.len() / EIGENPAIRS;
+    for row in rows.chunks_exact(EIGENPAIRS) {
+        let g = model
+            .geometry_vector(taps, row, &mut g)
+            .expect("finite rows of length s");
+        for (j, &v) in g.iter().enumerate() {
+            sum[j] += f64::from(v);
+            sum2[j] += f64::from(v) * f64::from(v);
+        }
+    }
+    let mean: Vec<f64> = sum.iter().map(|s| s / n as f64).collect();
+    let inv_std = sum2
+        .iter()
+        .zip(&mean)
+        .map(|(s2, mu)| (1.0 / (s2 / n as f64 - mu * mu).max(1e-12).sqrt()) as f32)
+        .collect();
+    (mean.iter().map(|&v| v as f32).collect(), inv_std)
 }
 
 /// Codes of `n` rows with the host core.
@@ -146,7 +183,7 @@ fn encode(model: &Model<'_>, eigenvalues: &[f32], rows: &[f32]) -> Vec<u64> {
 /// Only if `lbssd-core` rejected the generated model or inputs, which would be a bug here.
 pub fn generate() -> TestData {
     let mut rng = Rng(SEED);
-    let model = model_file(&mut rng);
+    let layers = random_layers(&mut rng);
 
     let mut spectrum_a: Vec<f32> = (0..EIGENPAIRS)
         .map(|k| {
@@ -183,6 +220,8 @@ pub fn generate() -> TestData {
         .map(|v| (f64::from(v) + ROW_NOISE * rng.normal()) as f32)
         .collect();
 
+    let (mean, inv_std) = zscore_stats(&layers, &spectrum_a, &rows_a);
+    let model = model_file(&layers, Some((&mean, &inv_std)));
     let (db, codes) = {
         let decoded = Model::from_bytes(&model).expect("the test model decodes");
         (
