@@ -18,6 +18,7 @@ pub mod eigen;
 pub mod eval;
 pub mod export;
 pub mod mesh;
+pub mod methods;
 pub mod nn;
 pub mod operators;
 pub mod pairs;
