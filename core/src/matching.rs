@@ -132,29 +132,34 @@ pub fn top_k<C: Code, const K: usize>(query: &C, db: &[C]) -> Result<heapless::V
     if K == 0 {
         return Ok(top);
     }
+    // An entry must be closer than this to get in: the worst kept distance once the list is full.
+    let mut bound = u32::MAX;
     for (i, code) in db.iter().enumerate() {
-        let m = Match {
-            distance: query.distance(code),
-            index: i as u32,
-        };
-        let full = top.is_full();
-        if full && top.last().is_some_and(|worst| m.distance >= worst.distance) {
+        let distance = query.distance(code);
+        if distance >= bound {
             continue;
         }
-        if full {
+        if top.is_full() {
             top.pop();
         }
         // Entries arrive in index order, so inserting after every entry with distance <= d keeps
         // ties ordered by index.
         let pos = top
             .iter()
-            .position(|t| t.distance > m.distance)
+            .position(|t| t.distance > distance)
             .unwrap_or(top.len());
+        let m = Match {
+            distance,
+            index: i as u32,
+        };
         // Cannot fail: one slot is free (we popped when full).
         top.insert(pos, m).map_err(|_| Error::CapacityExceeded {
             capacity: K,
             needed: K + 1,
         })?;
+        if top.is_full() {
+            bound = top.last().map_or(u32::MAX, |worst| worst.distance);
+        }
     }
     Ok(top)
 }
