@@ -16,7 +16,6 @@ pub mod demo_shapes;
 pub mod descriptors;
 pub mod eigen;
 pub mod eval;
-pub mod experiment;
 pub mod export;
 pub mod geodesic;
 pub mod mesh;
