@@ -1,5 +1,5 @@
 //! The firmware loop: parse the model in place, compute the spline taps of the query shape,
-//! encode the query rows, match them against the database (top-1 three ways, and top-k), compare
+//! encode the query rows, match them against the database (top-1 four ways, and top-k), compare
 //! everything with the host's expected results, and report.
 //!
 //! The loop owns no memory: the caller passes the inputs (flash on the device) and a
@@ -17,6 +17,7 @@ use lbssd_core::{nearest, nearest_all, top_k, Match, Model, SplineTap};
 
 use crate::limits::{DB_LEN, EIGENPAIRS, QUERIES, TOP_K};
 use crate::naive::nearest_naive;
+use crate::sliced::{nearest_sliced, sliced_len};
 
 /// The results the host computed with `lbssd-core` for the same inputs.
 #[derive(Clone, Copy, Debug)]
@@ -40,6 +41,8 @@ pub struct Inputs<'a> {
     pub rows: &'a [f32],
     /// The reference descriptors, [`DB_LEN`] codes.
     pub db: &'a [u64],
+    /// The same descriptors bit-sliced ([`crate::sliced`]), [`sliced_len`]`(DB_LEN)` words.
+    pub db_sliced: &'a [u32],
     /// The database index each query vertex truly corresponds to (for the hit count only).
     pub targets: &'a [u32],
     /// The host's results.
@@ -54,6 +57,7 @@ pub struct Workspace {
     top1: [Match; QUERIES],
     top1_naive: [Match; QUERIES],
     top1_batch: [Match; QUERIES],
+    top1_sliced: [Match; QUERIES],
     topk: [[Match; TOP_K]; QUERIES],
 }
 
@@ -75,6 +79,7 @@ impl Workspace {
             top1: [NO_MATCH; QUERIES],
             top1_naive: [NO_MATCH; QUERIES],
             top1_batch: [NO_MATCH; QUERIES],
+            top1_sliced: [NO_MATCH; QUERIES],
             topk: [[NO_MATCH; TOP_K]; QUERIES],
         }
     }
@@ -123,6 +128,8 @@ pub struct Costs {
     pub naive_per_1000: Option<u64>,
     /// `lbssd_core::nearest_all` (4 queries per database pass), per query against 1,000.
     pub nearest_all_per_1000: Option<u64>,
+    /// [`nearest_sliced`] on the bit-sliced database, per query against 1,000 descriptors.
+    pub sliced_per_1000: Option<u64>,
     /// `lbssd_core::top_k` with `k =` [`TOP_K`], per query against 1,000 descriptors.
     pub topk_per_1000: Option<u64>,
 }
@@ -134,8 +141,8 @@ pub struct Outcome {
     pub queries: usize,
     /// Descriptors that differ from the host's.
     pub code_mismatches: usize,
-    /// Top-1 results (`nearest`, the naive baseline and `nearest_all`, counted separately) that
-    /// differ from the host's.
+    /// Top-1 results (`nearest`, the naive baseline, `nearest_all` and the bit-sliced search,
+    /// counted separately) that differ from the host's.
     pub top1_mismatches: usize,
     /// Top-k lists that differ from the host's.
     pub topk_mismatches: usize,
@@ -241,10 +248,14 @@ fn per_item(total: Option<u64>, items: usize) -> Option<u64> {
 }
 
 fn check_sizes(inputs: &Inputs<'_>) -> Result<(), Failure> {
-    let checks: [(bool, &'static str); 7] = [
+    let checks: [(bool, &'static str); 8] = [
         (inputs.eigenvalues.len() == EIGENPAIRS, "eigenvalues"),
         (inputs.rows.len() == QUERIES * EIGENPAIRS, "query rows"),
         (inputs.db.len() == DB_LEN, "database"),
+        (
+            inputs.db_sliced.len() == sliced_len(DB_LEN),
+            "sliced database",
+        ),
         (inputs.targets.len() == QUERIES, "targets"),
         (inputs.expected.codes.len() == QUERIES, "expected codes"),
         (inputs.expected.top1.len() == QUERIES, "expected top-1"),
@@ -311,6 +322,16 @@ pub fn run<W: Write, C: Clock>(
     });
     found?;
 
+    let sliced = inputs.db_sliced;
+    let (found, sliced_cost) = timed(clock, || -> Result<(), Failure> {
+        for (code, slot) in ws.codes.iter().zip(ws.top1_sliced.iter_mut()) {
+            *slot = nearest_sliced(*code, sliced, db.len())
+                .ok_or(Failure::InputSize("sliced database"))?;
+        }
+        Ok(())
+    });
+    found?;
+
     let (found, batch_cost) = timed(clock, || nearest_all(&ws.codes, db, &mut ws.top1_batch));
     found?;
 
@@ -337,6 +358,7 @@ pub fn run<W: Write, C: Clock>(
             nearest_per_1000: per_1000(nearest_cost, QUERIES, db.len()),
             naive_per_1000: per_1000(naive_cost, QUERIES, db.len()),
             nearest_all_per_1000: per_1000(batch_cost, QUERIES, db.len()),
+            sliced_per_1000: per_1000(sliced_cost, QUERIES, db.len()),
             topk_per_1000: per_1000(topk_cost, QUERIES, db.len()),
         },
         ..Outcome::default()
@@ -352,10 +374,15 @@ pub fn run<W: Write, C: Clock>(
             return Err(Failure::InputSize("queries"));
         };
         let code_ok = exp.codes.get(q) == Some(&code);
-        let top1_bad = [ws.top1.get(q), ws.top1_naive.get(q), ws.top1_batch.get(q)]
-            .iter()
-            .filter(|m| m.copied() != exp.top1.get(q).copied())
-            .count();
+        let top1_bad = [
+            ws.top1.get(q),
+            ws.top1_naive.get(q),
+            ws.top1_batch.get(q),
+            ws.top1_sliced.get(q),
+        ]
+        .iter()
+        .filter(|m| m.copied() != exp.top1.get(q).copied())
+        .count();
         let topk_ok = exp.topk.get(q) == Some(topk);
         outcome.code_mismatches += usize::from(!code_ok);
         outcome.top1_mismatches += top1_bad;
@@ -401,7 +428,7 @@ fn ok(good: bool) -> &'static str {
 /// # Errors
 /// The writer's error.
 pub fn write_costs<W: Write>(out: &mut W, c: &Costs) -> fmt::Result {
-    let rows: [(&str, Option<u64>); 7] = [
+    let rows: [(&str, Option<u64>); 8] = [
         ("model parse (Model::from_bytes, CRC + validate)", c.parse),
         ("spline taps for s = 300 (Model::spectrum_basis)", c.taps),
         (
@@ -416,6 +443,10 @@ pub fn write_costs<W: Write>(out: &mut W, c: &Costs) -> fmt::Result {
         (
             "top-1 per 1000 matches, lbssd_core::nearest_all",
             c.nearest_all_per_1000,
+        ),
+        (
+            "top-1 per 1000 matches, bit-sliced (sliced::nearest_sliced)",
+            c.sliced_per_1000,
         ),
         ("top-5 per 1000 matches, lbssd_core::top_k", c.topk_per_1000),
     ];

@@ -17,18 +17,20 @@
 //! - [`limits`]: the memory budget and the problem sizes, as named constants.
 //! - [`app`]: the firmware loop: parse the model, spline taps, encode, match, compare, report.
 //! - [`naive`]: the textbook `count_ones` matcher, kept as the cost baseline.
+//! - [`sliced`]: a bit-sliced database and a top-1 search over it without popcount.
 //! - [`line`](mod@line): a fixed-size line buffer for slow output channels (semihosting).
 //! - [`testdata`] (feature `gen`): the deterministic test data and the expected results.
 #![no_std]
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
-#[cfg(feature = "gen")]
+#[cfg(any(feature = "gen", test))]
 extern crate std;
 
 pub mod app;
 pub mod limits;
 pub mod line;
 pub mod naive;
+pub mod sliced;
 #[cfg(feature = "gen")]
 pub mod testdata;

@@ -20,6 +20,7 @@ use lbssd_core::{SplineTable, SplineTap};
 
 use crate::app::{Expected, Inputs};
 use crate::limits::{DB_LEN, EIGENPAIRS, LAYER_SIZES, QUERIES, TOP_K};
+use crate::sliced::{slice, sliced_len};
 
 /// The seed of every random choice.
 pub const SEED: u64 = 0x1b55_d0f1_4a11_0004;
@@ -62,6 +63,8 @@ pub struct TestData {
     pub rows: Vec<f32>,
     /// The database: codes of shape A's [`DB_LEN`] vertices.
     pub db: Vec<u64>,
+    /// The database bit-sliced ([`crate::sliced`]).
+    pub db_sliced: Vec<u32>,
     /// The vertex of A each query row was made from.
     pub targets: Vec<u32>,
     /// The host's descriptor of each query.
@@ -242,11 +245,14 @@ pub fn generate() -> TestData {
             a
         })
         .collect();
+    let mut db_sliced = std::vec![0u32; sliced_len(db.len())];
+    slice(&db, &mut db_sliced).expect("sliced_len words");
     TestData {
         model,
         eigenvalues: spectrum_b,
         rows: rows_b,
         db,
+        db_sliced,
         targets,
         codes,
         top1,
@@ -262,6 +268,7 @@ impl TestData {
             eigenvalues: &self.eigenvalues,
             rows: &self.rows,
             db: &self.db,
+            db_sliced: &self.db_sliced,
             targets: &self.targets,
             expected: Expected {
                 codes: &self.codes,
@@ -310,6 +317,15 @@ impl TestData {
         );
         for c in &self.db {
             let _ = writeln!(s, "    {c:#018x},");
+        }
+        s.push_str("];\n");
+        let _ = writeln!(
+            s,
+            "/// The reference descriptors, bit-sliced.\npub static DB_SLICED: [u32; {}] = [",
+            self.db_sliced.len()
+        );
+        for w in &self.db_sliced {
+            let _ = writeln!(s, "    {w:#010x},");
         }
         s.push_str("];\n");
         let _ = writeln!(

@@ -198,6 +198,7 @@ fn main() -> ! {
         eigenvalues: &data::EIGENVALUES,
         rows: &data::ROWS,
         db: &data::DB,
+        db_sliced: &data::DB_SLICED,
         targets: &data::TARGETS,
         expected: Expected {
             codes: &data::EXPECTED_CODES,
@@ -230,6 +231,7 @@ fn main() -> ! {
     let vectors = sym!(__stext);
     let model = core::mem::size_of_val(&data::MODEL);
     let db = core::mem::size_of_val(&data::DB);
+    let db_sliced = core::mem::size_of_val(&data::DB_SLICED);
     let vectors_data = core::mem::size_of_val(&data::EIGENVALUES)
         + core::mem::size_of_val(&data::ROWS)
         + core::mem::size_of_val(&data::TARGETS)
@@ -239,15 +241,16 @@ fn main() -> ! {
     let _ = writeln!(
         out,
         "memory flash: {} B budget; used {} B = vector table {} + code {} + model {} + \
-         database {} + test vectors {} + other rodata {} + .data image {}",
+         database {} + bit-sliced database {} + test vectors {} + other rodata {} + .data image {}",
         FLASH_BYTES,
         vectors + text + rodata + data_bytes,
         vectors,
         text,
         model,
         db,
+        db_sliced,
         vectors_data,
-        rodata.saturating_sub(model + db + vectors_data),
+        rodata.saturating_sub(model + db + db_sliced + vectors_data),
         data_bytes
     );
 
