@@ -48,7 +48,7 @@ expected="$(cd "$root" && cargo run --quiet -p lbssd-firmware-sim --bin fw-expec
 # both (its initial image is in flash).
 sections() { # name address size, for every allocated section of the ELF (sizes in bytes)
     readelf -W -S "$elf" | sed -n 's/^ *\[ *[0-9]*\] *//p' | while read -r name _type addr _off size _es flags _rest; do
-        [[ $flags == *A* ]] && printf '%s %d %d\n' "$name" "$((16#$addr))" "$((16#$size))"
+        if [[ $flags == *A* ]]; then printf '%s %d %d\n' "$name" "$((16#$addr))" "$((16#$size))"; fi
     done
 }
 flash=0 ram=0
