@@ -7,6 +7,10 @@
 # Then serve web/ with any static server, e.g. `python3 -m http.server -d web 8000`.
 set -euo pipefail
 cd "$(dirname "$0")"
+# The export crate is its own cargo workspace; pin its target directory so that a CARGO_TARGET_DIR
+# meant for the main workspace does not move the artefacts this script reads.
+WASM_DIR=$(cd ../core/wasm && pwd)
+export_cargo() { (cd "$WASM_DIR" && CARGO_TARGET_DIR="$WASM_DIR/target" cargo "$@"); }
 step() { printf '\n==> %s\n' "$*"; }
 
 # The module's size budget (bytes): the issue's 64 KiB.
@@ -16,8 +20,8 @@ step "rustup target wasm32-unknown-unknown"
 rustup target list --installed | grep -qx wasm32-unknown-unknown || rustup target add wasm32-unknown-unknown
 
 step "build the WASM module (core/wasm, release profile: opt-level s, fat LTO, panic abort)"
-(cd ../core/wasm && cargo build --locked --release --target wasm32-unknown-unknown -p lbssd-wasm)
-cp ../core/wasm/target/wasm32-unknown-unknown/release/lbssd_wasm.wasm lbssd.wasm
+export_cargo build --locked --release --target wasm32-unknown-unknown -p lbssd-wasm
+cp "$WASM_DIR"/target/wasm32-unknown-unknown/release/lbssd_wasm.wasm lbssd.wasm
 size=$(stat -c %s lbssd.wasm)
 echo "lbssd.wasm: $size bytes (budget $WASM_BUDGET)"
 if ((size > WASM_BUDGET)); then

@@ -5,6 +5,10 @@
 # About 1–2 minutes once packages are installed and the trainer is built.
 set -euo pipefail
 cd "$(dirname "$0")"
+# The export crate is its own cargo workspace; pin its target directory so that a CARGO_TARGET_DIR
+# meant for the main workspace does not move the artefacts this script reads.
+WASM_DIR=$(cd ../core/wasm && pwd)
+export_cargo() { (cd "$WASM_DIR" && CARGO_TARGET_DIR="$WASM_DIR/target" cargo "$@"); }
 step() { printf '\n==> %s\n' "$*"; }
 
 step "Debian chromium (/usr/bin/chromium)"
@@ -21,18 +25,15 @@ fi
 ./build.sh
 
 step "export crate: fmt, clippy (wasm32 and host), unit tests"
-(
-    cd ../core/wasm
-    cargo fmt -p lbssd-wasm -p lbssd-wasm-native -- --check
-    cargo clippy --locked --target wasm32-unknown-unknown -p lbssd-wasm -- -D warnings
-    cargo clippy --locked --workspace --all-targets -- -D warnings
-    cargo test --locked -p lbssd-wasm --quiet
-    cargo build --locked --profile native -p lbssd-wasm-native
-)
+export_cargo fmt -p lbssd-wasm -p lbssd-wasm-native -- --check
+export_cargo clippy --locked --target wasm32-unknown-unknown -p lbssd-wasm -- -D warnings
+export_cargo clippy --locked --workspace --all-targets -- -D warnings
+export_cargo test --locked -p lbssd-wasm --quiet
+export_cargo build --locked --profile native -p lbssd-wasm-native
 
 step "native-core fixtures (web/out/fixtures)"
 rm -rf out/fixtures
-../core/wasm/target/native/lbssd-wasm-native fixture out/fixtures
+"$WASM_DIR"/target/native/lbssd-wasm-native fixture out/fixtures
 
 step "node --test (JS API bit-identity and errors; the demo page in headless Chromium)"
 node --test test/
