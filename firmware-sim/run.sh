@@ -84,7 +84,7 @@ queries=$(grep -c '^q ' "$output")
 
 # --- report --------------------------------------------------------------------------------------
 say "firmware agrees with the host core on all $queries queries (descriptors, top-1, top-5)"
-grep -E '^(clock|result|memory)' "$output"
+grep -E '^(clock|result|int8|memory)' "$output"
 say "ELF: $flash B of $flash_budget B flash, $ram B of $ram_budget B static RAM ($(basename "$elf"))"
 sections | while read -r name addr size; do printf '    %-14s %8d B at 0x%08x\n' "$name" "$size" "$addr"; done
 say "OK"

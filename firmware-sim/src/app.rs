@@ -7,14 +7,15 @@
 //! device and in the host simulation. Nothing here allocates or needs `std`.
 //!
 //! # Output
-//! One line per query, `q <i> target <t> code <16 hex digits> top1 <index>/<distance> topk
-//! <index>/<distance>,...` ([`write_result_line`]), then a `result` line; when a [`Clock`] is
+//! One line per query, `q <i> target <t> code <16 hex digits> int8 <16 hex digits> top1
+//! <index>/<distance> topk <index>/<distance>,...` ([`write_result_line`]), then a `result` line; when a [`Clock`] is
 //! available, `cost` lines in instructions ([`Costs`]).
 
 use core::fmt::{self, Write};
 
 use lbssd_core::{nearest, nearest_all, top_k, Match, Model, SplineTap};
 
+use crate::int8::{encode_int8, Int8Layer};
 use crate::limits::{DB_LEN, EIGENPAIRS, QUERIES, TOP_K};
 use crate::naive::nearest_naive;
 use crate::sliced::{nearest_sliced, sliced_len};
@@ -28,6 +29,8 @@ pub struct Expected<'a> {
     pub top1: &'a [Match],
     /// The [`TOP_K`] nearest entries of each query, best first.
     pub topk: &'a [[Match; TOP_K]],
+    /// The descriptor of each query with the int8 layers ([`crate::int8`]).
+    pub int8_codes: &'a [u64],
 }
 
 /// Everything the firmware reads: on the device these all live in flash and are used in place.
@@ -35,6 +38,8 @@ pub struct Expected<'a> {
 pub struct Inputs<'a> {
     /// The `.lbssd` model file.
     pub model: &'a [u8],
+    /// The model's layers quantised to int8 (experimental, [`crate::int8`]).
+    pub int8_layers: &'a [Int8Layer<'a>],
     /// The query shape's `s` eigenvalues (unit-area shape, ascending).
     pub eigenvalues: &'a [f32],
     /// [`QUERIES`] eigenvector rows of `s` values, row-major.
@@ -54,6 +59,7 @@ pub struct Inputs<'a> {
 pub struct Workspace {
     taps: [SplineTap; EIGENPAIRS],
     codes: [u64; QUERIES],
+    int8_codes: [u64; QUERIES],
     top1: [Match; QUERIES],
     top1_naive: [Match; QUERIES],
     top1_batch: [Match; QUERIES],
@@ -76,6 +82,7 @@ impl Workspace {
                 weights: [0.0; 4],
             }; EIGENPAIRS],
             codes: [0; QUERIES],
+            int8_codes: [0; QUERIES],
             top1: [NO_MATCH; QUERIES],
             top1_naive: [NO_MATCH; QUERIES],
             top1_batch: [NO_MATCH; QUERIES],
@@ -122,6 +129,8 @@ pub struct Costs {
     pub taps: Option<u64>,
     /// `Model::encode_rows`, per encoded vertex.
     pub encode_per_vertex: Option<u64>,
+    /// [`encode_int8`], per encoded vertex.
+    pub encode_int8_per_vertex: Option<u64>,
     /// `lbssd_core::nearest`, per query against 1,000 descriptors.
     pub nearest_per_1000: Option<u64>,
     /// The `count_ones` baseline ([`nearest_naive`]), per query against 1,000 descriptors.
@@ -146,6 +155,14 @@ pub struct Outcome {
     pub top1_mismatches: usize,
     /// Top-k lists that differ from the host's.
     pub topk_mismatches: usize,
+    /// Int8 descriptors that differ from the host's int8 descriptors.
+    pub int8_mismatches: usize,
+    /// Bits in which the int8 descriptors differ from the `f32` ones, over all queries
+    /// (informational: the cost of quantising).
+    pub int8_bits_changed: u32,
+    /// Queries whose int8 descriptor's nearest database entry (the `f32` database) is the
+    /// query's true vertex (informational).
+    pub int8_true_hits: usize,
     /// Queries whose top-1 is their true corresponding vertex (informational).
     pub true_hits: usize,
     /// Instruction counts.
@@ -159,6 +176,7 @@ impl Outcome {
             && self.code_mismatches == 0
             && self.top1_mismatches == 0
             && self.topk_mismatches == 0
+            && self.int8_mismatches == 0
     }
 }
 
@@ -205,12 +223,13 @@ pub fn write_result_line<W: Write>(
     query: usize,
     target: u32,
     code: u64,
+    int8: u64,
     top1: Match,
     topk: &[Match],
 ) -> fmt::Result {
     write!(
         out,
-        "q {query} target {target} code {code:016x} top1 {}/{} topk",
+        "q {query} target {target} code {code:016x} int8 {int8:016x} top1 {}/{} topk",
         top1.index, top1.distance
     )?;
     for (i, m) in topk.iter().enumerate() {
@@ -248,7 +267,7 @@ fn per_item(total: Option<u64>, items: usize) -> Option<u64> {
 }
 
 fn check_sizes(inputs: &Inputs<'_>) -> Result<(), Failure> {
-    let checks: [(bool, &'static str); 8] = [
+    let checks: [(bool, &'static str); 9] = [
         (inputs.eigenvalues.len() == EIGENPAIRS, "eigenvalues"),
         (inputs.rows.len() == QUERIES * EIGENPAIRS, "query rows"),
         (inputs.db.len() == DB_LEN, "database"),
@@ -260,6 +279,10 @@ fn check_sizes(inputs: &Inputs<'_>) -> Result<(), Failure> {
         (inputs.expected.codes.len() == QUERIES, "expected codes"),
         (inputs.expected.top1.len() == QUERIES, "expected top-1"),
         (inputs.expected.topk.len() == QUERIES, "expected top-k"),
+        (
+            inputs.expected.int8_codes.len() == QUERIES,
+            "expected int8 codes",
+        ),
     ];
     match checks.iter().find(|(ok, _)| !ok) {
         Some((_, what)) => Err(Failure::InputSize(what)),
@@ -302,6 +325,19 @@ pub fn run<W: Write, C: Clock>(
 
     let (encoded, encode) = timed(clock, || {
         model.encode_rows(taps, inputs.rows, &mut ws.codes)
+    });
+    encoded?;
+
+    let (encoded, encode_int8_cost) = timed(clock, || -> Result<(), Failure> {
+        for (row, slot) in inputs
+            .rows
+            .chunks_exact(EIGENPAIRS)
+            .zip(ws.int8_codes.iter_mut())
+        {
+            *slot = encode_int8(&model, inputs.int8_layers, taps, row)
+                .map_err(|_| Failure::InputSize("int8 layers"))?;
+        }
+        Ok(())
     });
     encoded?;
 
@@ -355,6 +391,7 @@ pub fn run<W: Write, C: Clock>(
             parse,
             taps: taps_cost,
             encode_per_vertex: per_item(encode, QUERIES),
+            encode_int8_per_vertex: per_item(encode_int8_cost, QUERIES),
             nearest_per_1000: per_1000(nearest_cost, QUERIES, db.len()),
             naive_per_1000: per_1000(naive_cost, QUERIES, db.len()),
             nearest_all_per_1000: per_1000(batch_cost, QUERIES, db.len()),
@@ -384,18 +421,25 @@ pub fn run<W: Write, C: Clock>(
         .filter(|m| m.copied() != exp.top1.get(q).copied())
         .count();
         let topk_ok = exp.topk.get(q) == Some(topk);
+        let int8 = ws.int8_codes.get(q).copied().unwrap_or(0);
+        let int8_ok = exp.int8_codes.get(q) == Some(&int8);
+        outcome.int8_mismatches += usize::from(!int8_ok);
+        outcome.int8_bits_changed += (int8 ^ code).count_ones();
+        let int8_top1 = nearest(&int8, db)?;
+        outcome.int8_true_hits += usize::from(int8_top1.index == target);
         outcome.code_mismatches += usize::from(!code_ok);
         outcome.top1_mismatches += top1_bad;
         outcome.topk_mismatches += usize::from(!topk_ok);
         outcome.true_hits += usize::from(top1.index == target);
-        write_result_line(out, q, target, code, top1, topk)?;
-        if !code_ok || top1_bad > 0 || !topk_ok {
+        write_result_line(out, q, target, code, int8, top1, topk)?;
+        if !code_ok || top1_bad > 0 || !topk_ok || !int8_ok {
             writeln!(
                 out,
-                "MISMATCH q {q}: code {} top1 {} topk {}",
+                "MISMATCH q {q}: code {} top1 {} topk {} int8 {}",
                 ok(code_ok),
                 ok(top1_bad == 0),
-                ok(topk_ok)
+                ok(topk_ok),
+                ok(int8_ok)
             )?;
         }
     }
@@ -410,6 +454,20 @@ pub fn run<W: Write, C: Clock>(
         outcome.true_hits,
         outcome.queries,
         if outcome.passed() { "PASS" } else { "FAIL" }
+    )?;
+    writeln!(
+        out,
+        "int8 {} code mismatches with the host; {} of {} bits differ from f32 ({}.{:02} %); \
+         true top-1 {}/{} (f32 {}/{})",
+        outcome.int8_mismatches,
+        outcome.int8_bits_changed,
+        QUERIES * 64,
+        outcome.int8_bits_changed * 100 / (QUERIES as u32 * 64),
+        (outcome.int8_bits_changed * 10_000 / (QUERIES as u32 * 64)) % 100,
+        outcome.int8_true_hits,
+        outcome.queries,
+        outcome.true_hits,
+        outcome.queries
     )?;
     write_costs(out, &outcome.costs)?;
     Ok(outcome)
@@ -428,12 +486,16 @@ fn ok(good: bool) -> &'static str {
 /// # Errors
 /// The writer's error.
 pub fn write_costs<W: Write>(out: &mut W, c: &Costs) -> fmt::Result {
-    let rows: [(&str, Option<u64>); 8] = [
+    let rows: [(&str, Option<u64>); 9] = [
         ("model parse (Model::from_bytes, CRC + validate)", c.parse),
         ("spline taps for s = 300 (Model::spectrum_basis)", c.taps),
         (
             "encode, per vertex (150-100-80-64, s = 300)",
             c.encode_per_vertex,
+        ),
+        (
+            "encode with int8 weights, per vertex (experimental)",
+            c.encode_int8_per_vertex,
         ),
         (
             "top-1 per 1000 matches, lbssd_core::nearest",

@@ -17,6 +17,7 @@
 //! - [`limits`]: the memory budget and the problem sizes, as named constants.
 //! - [`app`]: the firmware loop: parse the model, spline taps, encode, match, compare, report.
 //! - [`naive`]: the textbook `count_ones` matcher, kept as the cost baseline.
+//! - [`int8`]: experimental int8 weights with per-row scales (measured, not a model format).
 //! - [`sliced`]: a bit-sliced database and a top-1 search over it without popcount.
 //! - [`line`](mod@line): a fixed-size line buffer for slow output channels (semihosting).
 //! - [`testdata`] (feature `gen`): the deterministic test data and the expected results.
@@ -28,6 +29,7 @@
 extern crate std;
 
 pub mod app;
+pub mod int8;
 pub mod limits;
 pub mod line;
 pub mod naive;

@@ -19,6 +19,7 @@ use lbssd_core::{nearest, top_k, Activation, F32Le, Layer, Match, Model, Normali
 use lbssd_core::{SplineTable, SplineTap};
 
 use crate::app::{Expected, Inputs};
+use crate::int8::{encode_int8, Int8Layer};
 use crate::limits::{DB_LEN, EIGENPAIRS, LAYER_SIZES, QUERIES, TOP_K};
 use crate::sliced::{slice, sliced_len};
 
@@ -73,6 +74,89 @@ pub struct TestData {
     pub top1: Vec<Match>,
     /// The host's [`TOP_K`] nearest entries of each query.
     pub topk: Vec<[Match; TOP_K]>,
+    /// The model's layers quantised to int8 ([`crate::int8`]).
+    pub int8: Vec<Int8Parts>,
+    /// The host's int8 descriptor of each query.
+    pub int8_codes: Vec<u64>,
+    /// The int8 descriptors of the database rows (host only: for measuring the loss).
+    pub int8_db: Vec<u64>,
+}
+
+/// One quantised layer in owned memory.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Int8Parts {
+    /// Input width.
+    pub inputs: u16,
+    /// Output width.
+    pub outputs: u16,
+    /// Quantised weights, row-major.
+    pub weights: Vec<i8>,
+    /// One scale per row.
+    pub scales: Vec<f32>,
+    /// The biases (unchanged, `f32`).
+    pub bias: Vec<f32>,
+}
+
+impl Int8Parts {
+    /// The borrowed layer (tanh, as every layer of the test model).
+    pub fn layer(&self) -> Int8Layer<'_> {
+        Int8Layer {
+            inputs: self.inputs,
+            outputs: self.outputs,
+            activation: Activation::Tanh,
+            weights: &self.weights,
+            scales: &self.scales,
+            bias: &self.bias,
+        }
+    }
+}
+
+/// Quantises every layer of `model` row by row: `scale_o = max_i |w_oi| / 127`,
+/// `q_oi = round(w_oi / scale_o)` (an all-zero row gets scale 1 and zeros).
+pub fn quantize(model: &Model<'_>) -> Vec<Int8Parts> {
+    model
+        .layers()
+        .iter()
+        .map(|l| {
+            let n_in = usize::from(l.inputs);
+            let w: Vec<f32> = l.weights.iter().collect();
+            let mut weights = Vec::with_capacity(w.len());
+            let mut scales = Vec::with_capacity(usize::from(l.outputs));
+            for row in w.chunks_exact(n_in) {
+                let amax = row.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+                let scale = if amax > 0.0 { amax / 127.0 } else { 1.0 };
+                weights.extend(
+                    row.iter()
+                        .map(|v| (v / scale).round().clamp(-127.0, 127.0) as i8),
+                );
+                scales.push(scale);
+            }
+            Int8Parts {
+                inputs: l.inputs,
+                outputs: l.outputs,
+                weights,
+                scales,
+                bias: l.bias.iter().collect(),
+            }
+        })
+        .collect()
+}
+
+/// Int8 codes of rows (see [`crate::int8::encode_int8`]).
+pub fn encode_int8_rows(
+    model: &Model<'_>,
+    int8: &[Int8Parts],
+    eigenvalues: &[f32],
+    rows: &[f32],
+) -> Vec<u64> {
+    let layers: Vec<Int8Layer<'_>> = int8.iter().map(Int8Parts::layer).collect();
+    let mut taps = std::vec![SplineTap::default(); EIGENPAIRS];
+    let taps = model
+        .spectrum_basis(eigenvalues, &mut taps)
+        .expect("finite spectrum of length s");
+    rows.chunks_exact(EIGENPAIRS)
+        .map(|row| encode_int8(model, &layers, taps, row).expect("int8 layers match the model"))
+        .collect()
 }
 
 fn le(values: &[f32]) -> Vec<u8> {
@@ -225,11 +309,17 @@ pub fn generate() -> TestData {
 
     let (mean, inv_std) = zscore_stats(&layers, &spectrum_a, &rows_a);
     let model = model_file(&layers, Some((&mean, &inv_std)));
-    let (db, codes) = {
+    let (db, codes, int8, int8_codes, int8_db) = {
         let decoded = Model::from_bytes(&model).expect("the test model decodes");
+        let int8 = quantize(&decoded);
+        let int8_codes = encode_int8_rows(&decoded, &int8, &spectrum_b, &rows_b);
+        let int8_db = encode_int8_rows(&decoded, &int8, &spectrum_a, &rows_a);
         (
             encode(&decoded, &spectrum_a, &rows_a),
             encode(&decoded, &spectrum_b, &rows_b),
+            int8,
+            int8_codes,
+            int8_db,
         )
     };
     let top1 = codes
@@ -257,14 +347,23 @@ pub fn generate() -> TestData {
         codes,
         top1,
         topk,
+        int8,
+        int8_codes,
+        int8_db,
     }
 }
 
 impl TestData {
-    /// The borrowed inputs of [`crate::app::run`].
-    pub fn inputs(&self) -> Inputs<'_> {
+    /// The int8 layers, borrowed from `self` (for [`TestData::inputs`]).
+    pub fn int8_layers(&self) -> Vec<Int8Layer<'_>> {
+        self.int8.iter().map(Int8Parts::layer).collect()
+    }
+
+    /// The borrowed inputs of [`crate::app::run`]; `int8_layers` from [`TestData::int8_layers`].
+    pub fn inputs<'a>(&'a self, int8_layers: &'a [Int8Layer<'a>]) -> Inputs<'a> {
         Inputs {
             model: &self.model,
+            int8_layers,
             eigenvalues: &self.eigenvalues,
             rows: &self.rows,
             db: &self.db,
@@ -274,6 +373,7 @@ impl TestData {
                 codes: &self.codes,
                 top1: &self.top1,
                 topk: &self.topk,
+                int8_codes: &self.int8_codes,
             },
         }
     }
@@ -362,6 +462,46 @@ impl TestData {
             let _ = writeln!(s, "    [{}],", items.join(", "));
         }
         s.push_str("];\n");
+        let _ = writeln!(
+            s,
+            "/// The host's int8 descriptors.\npub static EXPECTED_INT8_CODES: [u64; {}] = [",
+            self.int8_codes.len()
+        );
+        for c in &self.int8_codes {
+            let _ = writeln!(s, "    {c:#018x},");
+        }
+        s.push_str("];\n");
+        let mut layers = std::string::String::new();
+        for (k, l) in self.int8.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "/// Int8 weights of layer {k}.\npub static INT8_WEIGHTS_{k}: [i8; {}] = {:?};",
+                l.weights.len(),
+                l.weights
+            );
+            f32s(
+                &mut s,
+                &std::format!("INT8_SCALES_{k}"),
+                "Int8 row scales.",
+                &l.scales,
+            );
+            f32s(
+                &mut s,
+                &std::format!("INT8_BIAS_{k}"),
+                "Biases of the int8 layer.",
+                &l.bias,
+            );
+            let _ = writeln!(
+                layers,
+                "    Int8Layer {{ inputs: {}, outputs: {}, activation: Activation::Tanh, weights: &INT8_WEIGHTS_{k}, scales: &INT8_SCALES_{k}, bias: &INT8_BIAS_{k} }},",
+                l.inputs, l.outputs
+            );
+        }
+        let _ = writeln!(
+            s,
+            "/// The int8 layers.\npub static INT8_LAYERS: [Int8Layer<'static>; {}] = [\n{layers}];",
+            self.int8.len()
+        );
         s
     }
 }

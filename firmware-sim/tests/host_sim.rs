@@ -68,6 +68,7 @@ fn main() {
             q,
             data.targets[q],
             data.codes[q],
+            data.int8_codes[q],
             data.top1[q],
             &data.topk[q],
         )
@@ -78,10 +79,12 @@ fn main() {
         .name("firmware".into())
         .stack_size(MIN_STACK_BYTES)
         .spawn(move || {
+            let int8_layers = data.int8_layers();
+            let inputs = data.inputs(&int8_layers);
             let mut ws = Box::new(Workspace::new());
             let mut out = FixedText(Vec::with_capacity(16 * 1024));
             ARMED.store(true, Ordering::SeqCst);
-            let result = run(&data.inputs(), &mut ws, &mut out, &mut NoClock);
+            let result = run(&inputs, &mut ws, &mut out, &mut NoClock);
             ARMED.store(false, Ordering::SeqCst);
             (result, out.0)
         })

@@ -27,7 +27,8 @@ use lbssd_firmware_sim::line::LineBuffer;
 
 /// The test data generated on the host by `build.rs` (`lbssd_firmware_sim::testdata`).
 mod data {
-    use lbssd_core::Match;
+    use lbssd_core::{Activation, Match};
+    use lbssd_firmware_sim::int8::Int8Layer;
     include!(concat!(env!("OUT_DIR"), "/data.rs"));
 }
 
@@ -195,6 +196,7 @@ fn main() -> ! {
 
     let inputs = Inputs {
         model: &data::MODEL,
+        int8_layers: &data::INT8_LAYERS,
         eigenvalues: &data::EIGENVALUES,
         rows: &data::ROWS,
         db: &data::DB,
@@ -204,6 +206,7 @@ fn main() -> ! {
             codes: &data::EXPECTED_CODES,
             top1: &data::EXPECTED_TOP1,
             topk: &data::EXPECTED_TOPK,
+            int8_codes: &data::EXPECTED_INT8_CODES,
         },
     };
     // SAFETY: the only reference to WORKSPACE ever made; `main` never returns and no interrupt
@@ -237,11 +240,23 @@ fn main() -> ! {
         + core::mem::size_of_val(&data::TARGETS)
         + core::mem::size_of_val(&data::EXPECTED_CODES)
         + core::mem::size_of_val(&data::EXPECTED_TOP1)
-        + core::mem::size_of_val(&data::EXPECTED_TOPK);
+        + core::mem::size_of_val(&data::EXPECTED_TOPK)
+        + core::mem::size_of_val(&data::EXPECTED_INT8_CODES);
+    let int8 = core::mem::size_of_val(&data::INT8_WEIGHTS_0)
+        + core::mem::size_of_val(&data::INT8_WEIGHTS_1)
+        + core::mem::size_of_val(&data::INT8_WEIGHTS_2)
+        + core::mem::size_of_val(&data::INT8_SCALES_0)
+        + core::mem::size_of_val(&data::INT8_SCALES_1)
+        + core::mem::size_of_val(&data::INT8_SCALES_2)
+        + core::mem::size_of_val(&data::INT8_BIAS_0)
+        + core::mem::size_of_val(&data::INT8_BIAS_1)
+        + core::mem::size_of_val(&data::INT8_BIAS_2)
+        + core::mem::size_of_val(&data::INT8_LAYERS);
     let _ = writeln!(
         out,
         "memory flash: {} B budget; used {} B = vector table {} + code {} + model {} + \
-         database {} + bit-sliced database {} + test vectors {} + other rodata {} + .data image {}",
+         database {} + bit-sliced database {} + int8 layers {} + test vectors {} + other rodata {} + \
+         .data image {}",
         FLASH_BYTES,
         vectors + text + rodata + data_bytes,
         vectors,
@@ -249,8 +264,9 @@ fn main() -> ! {
         model,
         db,
         db_sliced,
+        int8,
         vectors_data,
-        rodata.saturating_sub(model + db + db_sliced + vectors_data),
+        rodata.saturating_sub(model + db + db_sliced + int8 + vectors_data),
         data_bytes
     );
 

@@ -15,6 +15,7 @@ fn main() {
             q,
             data.targets[q],
             data.codes[q],
+            data.int8_codes[q],
             data.top1[q],
             &data.topk[q],
         )
