@@ -20,7 +20,7 @@ if [[ ! -x /usr/bin/chromium ]]; then
     apt-get update -qq
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium
 fi
-/usr/bin/chromium --version
+/usr/bin/chromium --version 2>/dev/null
 
 ./build.sh
 
