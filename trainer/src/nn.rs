@@ -428,7 +428,8 @@ pub fn output_loss<T: Real>(
 
 /// Loss and parameter gradients of one batch of pairs. `left` and `right` are `inputs × B`;
 /// `positive[p]` says whether pair `p` is a positive. Work is split into `chunks` column blocks
-/// run in parallel with rayon (the result does not depend on `chunks` up to rounding).
+/// run in parallel with rayon; the result depends on `chunks` only through rounding, and not at
+/// all on the number of threads or their scheduling.
 pub fn loss_and_grad<T: Real>(
     mlp: &Mlp<T>,
     left: &DMatrix<T>,
@@ -460,15 +461,16 @@ pub fn loss_and_grad<T: Real>(
             .copy_from(acts.last().expect("forward output"));
     }
     let (mut terms, g) = output_loss(&h, positive, p);
-    let mut grads = ranges
+    let parts: Vec<Grads<T>> = ranges
         .par_iter()
         .zip(forwards.par_iter())
         .map(|(&(s, w), acts)| mlp.backward(acts, g.columns(s, w).into_owned()))
-        .reduce_with(|mut a, b| {
-            a.add_assign(&b);
-            a
-        })
-        .unwrap_or_else(|| Grads::zeros_like(mlp));
+        .collect();
+    // Summed in chunk order, so the result does not depend on thread scheduling.
+    let mut grads = Grads::zeros_like(mlp);
+    for part in &parts {
+        grads.add_assign(part);
+    }
     if p.gamma > 0.0 {
         let mut decay = 0.0;
         for (gw, layer) in grads.w.iter_mut().zip(&mlp.layers) {

@@ -1,0 +1,144 @@
+//! `lbssd demo`: the whole job on procedurally generated shapes — generate near-isometric poses,
+//! compute spectra, train LBSSD, fit the baselines, evaluate held-out pairs, and write a report.
+
+use crate::demo_shapes::{worm, WormParams};
+use crate::experiment::{
+    eval_geodesics, eval_samples, evaluate_pair, fit_method, prepare, training_data, PairResult,
+    PreparedShape, TrainConfig, CMC_PERCENTS,
+};
+use crate::methods::MethodKind;
+use rayon::prelude::*;
+
+/// Settings of the demo.
+#[derive(Clone, Debug)]
+pub struct DemoConfig {
+    /// Worm family parameters.
+    pub worm: WormParams,
+    /// Training poses (pose ids `0..train`).
+    pub train: u32,
+    /// Test poses (pose ids `train..train + test`); every pair among them is evaluated.
+    pub test: u32,
+    /// Eigenpairs per shape.
+    pub eigenpairs: usize,
+    /// Bit counts to evaluate.
+    pub bits: Vec<usize>,
+    /// Methods to evaluate.
+    pub methods: Vec<MethodKind>,
+    /// Training configuration (the bit count is overridden per run).
+    pub train_config: TrainConfig,
+    /// Evaluation samples per test shape (the first 100 give the Figure-5 count).
+    pub samples: usize,
+    /// Seed of the shapes.
+    pub seed: u64,
+}
+
+impl DemoConfig {
+    /// The default demo: 8 training and 4 test poses of a 1,682-vertex worm, 100 eigenpairs,
+    /// 16/32/64 bits, every method.
+    pub fn standard() -> Self {
+        let eigenpairs = 100;
+        DemoConfig {
+            worm: WormParams::default(),
+            train: 8,
+            test: 4,
+            eigenpairs,
+            bits: vec![16, 32, 64],
+            methods: MethodKind::ALL.to_vec(),
+            train_config: TrainConfig {
+                eigenpairs,
+                bases: 50,
+                references: 300,
+                pairs: 300_000,
+                epochs: 6,
+                ..TrainConfig::default_recipe(32)
+            },
+            samples: 300,
+            seed: 2026,
+        }
+    }
+}
+
+/// The demo's results.
+#[derive(Clone, Debug)]
+pub struct DemoResults {
+    /// One entry per (method, bits, test pair).
+    pub pairs: Vec<PairResult>,
+}
+
+/// Generates, prepares, trains, evaluates. `log` receives progress lines.
+///
+/// # Errors
+/// Any pipeline error, naming the shape.
+pub fn run(
+    cfg: &DemoConfig,
+    log: &mut dyn FnMut(&str),
+) -> Result<DemoResults, crate::experiment::ExperimentError> {
+    let poses: Vec<u32> = (0..cfg.train + cfg.test).collect();
+    log(&format!(
+        "generating {} worm poses ({} vertices each) and their {} eigenpairs",
+        poses.len(),
+        crate::demo_shapes::worm_vertex_count(&cfg.worm),
+        cfg.eigenpairs
+    ));
+    let shapes: Vec<PreparedShape> = poses
+        .par_iter()
+        .map(|&p| {
+            prepare(
+                &format!("worm{p}"),
+                "worm",
+                worm(&cfg.worm, p, cfg.seed),
+                cfg.eigenpairs,
+                None,
+                1,
+            )
+        })
+        .collect::<Result<_, _>>()?;
+    let (train, test) = shapes.split_at(cfg.train as usize);
+    log("building training data (geometry vectors, geodesic balls)");
+    let data = training_data(train, &cfg.train_config)?;
+    let samples = eval_samples(&test[0], cfg.samples)?;
+    let geo: Vec<_> = test
+        .par_iter()
+        .map(|s| eval_geodesics(s, &samples))
+        .collect::<Result<_, _>>()?;
+    let mut results = Vec::new();
+    for &method in &cfg.methods {
+        let widths: Vec<usize> = if method.is_binary() {
+            cfg.bits.clone()
+        } else {
+            vec![0]
+        };
+        for bits in widths {
+            let fitted = fit_method(
+                method,
+                bits.max(16),
+                train,
+                &data,
+                &cfg.train_config,
+                &mut |_| {},
+            );
+            for i in 0..test.len() {
+                for j in 0..test.len() {
+                    if i != j {
+                        results.push(evaluate_pair(&fitted, bits, &test[i], &test[j], &geo[j])?);
+                    }
+                }
+            }
+            let last = &results[results.len() - test.len() * (test.len() - 1)..];
+            let mean = |f: &dyn Fn(&PairResult) -> f64| {
+                last.iter().map(f).sum::<f64>() / last.len() as f64
+            };
+            log(&format!(
+                "{:>9} {:>3} bits: top-1 {:5.1}%  hit@1% {:5.1}%  hit@5% {:5.1}%  fig5 {:5.1}",
+                method.name(),
+                bits,
+                100.0 * mean(&|r| r.cmc[0]),
+                100.0 * mean(&|r| r.cmc[2]),
+                100.0 * mean(&|r| r.cmc[3]),
+                mean(&|r| r.fig5 as f64),
+            ));
+        }
+    }
+    let _ = CMC_PERCENTS;
+    Ok(DemoResults { pairs: results })
+}

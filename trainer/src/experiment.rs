@@ -1,0 +1,652 @@
+//! The experiment pipeline behind `lbssd train`, `lbssd eval` and `lbssd demo`: prepare shapes
+//! (unit-area spectra, cached), build training data (geometry vectors, geodesic balls, pairs),
+//! fit every method, and evaluate test pairs as the paper does.
+
+use crate::descriptors::{fit_spline, geometry_vectors, Lsh};
+use crate::eigen::EigenParams;
+use crate::eval::{error_curve, ranks_real, Ranks};
+use crate::export::TrainedModel;
+use crate::geodesic::HeatGeodesics;
+use crate::mesh::Mesh;
+use crate::methods::{spectral_descriptor, Descriptors, Fitted, MethodKind};
+use crate::nn::{Act, LossParams, Mlp, NegativeLoss};
+use crate::pairs::{sample_pairs, Balls, PairMix};
+use crate::spectrum_file::{mesh_checksum, Precision, SpectrumRecord};
+use crate::train::{fit, zscore_stats, Optimizer, Pair, Progress, TrainParams};
+use faer::Mat;
+use nalgebra::DMatrix;
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Errors of the experiment pipeline, each naming the shape it concerns.
+#[derive(Debug, thiserror::Error)]
+pub enum ExperimentError {
+    /// Computing a spectrum failed.
+    #[error("{shape}: {source}")]
+    Spectrum {
+        /// The shape.
+        shape: String,
+        /// Why.
+        source: crate::spectrum_file::ComputeError,
+    },
+    /// Reading or writing a cached spectrum failed.
+    #[error("{shape}: spectrum cache: {source}")]
+    Cache {
+        /// The shape.
+        shape: String,
+        /// Why.
+        source: crate::spectrum_file::SpectrumFileError,
+    },
+    /// Geodesic distances failed.
+    #[error("{shape}: geodesics: {source}")]
+    Geodesic {
+        /// The shape.
+        shape: String,
+        /// Why.
+        source: crate::geodesic::GeodesicError,
+    },
+    /// Encoding failed.
+    #[error("{shape}: {source}")]
+    Codes {
+        /// The shape.
+        shape: String,
+        /// Why.
+        source: crate::codes::CodesError,
+    },
+    /// The configuration cannot work (for example fewer than two training shapes).
+    #[error("{0}")]
+    Config(String),
+}
+
+/// A shape ready for the experiments: its mesh and its unit-area spectrum.
+#[derive(Clone, Debug)]
+pub struct PreparedShape {
+    /// Name (file stem or generated name).
+    pub name: String,
+    /// Correspondence class (shapes of one class share vertex ids).
+    pub class: String,
+    /// The mesh in its own units.
+    pub mesh: Mesh,
+    /// Unit-area eigenvalues, ascending.
+    pub values: Vec<f64>,
+    /// `#V × k` M-orthonormal eigenvectors of the unit-area shape.
+    pub vectors: Mat<f64>,
+    /// Factor `s` with `x_unit = s·x` (so unit-area lengths are `s` times mesh lengths).
+    pub area_scale: f64,
+}
+
+/// Computes (or loads from `cache`) the `k`-eigenpair unit-area spectrum of `mesh`. The cache
+/// file is `<cache>/<name>-<mesh checksum>-k<k>.spec`, so a changed mesh is never served a stale
+/// spectrum.
+///
+/// # Errors
+/// [`ExperimentError::Spectrum`] or [`ExperimentError::Cache`].
+pub fn prepare(
+    name: &str,
+    class: &str,
+    mesh: Mesh,
+    k: usize,
+    cache: Option<&Path>,
+    threads: usize,
+) -> Result<PreparedShape, ExperimentError> {
+    let checksum = mesh_checksum(&mesh);
+    let path: Option<PathBuf> =
+        cache.map(|dir| dir.join(format!("{name}-{checksum:016x}-k{k}.spec")));
+    if let Some(p) = path.as_ref().filter(|p| p.exists()) {
+        let rec = SpectrumRecord::read(p).map_err(|source| ExperimentError::Cache {
+            shape: name.into(),
+            source,
+        })?;
+        if rec.mesh_checksum == checksum && rec.k() == k && rec.n() == mesh.vertices.len() {
+            return Ok(PreparedShape {
+                name: name.into(),
+                class: class.into(),
+                mesh,
+                values: rec.values,
+                vectors: rec.vectors,
+                area_scale: rec.area_scale,
+            });
+        }
+    }
+    let params = EigenParams {
+        k,
+        threads,
+        ..EigenParams::default()
+    };
+    let computed = crate::spectrum_file::compute(&mesh, &params).map_err(|source| {
+        ExperimentError::Spectrum {
+            shape: name.into(),
+            source,
+        }
+    })?;
+    if let Some(p) = &path {
+        if let Some(dir) = p.parent() {
+            let _ = std::fs::create_dir_all(dir);
+        }
+        computed
+            .record
+            .write(p, Precision::F64)
+            .map_err(|source| ExperimentError::Cache {
+                shape: name.into(),
+                source,
+            })?;
+    }
+    let rec = computed.record;
+    Ok(PreparedShape {
+        name: name.into(),
+        class: class.into(),
+        mesh,
+        values: rec.values,
+        vectors: rec.vectors,
+        area_scale: rec.area_scale,
+    })
+}
+
+/// Which loss and optimiser to train with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Recipe {
+    /// What works: hinge on negatives (margin² = r), z-scored inputs, Adam with cosine decay.
+    Default,
+    /// The paper's Eq. 9 as written (unbounded negative term), raw inputs, plain gradient descent.
+    Paper,
+}
+
+/// Training configuration (defaults: the working recipe of the learning issue).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrainConfig {
+    /// Descriptor bits `r`.
+    pub bits: usize,
+    /// The recipe.
+    pub recipe: Recipe,
+    /// Eigenpairs `s` per shape fed to the model.
+    pub eigenpairs: usize,
+    /// Spline bases `m`.
+    pub bases: u16,
+    /// Hidden layer widths (paper: 100, 80).
+    pub hidden: Vec<usize>,
+    /// Reference points per class (geodesic FPS on the first training shape).
+    pub references: usize,
+    /// Ball radius as a fraction of the mean geodesic diameter (paper: 0.02).
+    pub radius_fraction: f64,
+    /// Training pairs to draw.
+    pub pairs: usize,
+    /// Epochs.
+    pub epochs: usize,
+    /// Pairs per batch.
+    pub batch: usize,
+    /// Initial learning rate.
+    pub lr: f64,
+    /// Output decorrelation weight (0 = off).
+    pub decorrelation: f64,
+    /// Seed of initialisation, pair sampling and shuffling.
+    pub seed: u64,
+}
+
+impl TrainConfig {
+    /// The default recipe at `bits` bits.
+    pub fn default_recipe(bits: usize) -> Self {
+        TrainConfig {
+            bits,
+            recipe: Recipe::Default,
+            eigenpairs: 300,
+            bases: 150,
+            hidden: vec![100, 80],
+            references: 1000,
+            radius_fraction: 0.02,
+            pairs: 1_000_000,
+            epochs: 8,
+            batch: 2048,
+            lr: 1e-3,
+            decorrelation: if bits >= 64 { 0.05 } else { 0.0 },
+            seed: 1,
+        }
+    }
+
+    /// The paper's setup at `bits` bits: Eq. 9, ~100k pairs, plain gradient descent.
+    pub fn paper_recipe(bits: usize) -> Self {
+        TrainConfig {
+            recipe: Recipe::Paper,
+            pairs: 100_000,
+            epochs: 80,
+            lr: 0.05,
+            decorrelation: 0.0,
+            ..TrainConfig::default_recipe(bits)
+        }
+    }
+
+    fn loss(&self) -> LossParams {
+        LossParams {
+            alpha: 0.25,
+            lambda: 0.06,
+            gamma: 0.001,
+            negative: match self.recipe {
+                Recipe::Default => NegativeLoss::Hinge {
+                    margin: (self.bits as f64).sqrt(),
+                },
+                Recipe::Paper => NegativeLoss::Paper,
+            },
+            decorrelation: self.decorrelation,
+        }
+    }
+}
+
+/// What training needs, computed once and shared by every method and bit count.
+#[derive(Clone, Debug)]
+pub struct TrainingData {
+    /// The spline table fitted on the training eigenvalues.
+    pub spline: lbssd_core::SplineTable,
+    /// Raw (L2-normalised, not z-scored) geometry vectors of every training vertex, stacked by
+    /// shape: `m × Σ#V`.
+    pub features: DMatrix<f32>,
+    /// Geodesic balls around the reference vertices.
+    pub balls: Balls,
+    /// Mean geodesic diameter of the training shapes (unit-area units).
+    pub mean_diameter: f64,
+    /// Eigenpairs used per shape.
+    pub eigenpairs: usize,
+}
+
+/// Builds the training data: spline fit, geometry vectors, reference points (geodesic FPS on the
+/// first shape), balls of `radius_fraction × mean diameter` on every shape.
+///
+/// # Errors
+/// [`ExperimentError::Config`] for fewer than one shape or too few eigenpairs; geodesic errors.
+pub fn training_data(
+    shapes: &[PreparedShape],
+    cfg: &TrainConfig,
+) -> Result<TrainingData, ExperimentError> {
+    let first = shapes
+        .first()
+        .ok_or_else(|| ExperimentError::Config("no training shapes".into()))?;
+    let s = cfg.eigenpairs;
+    if let Some(short) = shapes.iter().find(|p| p.values.len() < s) {
+        return Err(ExperimentError::Config(format!(
+            "{} has {} eigenpairs, the model needs {s}",
+            short.name,
+            short.values.len()
+        )));
+    }
+    let pooled: Vec<f64> = shapes.iter().flat_map(|p| p.values[..s].to_vec()).collect();
+    let spline = fit_spline(&pooled, cfg.bases, 99.0);
+    let feats: Vec<DMatrix<f32>> = shapes
+        .par_iter()
+        .map(|p| {
+            geometry_vectors(&spline, &p.values[..s], p.vectors.as_ref().subcols(0, s)).map_err(
+                |e| ExperimentError::Codes {
+                    shape: p.name.clone(),
+                    source: e.into(),
+                },
+            )
+        })
+        .collect::<Result<_, _>>()?;
+    let total: usize = feats.iter().map(|f| f.ncols()).sum();
+    let mut features = DMatrix::<f32>::zeros(usize::from(cfg.bases), total);
+    let mut col = 0;
+    for f in &feats {
+        features.columns_mut(col, f.ncols()).copy_from(f);
+        col += f.ncols();
+    }
+    let geo_err = |shape: &str| {
+        let shape = shape.to_string();
+        move |source| ExperimentError::Geodesic { shape, source }
+    };
+    let solvers: Vec<HeatGeodesics> = shapes
+        .par_iter()
+        .map(|p| HeatGeodesics::new(&p.mesh).map_err(geo_err(&p.name)))
+        .collect::<Result<_, _>>()?;
+    let diameters: Vec<f64> = shapes
+        .par_iter()
+        .zip(&solvers)
+        .map(|(p, g)| {
+            g.diameter()
+                .map(|(_, _, d)| d * p.area_scale)
+                .map_err(geo_err(&p.name))
+        })
+        .collect::<Result<_, _>>()?;
+    let mean_diameter = diameters.iter().sum::<f64>() / diameters.len() as f64;
+    let refs_count = cfg.references.min(first.mesh.vertices.len());
+    let (refs, _) = solvers[0]
+        .farthest_point_sampling(refs_count, 0)
+        .map_err(geo_err(&first.name))?;
+    let radius = cfg.radius_fraction * mean_diameter;
+    let members: Vec<Vec<Vec<u32>>> = shapes
+        .par_iter()
+        .zip(&solvers)
+        .map(|(p, g)| {
+            let d = g.distances(&refs).map_err(geo_err(&p.name))?;
+            let limit = radius / p.area_scale; // back to mesh units
+            Ok((0..refs.len())
+                .map(|r| {
+                    (0..d.nrows() as u32)
+                        .filter(|&v| d[(v as usize, r)] <= limit)
+                        .collect()
+                })
+                .collect())
+        })
+        .collect::<Result<_, ExperimentError>>()?;
+    let vertices: Vec<usize> = shapes.iter().map(|p| p.mesh.vertices.len()).collect();
+    let mut offsets = Vec::with_capacity(vertices.len());
+    let mut acc = 0;
+    for n in &vertices {
+        offsets.push(acc);
+        acc += n;
+    }
+    Ok(TrainingData {
+        spline,
+        features,
+        balls: Balls {
+            refs: refs.iter().map(|&r| r as u32).collect(),
+            members,
+            vertices,
+            offsets,
+        },
+        mean_diameter,
+        eigenpairs: s,
+    })
+}
+
+/// Summary of one training run.
+#[derive(Clone, Debug)]
+pub struct TrainSummary {
+    /// Pairs trained on.
+    pub pairs: usize,
+    /// Mean loss terms of the last epoch.
+    pub final_loss: crate::nn::LossTerms,
+    /// Wall time of the optimisation, seconds.
+    pub seconds: f64,
+}
+
+/// Trains an LBSSD model (`m → hidden… → bits`, tanh) on the training data.
+pub fn train_lbssd(
+    data: &TrainingData,
+    cfg: &TrainConfig,
+    report: &mut dyn FnMut(&Progress),
+) -> (TrainedModel, TrainSummary) {
+    let zscore = (cfg.recipe == Recipe::Default).then(|| zscore_stats(&data.features));
+    let mut sizes = vec![usize::from(cfg.bases)];
+    sizes.extend(&cfg.hidden);
+    sizes.push(cfg.bits);
+    let mlp = Mlp::<f32>::new(&sizes, Act::Tanh, cfg.seed);
+    let optimizer = match cfg.recipe {
+        Recipe::Default => Optimizer::Adam,
+        Recipe::Paper => Optimizer::Sgd,
+    };
+    fit_model(data, cfg, zscore, mlp, cfg.loss(), optimizer, report)
+}
+
+/// Trains the OSSD map: geometry vectors (z-scored) through one linear layer to `dims`
+/// outputs, with the metric part of the loss only (positives pulled, negatives hinged, no
+/// quantisation), as Litman & Bronstein's optimal spectral descriptor.
+pub fn train_ossd(
+    data: &TrainingData,
+    cfg: &TrainConfig,
+    dims: usize,
+    report: &mut dyn FnMut(&Progress),
+) -> (TrainedModel, TrainSummary) {
+    let zscore = Some(zscore_stats(&data.features));
+    let mlp = Mlp::<f32>::new(
+        &[usize::from(cfg.bases), dims],
+        Act::Identity,
+        cfg.seed ^ 0x055d,
+    );
+    let loss = LossParams {
+        alpha: 0.25,
+        lambda: 0.0,
+        gamma: 0.001,
+        negative: NegativeLoss::Hinge {
+            margin: (dims as f64).sqrt(),
+        },
+        decorrelation: 0.0,
+    };
+    fit_model(data, cfg, zscore, mlp, loss, Optimizer::Adam, report)
+}
+
+fn fit_model(
+    data: &TrainingData,
+    cfg: &TrainConfig,
+    zscore: Option<(Vec<f32>, Vec<f32>)>,
+    mut mlp: Mlp<f32>,
+    loss: LossParams,
+    optimizer: Optimizer,
+    report: &mut dyn FnMut(&Progress),
+) -> (TrainedModel, TrainSummary) {
+    let mut model = TrainedModel {
+        eigenpairs: data.eigenpairs,
+        spline: data.spline,
+        zscore,
+        mlp: mlp.clone(),
+    };
+    let mut x = data.features.clone();
+    model.normalise(&mut x);
+    let pairs: Vec<Pair> = sample_pairs(&data.balls, cfg.pairs, PairMix::PAPER, cfg.seed);
+    let params = TrainParams {
+        epochs: cfg.epochs,
+        batch: cfg.batch,
+        lr: cfg.lr,
+        cosine: optimizer == Optimizer::Adam,
+        loss,
+        optimizer,
+        seed: cfg.seed,
+        // Fixed, not the thread count: results must not depend on the machine.
+        chunks: 4,
+    };
+    let t = Instant::now();
+    let final_loss = fit(&mut mlp, &x, &pairs, &params, report);
+    model.mlp = mlp;
+    (
+        model,
+        TrainSummary {
+            pairs: pairs.len(),
+            final_loss,
+            seconds: t.elapsed().as_secs_f64(),
+        },
+    )
+}
+
+/// LSH fitted on the training shapes' spectral descriptors (HKS or WKS) or OSSD outputs.
+pub fn fit_lsh(training: &[DMatrix<f32>], bits: usize, seed: u64) -> Lsh {
+    let total: usize = training.iter().map(|m| m.ncols()).sum();
+    let dim = training.first().map_or(0, |m| m.nrows());
+    let mut all = DMatrix::<f32>::zeros(dim, total);
+    let mut c = 0;
+    for m in training {
+        all.columns_mut(c, m.ncols()).copy_from(m);
+        c += m.ncols();
+    }
+    Lsh::fit(&all, bits, seed)
+}
+
+/// Fits a method for `bits` bits (the bit count is ignored by the real-valued methods).
+pub fn fit_method(
+    kind: MethodKind,
+    bits: usize,
+    shapes: &[PreparedShape],
+    data: &TrainingData,
+    cfg: &TrainConfig,
+    report: &mut dyn FnMut(&Progress),
+) -> Fitted {
+    match kind {
+        MethodKind::Lbssd => {
+            let cfg = TrainConfig {
+                bits,
+                decorrelation: if bits >= 64 && cfg.recipe == Recipe::Default {
+                    cfg.decorrelation.max(0.05)
+                } else {
+                    cfg.decorrelation
+                },
+                ..cfg.clone()
+            };
+            Fitted::Lbssd(train_lbssd(data, &cfg, report).0)
+        }
+        MethodKind::OssdLsh => {
+            let dims = bits.max(32);
+            let (map, _) = train_ossd(data, cfg, dims, report);
+            let mut x = data.features.clone();
+            map.normalise(&mut x);
+            let out = map.mlp.output(x);
+            Fitted::OssdLsh(map, fit_lsh(&[out], bits, cfg.seed ^ 0x15))
+        }
+        MethodKind::HksLsh | MethodKind::WksLsh => {
+            let descs: Vec<DMatrix<f32>> = shapes
+                .iter()
+                .map(|p| spectral_descriptor(kind, &p.values, p.vectors.as_ref()))
+                .collect();
+            Fitted::SpectralLsh(kind, fit_lsh(&descs, bits, cfg.seed ^ 0x1a5))
+        }
+        MethodKind::Hks | MethodKind::Wks => Fitted::Spectral(kind),
+    }
+}
+
+/// Geodesic ground truth for evaluation on one shape: distance fields (unit-area units) from a
+/// class-wide sample of vertices, and the shape's diameter.
+#[derive(Clone, Debug)]
+pub struct EvalGeodesics {
+    /// The sample vertex ids (geodesic FPS on the class's first test shape, in picking order: any
+    /// prefix is itself a farthest point sample).
+    pub samples: Vec<u32>,
+    /// `#V × samples`: distance from each sample to every vertex, unit-area units.
+    pub fields: DMatrix<f32>,
+    /// Geodesic diameter estimate, unit-area units.
+    pub diameter: f64,
+}
+
+/// Computes [`EvalGeodesics`] of `shape` for the given sample vertices.
+///
+/// # Errors
+/// [`ExperimentError::Geodesic`].
+pub fn eval_geodesics(
+    shape: &PreparedShape,
+    samples: &[u32],
+) -> Result<EvalGeodesics, ExperimentError> {
+    let err = |source| ExperimentError::Geodesic {
+        shape: shape.name.clone(),
+        source,
+    };
+    let g = HeatGeodesics::new(&shape.mesh).map_err(err)?;
+    let src: Vec<usize> = samples.iter().map(|&s| s as usize).collect();
+    let d = g.distances(&src).map_err(err)?;
+    let s = shape.area_scale;
+    let fields = DMatrix::from_fn(d.nrows(), d.ncols(), |i, j| (d[(i, j)] * s) as f32);
+    let (_, _, diam) = g.diameter().map_err(err)?;
+    Ok(EvalGeodesics {
+        samples: samples.to_vec(),
+        fields,
+        diameter: diam * s,
+    })
+}
+
+/// Samples for evaluation: `count` geodesic farthest points of `shape`.
+///
+/// # Errors
+/// [`ExperimentError::Geodesic`].
+pub fn eval_samples(shape: &PreparedShape, count: usize) -> Result<Vec<u32>, ExperimentError> {
+    let err = |source| ExperimentError::Geodesic {
+        shape: shape.name.clone(),
+        source,
+    };
+    let g = HeatGeodesics::new(&shape.mesh).map_err(err)?;
+    let (s, _) = g
+        .farthest_point_sampling(count.min(shape.mesh.vertices.len()), 0)
+        .map_err(err)?;
+    Ok(s.into_iter().map(|v| v as u32).collect())
+}
+
+/// CMC percentages reported (0 = top-1).
+pub const CMC_PERCENTS: [f64; 6] = [0.0, 0.1, 1.0, 5.0, 10.0, 25.0];
+
+/// Geodesic-error thresholds of the error curve (fractions of the diameter).
+pub fn error_thresholds() -> Vec<f64> {
+    (0..=50).map(|i| i as f64 * 0.005).collect()
+}
+
+/// The result of one method on one test pair.
+#[derive(Clone, Debug)]
+pub struct PairResult {
+    /// Method.
+    pub method: MethodKind,
+    /// Bits (0 for real-valued methods).
+    pub bits: usize,
+    /// Shape A (queries) and B (candidates).
+    pub pair: (String, String),
+    /// Hit rates at [`CMC_PERCENTS`].
+    pub cmc: Vec<f64>,
+    /// A dense CMC curve: hit rate at 0, 0.5, …, 25 % of the candidates.
+    pub cmc_curve: Vec<f64>,
+    /// Error curve of the sampled top-1 matches at [`error_thresholds`].
+    pub errors: Vec<f64>,
+    /// The paper's Figure-5 count: of the first 100 samples on A, matches with geodesic error
+    /// below 10% of B's diameter.
+    pub fig5: usize,
+    /// Seconds to match every vertex of A against B (top-1), descriptors given.
+    pub match_seconds: f64,
+}
+
+/// Evaluates one method on a test pair `(a, b)` with identity ground truth; `geo_b` holds B's
+/// distance fields from the evaluation samples.
+///
+/// # Errors
+/// [`ExperimentError::Codes`] when a shape cannot be described.
+pub fn evaluate_pair(
+    fitted: &Fitted,
+    bits: usize,
+    a: &PreparedShape,
+    b: &PreparedShape,
+    geo_b: &EvalGeodesics,
+) -> Result<PairResult, ExperimentError> {
+    let describe = |p: &PreparedShape| {
+        fitted
+            .describe(&p.values, p.vectors.as_ref())
+            .map_err(|source| ExperimentError::Codes {
+                shape: p.name.clone(),
+                source,
+            })
+    };
+    let (da, db) = (describe(a)?, describe(b)?);
+    let n = a.mesh.vertices.len().min(b.mesh.vertices.len());
+    let truth: Vec<u32> = (0..n as u32).collect();
+    let t = Instant::now();
+    let ranks: Ranks = match (&da, &db) {
+        (Descriptors::Binary(ca), Descriptors::Binary(cb)) => {
+            ca.ranks_in(cb, &truth)
+                .map_err(|source| ExperimentError::Codes {
+                    shape: a.name.clone(),
+                    source,
+                })?
+        }
+        (Descriptors::Real(ra), Descriptors::Real(rb)) => {
+            ranks_real(&ra.columns(0, n).into_owned(), rb, &truth)
+        }
+        _ => unreachable!("both shapes are described by the same method"),
+    };
+    // Time top-1 matching alone (ranks also counts every candidate for the CMC).
+    let match_seconds = match (&da, &db) {
+        (Descriptors::Binary(ca), Descriptors::Binary(cb)) => {
+            let t = Instant::now();
+            let _ = ca.nearest_in(cb);
+            t.elapsed().as_secs_f64()
+        }
+        _ => t.elapsed().as_secs_f64(),
+    };
+    let errors: Vec<f64> = geo_b
+        .samples
+        .iter()
+        .enumerate()
+        .map(|(j, &s)| {
+            let m = ranks.top1[s as usize] as usize;
+            f64::from(geo_b.fields[(m, j)]) / geo_b.diameter
+        })
+        .collect();
+    let fig5 = errors.iter().take(100).filter(|e| **e < 0.1).count();
+    let curve_points: Vec<f64> = (0..=50).map(|i| i as f64 * 0.5).collect();
+    Ok(PairResult {
+        method: fitted.kind(),
+        bits: if fitted.kind().is_binary() { bits } else { 0 },
+        pair: (a.name.clone(), b.name.clone()),
+        cmc: ranks.cmc(&CMC_PERCENTS),
+        cmc_curve: ranks.cmc(&curve_points),
+        errors: error_curve(&errors, &error_thresholds()),
+        fig5,
+        match_seconds,
+    })
+}
