@@ -24,7 +24,11 @@
 //! error 2.1% of the diagonal, at the corners far from the source (the Neumann-only boundary
 //! condition is the method's weak spot; Crane et al. suggest averaging Neumann and Dirichlet
 //! solutions, not done here); a SCAPE pose stays within 0.5% of the diameter of the
-//! Euclidean lower bound and the edge-path upper bound.
+//! Euclidean lower bound and the edge-path upper bound. Against the exact MMP algorithm
+//! (`scripts/validate_geodesics.sh`: pygeodesic, SCAPE mesh000, sources 0, 4321, 9000) the
+//! error relative to the largest distance is 0.6% mean and 2.4–3.5% max, the same as
+//! potpourri3d's heat method (0.5–0.6% mean, 2.3–3.4% max), from which these distances differ
+//! by at most 0.15%.
 
 use crate::eigen::{FactorError, SpdFactor};
 use crate::mesh::Mesh;
@@ -270,7 +274,7 @@ impl HeatGeodesics {
         for (j, &src) in sources.iter().enumerate() {
             u[(src, j)] = 1.0;
         }
-        self.heat.solve_in_place(u.as_mut(), faer::Par::Seq);
+        self.heat.solve_unchecked(u.as_mut(), faer::Par::Seq);
         // 2–3. Normalised gradient and its divergence, one source per task.
         let columns: Vec<Vec<f64>> = (0..s)
             .into_par_iter()
@@ -303,7 +307,7 @@ impl HeatGeodesics {
             .collect();
         let mut phi = Mat::from_fn(n, s, |i, j| -columns[j][i]);
         drop(columns);
-        self.poisson.solve_in_place(phi.as_mut(), faer::Par::Seq);
+        self.poisson.solve_unchecked(phi.as_mut(), faer::Par::Seq);
         // 4. Shift so the source is at 0.
         for (j, &src) in sources.iter().enumerate() {
             let base = phi[(src, j)];

@@ -57,12 +57,29 @@ enum Command {
         #[arg(long)]
         subspace: Option<usize>,
     },
+    /// Heat-method geodesic distances (mesh units) from the given source vertices, written as an
+    /// `#V × #sources` float64 `.npy` (Fortran order), one column per source.
+    Geodesics {
+        /// Mesh file (.off, .obj, .ply).
+        mesh: PathBuf,
+        /// Source vertex (0-based); repeat for several.
+        #[arg(short, long = "source", required = true)]
+        sources: Vec<usize>,
+        /// Output `.npy` file.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inspect { model } => inspect(&model),
+        Command::Geodesics {
+            mesh,
+            sources,
+            output,
+        } => geodesics(&mesh, &sources, &output),
         Command::Spectrum {
             mesh,
             k,
@@ -156,5 +173,25 @@ fn spectrum(
         )?;
         println!("wrote {}", out.display());
     }
+    Ok(())
+}
+
+fn geodesics(
+    mesh_path: &std::path::Path,
+    sources: &[usize],
+    output: &std::path::Path,
+) -> anyhow::Result<()> {
+    let mesh = lbssd_trainer::mesh::read(mesh_path)?.mesh;
+    let t = std::time::Instant::now();
+    let solver = lbssd_trainer::geodesic::HeatGeodesics::new(&mesh)?;
+    let d = solver.distances(sources)?;
+    println!(
+        "geodesics: {} sources on {} vertices in {:.3} s",
+        sources.len(),
+        mesh.vertices.len(),
+        t.elapsed().as_secs_f64()
+    );
+    spectrum_file::write_npy(output, &d)?;
+    println!("wrote {}", output.display());
     Ok(())
 }

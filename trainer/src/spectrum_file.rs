@@ -375,6 +375,17 @@ fn npy(descr: &str, shape: &[usize], fortran: bool, data: &[u8]) -> Vec<u8> {
     out
 }
 
+/// Writes a dense matrix as a NumPy `.npy` file (`<f8`, Fortran order, shape `(rows, cols)`),
+/// atomically.
+///
+/// # Errors
+/// [`SpectrumFileError::Io`].
+pub fn write_npy(path: &Path, m: &Mat<f64>) -> Result<(), SpectrumFileError> {
+    let (r, c) = (m.nrows(), m.ncols());
+    let data = le_f64((0..c).flat_map(|j| (0..r).map(move |i| m[(i, j)])));
+    write_atomically(path, &npy("<f8", &[r, c], true, &data))
+}
+
 fn le_f64(xs: impl IntoIterator<Item = f64>) -> Vec<u8> {
     xs.into_iter().flat_map(|x| x.to_le_bytes()).collect()
 }

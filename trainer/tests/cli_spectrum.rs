@@ -71,3 +71,43 @@ fn spectrum_command_maps_errors_to_exit_codes() {
         .unwrap();
     assert_eq!(usage.status.code(), Some(2));
 }
+
+#[test]
+fn geodesics_command_writes_one_column_per_source() {
+    let d = dir();
+    let m = shapes::icosphere(3, 1.0);
+    let off = d.join("geo.off");
+    mesh::write_off(&off, &m).unwrap();
+    let npy = d.join("geo.npy");
+    let out = Command::new(env!("CARGO_BIN_EXE_lbssd"))
+        .args([
+            "geodesics",
+            off.to_str().unwrap(),
+            "-s",
+            "0",
+            "-s",
+            "5",
+            "-o",
+        ])
+        .arg(&npy)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let bytes = std::fs::read(&npy).unwrap();
+    let hlen = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+    let header = std::str::from_utf8(&bytes[10..10 + hlen]).unwrap();
+    assert!(header.contains("'shape': (642, 2)"), "{header}");
+    // Column 0, row 0 is the first source: distance 0.
+    let d00 = f64::from_le_bytes(bytes[10 + hlen..18 + hlen].try_into().unwrap());
+    assert_eq!(d00, 0.0);
+    let bad = Command::new(env!("CARGO_BIN_EXE_lbssd"))
+        .args(["geodesics", off.to_str().unwrap(), "-s", "642", "-o"])
+        .arg(d.join("bad.npy"))
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(1));
+}

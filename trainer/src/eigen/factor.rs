@@ -35,6 +35,14 @@ pub enum FactorError {
         /// Row (in faer's fill-reducing order) of the failing pivot.
         index: usize,
     },
+    /// A right-hand side has the wrong number of rows.
+    #[error("right-hand side has {got} rows, the factor is of order {expected}")]
+    RhsMismatch {
+        /// Order of the factored matrix.
+        expected: usize,
+        /// Rows of the right-hand side.
+        got: usize,
+    },
     /// faer could not allocate the factor or its workspace.
     #[error("out of memory while factoring a {n}×{n} sparse matrix")]
     OutOfMemory {
@@ -159,9 +167,22 @@ impl SpdFactor {
     /// Overwrites each column `b` of `rhs` (`n × r`, any `r`) with the solution `x` of
     /// `(s·A + diag(d)) x = b`. `par` chooses faer's parallelism for the triangular solves.
     ///
-    /// `rhs` must have [`dim`](Self::dim) rows (an internal invariant of the callers in this
-    /// crate; a wrong row count panics inside faer).
-    pub fn solve_in_place(&self, rhs: MatMut<'_, f64>, par: Par) {
+    /// # Errors
+    /// [`FactorError::RhsMismatch`] if `rhs` does not have [`dim`](Self::dim) rows.
+    pub fn solve_in_place(&self, rhs: MatMut<'_, f64>, par: Par) -> Result<(), FactorError> {
+        if rhs.nrows() != self.dim() {
+            return Err(FactorError::RhsMismatch {
+                expected: self.dim(),
+                got: rhs.nrows(),
+            });
+        }
+        self.solve_unchecked(rhs, par);
+        Ok(())
+    }
+
+    /// [`solve_in_place`](Self::solve_in_place) for callers in this crate that built `rhs` with
+    /// `dim()` rows themselves.
+    pub(crate) fn solve_unchecked(&self, rhs: MatMut<'_, f64>, par: Par) {
         let req = self
             .symbolic
             .solve_in_place_scratch::<f64>(rhs.ncols(), par);

@@ -31,7 +31,7 @@ impl ShiftInvert<'_> {
     /// `x ← T x`.
     fn apply(&mut self, mut x: MatMut<'_, f64>) {
         scale_rows(x.rb_mut(), self.sqrt_mass);
-        self.factor.solve_in_place(x.rb_mut(), self.par);
+        self.factor.solve_unchecked(x.rb_mut(), self.par);
         scale_rows(x.rb_mut(), self.sqrt_mass);
         self.columns += x.ncols();
     }

@@ -41,13 +41,13 @@ pub struct EigenParams {
     /// Shift σ of the shift-invert transform; must be negative so that `L − σM` is positive
     /// definite. Default −0.01 (as pyFM; suits unit-area meshes, whose λ₁ is of order 1–10).
     pub shift: f64,
-    /// Lanczos block size (vectors per operator application). Default 8. Must be ≥ 1. It also
-    /// bounds the multiplicity of a repeated eigenvalue that is found reliably: use 16 or more for
-    /// exactly symmetric shapes such as spheres (multiplicity 2l+1).
+    /// Lanczos block size (vectors per operator application). Default 16. Must be ≥ 1. It also
+    /// bounds the multiplicity of a repeated eigenvalue that is found reliably (a sphere has
+    /// multiplicity 2l+1). Below 16 the re-orthogonalisation products become memory-bound.
     pub block_size: usize,
     /// Maximum Krylov subspace dimension before a thick restart. `None` (the default) picks
-    /// `⌈8k/3⌉ + 4·block_size`, at least `k + 64`, rounded up to a multiple of the block size
-    /// (832 for `k = 300`, block 8: enough to converge 300 pairs of a SCAPE pose without a
+    /// `3k + 4·block_size`, at least `k + 64`, rounded up to a multiple of the block size
+    /// (976 for `k = 300`, block 16: enough to converge 300 pairs of a SCAPE pose without a
     /// restart). When it reaches `#V` the problem is solved densely instead.
     pub subspace_dim: Option<usize>,
     /// Lanczos convergence tolerance on the relative shift-inverted residual
@@ -73,7 +73,7 @@ impl Default for EigenParams {
         Self {
             k: 300,
             shift: -0.01,
-            block_size: 8,
+            block_size: 16,
             subspace_dim: None,
             tolerance: 1e-8,
             residual_tolerance: 1e-8,
@@ -219,7 +219,7 @@ const NULL_FLOOR: f64 = 1e-6;
 /// - `mass`: the lumped mass diagonal, `#V` positive entries.
 ///
 /// Memory: about `8·#V·(subspace + 2·block)` bytes for the Krylov basis plus the Cholesky
-/// factor (≈ 0.5 GiB for 52,565 vertices and `k = 300`).
+/// factor and a few `#V × k` blocks (peak RSS 1.0 GiB measured for 52,565 vertices, `k = 300`).
 ///
 /// # Errors
 /// [`EigenError::ShapeMismatch`], [`EigenError::BadMass`], [`EigenError::BadK`] (including
@@ -276,7 +276,7 @@ pub fn solve(
             m
         }
         None => {
-            let m = ((8 * k).div_ceil(3) + 4 * b).max(k + 64);
+            let m = (3 * k + 4 * b).max(k + 64);
             m.div_ceil(b) * b
         }
     };
