@@ -323,17 +323,35 @@ fn fixture(dir: &Path) -> Res<()> {
     Ok(())
 }
 
-/// Best of `reps` wall-clock timings of `f`, in seconds.
-fn best_of<T>(reps: usize, mut f: impl FnMut() -> Res<T>) -> Res<(f64, T)> {
-    let mut best = f64::INFINITY;
+/// CPU time of the calling thread in nanoseconds, from `/proc/thread-self/schedstat` (Linux);
+/// `None` elsewhere. Unlike wall time it does not count time the thread waited for a core, which
+/// matters on a shared machine.
+fn thread_cpu_ns() -> Option<u64> {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()
+}
+
+/// Best (smallest) wall-clock and thread-CPU times of `reps` runs of `f`, in seconds (CPU time
+/// is NaN where unavailable), and the last result.
+fn best_of<T>(reps: usize, mut f: impl FnMut() -> Res<T>) -> Res<(f64, f64, T)> {
+    let (mut wall, mut cpu) = (f64::INFINITY, f64::INFINITY);
     let mut last = None;
     for _ in 0..reps {
+        let c0 = thread_cpu_ns();
         let t = Instant::now();
         let v = f()?;
-        best = best.min(t.elapsed().as_secs_f64());
+        wall = wall.min(t.elapsed().as_secs_f64());
+        cpu = match (c0, thread_cpu_ns()) {
+            (Some(a), Some(b)) => cpu.min(b.saturating_sub(a) as f64 * 1e-9),
+            _ => f64::NAN,
+        };
         last = Some(v);
     }
-    Ok((best, last.ok_or("no repetitions")?))
+    Ok((wall, cpu, last.ok_or("no repetitions")?))
 }
 
 fn bench(dir: &Path) -> Res<()> {
@@ -346,7 +364,7 @@ fn bench(dir: &Path) -> Res<()> {
     let mut rng = Rng(0xbe7c_0001);
     let q: Vec<u64> = (0..n).map(|_| rng.next_u64()).collect();
     let db: Vec<u64> = (0..n).map(|_| rng.next_u64()).collect();
-    let (match_s, found) = best_of(5, || {
+    let (match_s, match_cpu, found) = best_of(15, || {
         let mut m = vec![Match::default(); n];
         nearest_all(&q, &db, &mut m)?;
         Ok(m)
@@ -366,16 +384,18 @@ fn bench(dir: &Path) -> Res<()> {
     let model = Model::from_bytes(&model_bytes)?;
     let eig = spectrum(s, &mut rng);
     let r = rows(nv, s, &mut rng);
-    let (encode_s, codes) = best_of(5, || encode::<u64>(&model, &eig, &r))?;
+    let (encode_s, encode_cpu, codes) = best_of(15, || encode::<u64>(&model, &eig, &r))?;
     w.put("encode_model.lbssd", &model_bytes)?;
     w.put("encode_eig.f32", &le(&eig))?;
     w.put("encode_rows.f32", &le(&r))?;
     w.put("encode_codes.bin", &code_bytes(&codes)?)?;
     let pairs = (n * n) as f64;
     let json = format!(
-        "{{\n  \"match\": {{\"queries\": {n}, \"database\": {n}, \"bits\": 64, \"seconds\": {match_s:.6}, \"pairsPerSecond\": {:.0}}},\n  \"encode\": {{\"vertices\": {nv}, \"eigenpairs\": {s}, \"layers\": \"150-100-80-64\", \"seconds\": {encode_s:.6}, \"verticesPerSecond\": {:.0}}}\n}}\n",
+        "{{\n  \"match\": {{\"queries\": {n}, \"database\": {n}, \"bits\": 64, \"seconds\": {match_s:.6}, \"cpuSeconds\": {match_cpu:.6}, \"pairsPerSecond\": {:.0}, \"pairsPerCpuSecond\": {:.0}}},\n  \"encode\": {{\"vertices\": {nv}, \"eigenpairs\": {s}, \"layers\": \"150-100-80-64\", \"seconds\": {encode_s:.6}, \"cpuSeconds\": {encode_cpu:.6}, \"verticesPerSecond\": {:.0}, \"verticesPerCpuSecond\": {:.0}}}\n}}\n",
         pairs / match_s,
-        nv as f64 / encode_s
+        pairs / match_cpu,
+        nv as f64 / encode_s,
+        nv as f64 / encode_cpu
     );
     std::fs::write(dir.join("native.json"), &json)?;
     print!("{json}");
