@@ -180,6 +180,9 @@ test('the raw exports reject bad addresses, lengths, widths and handles', () => 
   assert.equal(x.lbssd_release(999), -1);
   assert.equal(x.lbssd_model_dim(999, 0), -1);
   for (const p of [q, oi, od]) assert.equal(x.lbssd_free(p), 0);
+  // An impossible allocation fails cleanly (address 0, OUT_OF_MEMORY), without trapping.
+  assert.equal(x.lbssd_alloc(0xfffffff0) >>> 0, 0);
+  assert.equal(err().code, ErrorCode.OUT_OF_MEMORY);
   assert.equal(lb.liveCount(), 0);
 });
 

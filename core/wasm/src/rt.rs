@@ -46,14 +46,17 @@ fn class_of(layout: Layout) -> Option<(usize, usize)> {
 }
 
 impl Heap {
-    /// A block of `size` bytes (a power of two) from the bump region, growing memory as needed.
+    /// A block of `size` bytes (a power of two) from the bump region, growing memory as needed;
+    /// 0 when memory cannot grow. All address arithmetic is checked: the 32-bit address space
+    /// ends exactly where a full 4 GiB memory does.
     fn bump(&mut self, size: usize) -> usize {
         let align = size.min(PAGE);
-        let start = self.next.next_multiple_of(align);
-        if let Some(end) = start.checked_add(size) {
-            if end <= self.end {
-                self.next = end;
-                return start;
+        if let Some(start) = self.next.checked_next_multiple_of(align) {
+            if let Some(end) = start.checked_add(size) {
+                if end <= self.end {
+                    self.next = end;
+                    return start;
+                }
             }
         }
         // Grow by whole pages. Nothing else grows this memory, so new pages follow `self.end`
@@ -63,14 +66,27 @@ impl Heap {
         if old == usize::MAX {
             return 0;
         }
-        let base = old * PAGE;
+        let (Some(base), Some(grown)) = (old.checked_mul(PAGE), pages.checked_mul(PAGE)) else {
+            return 0;
+        };
         if base != self.end {
             self.next = base;
         }
-        self.end = base + pages * PAGE;
-        let start = self.next.next_multiple_of(align);
-        self.next = start + size;
-        start
+        let Some(end) = base.checked_add(grown) else {
+            return 0;
+        };
+        self.end = end;
+        match self
+            .next
+            .checked_next_multiple_of(align)
+            .and_then(|start| Some((start, start.checked_add(size)?)))
+        {
+            Some((start, end)) if end <= self.end => {
+                self.next = end;
+                start
+            }
+            _ => 0,
+        }
     }
 }
 
