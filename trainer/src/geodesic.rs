@@ -99,6 +99,22 @@ struct FaceGeom {
 }
 
 /// A heat-method distance solver for one mesh: factor once, query many sources.
+///
+/// ```
+/// use lbssd_trainer::{geodesic::HeatGeodesics, shapes};
+/// let sphere = shapes::icosphere(4, 1.0);
+/// let solver = HeatGeodesics::new(&sphere).unwrap();
+/// let d = solver.distances(&[0]).unwrap();
+/// // The antipode of vertex 0 is at great-circle distance π.
+/// let p = sphere.vertices[0];
+/// let anti = (0..sphere.vertices.len())
+///     .min_by(|&a, &b| {
+///         let dot = |v: [f64; 3]| v[0] * p[0] + v[1] * p[1] + v[2] * p[2];
+///         dot(sphere.vertices[a]).total_cmp(&dot(sphere.vertices[b]))
+///     })
+///     .unwrap();
+/// assert!((d[(anti, 0)] - std::f64::consts::PI).abs() < 0.02 * std::f64::consts::PI);
+/// ```
 #[derive(Debug)]
 pub struct HeatGeodesics {
     n: usize,

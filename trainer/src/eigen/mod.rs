@@ -221,6 +221,23 @@ const NULL_FLOOR: f64 = 1e-6;
 /// Memory: about `8·#V·(subspace + 2·block)` bytes for the Krylov basis plus the Cholesky
 /// factor and a few `#V × k` blocks (peak RSS 1.0 GiB measured for 52,565 vertices, `k = 300`).
 ///
+/// ```
+/// // Path graph with 5 vertices and unit masses: λ_j = 2 − 2cos(πj/5).
+/// let mut t = sprs::TriMat::new((5, 5));
+/// for i in 0..4 {
+///     t.add_triplet(i, i + 1, -1.0);
+///     t.add_triplet(i + 1, i, -1.0);
+///     t.add_triplet(i, i, 1.0);
+///     t.add_triplet(i + 1, i + 1, 1.0);
+/// }
+/// let l: sprs::CsMat<f64> = t.to_csc();
+/// let params = lbssd_trainer::eigen::EigenParams { k: 3, ..Default::default() };
+/// let s = lbssd_trainer::eigen::solve(&l, &[1.0; 5], &params).unwrap();
+/// let exact = 2.0 - 2.0 * (std::f64::consts::PI / 5.0).cos();
+/// assert!((s.values[1] - exact).abs() < 1e-12);
+/// assert!(s.orthogonality_error < 1e-12);
+/// ```
+///
 /// # Errors
 /// [`EigenError::ShapeMismatch`], [`EigenError::BadMass`], [`EigenError::BadK`] (including
 /// `k ≥ #V`), [`EigenError::BadParams`], [`EigenError::Factor`], [`EigenError::NotConverged`],
