@@ -217,6 +217,10 @@ impl Model<'_> {
 }
 
 /// `y = W x + b` for one layer, `x = a[..inputs]`, `y = b[..outputs]` (pre-activation).
+///
+/// Two rows at a time, so each `x_i` is loaded once for two outputs (on a Cortex-M4 about 3.5
+/// instead of 5 instructions per multiply-add). Each output is still summed alone and in input
+/// order, `bias + w_0 x_0 + w_1 x_1 + …`, so the result is the same to the last bit.
 #[inline]
 fn dense(layer: &Layer<'_>, x: &[f32; MAX_WIDTH], y: &mut [f32; MAX_WIDTH]) -> Result<()> {
     let inputs = usize::from(layer.inputs);
@@ -225,14 +229,96 @@ fn dense(layer: &Layer<'_>, x: &[f32; MAX_WIDTH], y: &mut [f32; MAX_WIDTH]) -> R
         capacity: MAX_WIDTH,
         needed: inputs,
     })?;
+    let y = y.get_mut(..outputs).ok_or(Error::CapacityExceeded {
+        capacity: MAX_WIDTH,
+        needed: outputs,
+    })?;
     let (words, _) = layer.weights.bytes().as_chunks::<4>();
-    let rows = words.chunks_exact(inputs.max(1));
-    for ((yo, row), bias) in y.iter_mut().take(outputs).zip(rows).zip(layer.bias.iter()) {
-        let mut acc = bias;
-        for (w, xi) in row.iter().zip(x) {
+    // A validated layer has `outputs × inputs` weights and `outputs` biases.
+    let row_pairs = words.chunks_exact(2 * inputs.max(1));
+    let last_row = row_pairs.remainder();
+    let (y_pairs, y_last) = y.as_chunks_mut::<2>();
+    let mut bias = layer.bias.iter();
+    for (yp, rows) in y_pairs.iter_mut().zip(row_pairs) {
+        let (r0, r1) = rows.split_at(inputs);
+        let mut a0 = bias.next().unwrap_or(0.0);
+        let mut a1 = bias.next().unwrap_or(0.0);
+        for ((w0, w1), xi) in r0.iter().zip(r1).zip(x) {
+            a0 += f32::from_le_bytes(*w0) * xi;
+            a1 += f32::from_le_bytes(*w1) * xi;
+        }
+        *yp = [a0, a1];
+    }
+    if let Some(yo) = y_last.first_mut() {
+        let mut acc = bias.next().unwrap_or(0.0);
+        for (w, xi) in last_row.iter().zip(x) {
             acc += f32::from_le_bytes(*w) * xi;
         }
         *yo = acc;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Activation, F32Le};
+    use std::vec::Vec;
+
+    /// The one-row-at-a-time sum `bias + w_0 x_0 + w_1 x_1 + …` that `dense` must reproduce.
+    fn dense_one_row(w: &[f32], b: &[f32], x: &[f32]) -> Vec<f32> {
+        w.chunks_exact(x.len())
+            .zip(b)
+            .map(|(row, &bias)| {
+                let mut acc = bias;
+                for (wi, xi) in row.iter().zip(x) {
+                    acc += wi * xi;
+                }
+                acc
+            })
+            .collect()
+    }
+
+    #[test]
+    fn two_row_dense_is_bit_identical_to_one_row_sums() {
+        let mut state = 0x1b55du64;
+        let mut next = || {
+            // splitmix64 → a float in [-2, 2) with varied magnitudes, so rounding matters.
+            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^= z >> 31;
+            ((z >> 40) as f32 / (1u64 << 24) as f32 * 4.0 - 2.0) * (1 + (z & 7)) as f32
+        };
+        for (inputs, outputs) in [
+            (1u16, 1u16),
+            (3, 2),
+            (150, 100),
+            (100, 80),
+            (80, 64),
+            (7, 5),
+        ] {
+            let (i, o) = (usize::from(inputs), usize::from(outputs));
+            let w: Vec<f32> = (0..i * o).map(|_| next()).collect();
+            let b: Vec<f32> = (0..o).map(|_| next()).collect();
+            let mut x = [0.0f32; MAX_WIDTH];
+            x.iter_mut().take(i).for_each(|v| *v = next());
+            let wb: Vec<u8> = w.iter().flat_map(|v| v.to_le_bytes()).collect();
+            let bb: Vec<u8> = b.iter().flat_map(|v| v.to_le_bytes()).collect();
+            let layer = Layer {
+                inputs,
+                outputs,
+                activation: Activation::Identity,
+                weights: F32Le::new(&wb).unwrap(),
+                bias: F32Le::new(&bb).unwrap(),
+            };
+            let mut y = [f32::NAN; MAX_WIDTH];
+            dense(&layer, &x, &mut y).unwrap();
+            let want = dense_one_row(&w, &b, &x[..i]);
+            let got: Vec<u32> = y[..o].iter().map(|v| v.to_bits()).collect();
+            let want: Vec<u32> = want.iter().map(|v| v.to_bits()).collect();
+            assert_eq!(got, want, "{inputs} -> {outputs}");
+        }
+    }
 }
