@@ -2,11 +2,8 @@
 //! compute spectra, train LBSSD, fit the baselines, evaluate held-out pairs, and write a report.
 
 use crate::demo_shapes::{worm, WormParams};
-use crate::experiment::{
-    eval_geodesics, eval_samples, evaluate_pair, fit_method, prepare, training_data, PairResult,
-    PreparedShape, TrainConfig, CMC_PERCENTS,
-};
-use crate::methods::MethodKind;
+use crate::experiment::{prepare, run_benchmark, PairResult, PreparedShape, TrainConfig};
+use crate::methods::{Fitted, MethodKind};
 use rayon::prelude::*;
 
 /// Settings of the demo.
@@ -63,6 +60,10 @@ impl DemoConfig {
 pub struct DemoResults {
     /// One entry per (method, bits, test pair).
     pub pairs: Vec<PairResult>,
+    /// The fitted methods with their widths, in the order run.
+    pub fitted: Vec<(Fitted, usize)>,
+    /// The prepared test shapes.
+    pub test: Vec<PreparedShape>,
 }
 
 /// Generates, prepares, trains, evaluates. `log` receives progress lines.
@@ -94,51 +95,27 @@ pub fn run(
         })
         .collect::<Result<_, _>>()?;
     let (train, test) = shapes.split_at(cfg.train as usize);
-    log("building training data (geometry vectors, geodesic balls)");
-    let data = training_data(train, &cfg.train_config)?;
-    let samples = eval_samples(&test[0], cfg.samples)?;
-    let geo: Vec<_> = test
-        .par_iter()
-        .map(|s| eval_geodesics(s, &samples))
-        .collect::<Result<_, _>>()?;
-    let mut results = Vec::new();
-    for &method in &cfg.methods {
-        let widths: Vec<usize> = if method.is_binary() {
-            cfg.bits.clone()
-        } else {
-            vec![0]
-        };
-        for bits in widths {
-            let fitted = fit_method(
-                method,
-                bits.max(16),
-                train,
-                &data,
-                &cfg.train_config,
-                &mut |_| {},
-            );
-            for i in 0..test.len() {
-                for j in 0..test.len() {
-                    if i != j {
-                        results.push(evaluate_pair(&fitted, bits, &test[i], &test[j], &geo[j])?);
-                    }
-                }
-            }
-            let last = &results[results.len() - test.len() * (test.len() - 1)..];
-            let mean = |f: &dyn Fn(&PairResult) -> f64| {
-                last.iter().map(f).sum::<f64>() / last.len() as f64
-            };
-            log(&format!(
-                "{:>9} {:>3} bits: top-1 {:5.1}%  hit@1% {:5.1}%  hit@5% {:5.1}%  fig5 {:5.1}",
-                method.name(),
-                bits,
-                100.0 * mean(&|r| r.cmc[0]),
-                100.0 * mean(&|r| r.cmc[2]),
-                100.0 * mean(&|r| r.cmc[3]),
-                mean(&|r| r.fig5 as f64),
-            ));
-        }
-    }
-    let _ = CMC_PERCENTS;
-    Ok(DemoResults { pairs: results })
+    let pairs: Vec<(usize, usize)> = (0..test.len())
+        .flat_map(|i| {
+            (0..test.len())
+                .filter(move |&j| j != i)
+                .map(move |j| (i, j))
+        })
+        .collect();
+    let bench = run_benchmark(
+        train,
+        test,
+        &pairs,
+        &cfg.methods,
+        &cfg.bits,
+        &cfg.train_config,
+        cfg.samples,
+        log,
+        &mut |_| {},
+    )?;
+    Ok(DemoResults {
+        pairs: bench.results,
+        fitted: bench.fitted,
+        test: test.to_vec(),
+    })
 }

@@ -650,3 +650,88 @@ pub fn evaluate_pair(
         match_seconds,
     })
 }
+
+/// Fits every requested method on `train` and evaluates it on the ordered test `pairs`
+/// (indices into `test`; A queries, B candidates) with identity ground truth. Evaluation
+/// samples are `samples` geodesic farthest points of `test[0]` (shapes of one class share vertex
+/// ids, so the same ids serve every test shape). Returns the per-pair results and the fitted
+/// methods in the order run. `log` receives one summary line per method and width.
+///
+/// # Errors
+/// Any pipeline error, naming the shape.
+#[allow(clippy::too_many_arguments)]
+pub fn run_benchmark(
+    train: &[PreparedShape],
+    test: &[PreparedShape],
+    pairs: &[(usize, usize)],
+    methods: &[MethodKind],
+    bits: &[usize],
+    cfg: &TrainConfig,
+    samples: usize,
+    log: &mut dyn FnMut(&str),
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Benchmark, ExperimentError> {
+    let first = test
+        .first()
+        .ok_or_else(|| ExperimentError::Config("no test shapes".into()))?;
+    let t = Instant::now();
+    let data = training_data(train, cfg)?;
+    log(&format!(
+        "training data: {} vertices, {} references, mean diameter {:.3} ({:.1} s)",
+        data.features.ncols(),
+        data.balls.refs.len(),
+        data.mean_diameter,
+        t.elapsed().as_secs_f64()
+    ));
+    let sample_ids = eval_samples(first, samples)?;
+    let geo: Vec<EvalGeodesics> = test
+        .par_iter()
+        .map(|s| eval_geodesics(s, &sample_ids))
+        .collect::<Result<_, _>>()?;
+    let mut results = Vec::new();
+    let mut fitted_all = Vec::new();
+    for &method in methods {
+        let widths: Vec<usize> = if method.is_binary() {
+            bits.to_vec()
+        } else {
+            vec![0]
+        };
+        for w in widths {
+            let t = Instant::now();
+            let fitted = fit_method(method, w.max(16), train, &data, cfg, progress);
+            let fit_seconds = t.elapsed().as_secs_f64();
+            let start = results.len();
+            for &(i, j) in pairs {
+                results.push(evaluate_pair(&fitted, w, &test[i], &test[j], &geo[j])?);
+            }
+            let rows = &results[start..];
+            let mean = |f: &dyn Fn(&PairResult) -> f64| {
+                rows.iter().map(f).sum::<f64>() / rows.len().max(1) as f64
+            };
+            log(&format!(
+                "{:>9} {:>3} bits: top-1 {:5.1}%  hit@1% {:5.1}%  hit@5% {:5.1}%  Fig5 {:5.1}  (fit {:.1} s)",
+                method.name(),
+                w,
+                100.0 * mean(&|r| r.cmc[0]),
+                100.0 * mean(&|r| r.cmc[2]),
+                100.0 * mean(&|r| r.cmc[3]),
+                mean(&|r| r.fig5 as f64),
+                fit_seconds
+            ));
+            fitted_all.push((fitted, w));
+        }
+    }
+    Ok(Benchmark {
+        results,
+        fitted: fitted_all,
+    })
+}
+
+/// What [`run_benchmark`] returns.
+#[derive(Clone, Debug)]
+pub struct Benchmark {
+    /// One entry per (method, width, test pair).
+    pub results: Vec<PairResult>,
+    /// The fitted methods with their widths, in the order run.
+    pub fitted: Vec<(Fitted, usize)>,
+}

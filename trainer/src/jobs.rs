@@ -1,0 +1,394 @@
+//! The `lbssd` subcommands as library functions (`demo`, `train`, `eval`, `encode`, `match`):
+//! the binary parses arguments and calls these; everything they write is written atomically.
+
+use crate::codes::{Codes, CodesError};
+use crate::correspond::{pair_colors, write_correspondence};
+use crate::dataset::Dataset;
+use crate::demo::{run as run_demo, DemoConfig};
+use crate::experiment::{
+    run_benchmark, train_lbssd, training_data, ExperimentError, PreparedShape, Recipe, TrainConfig,
+};
+use crate::export::{ExportError, TrainedModel};
+use crate::methods::{Fitted, MethodKind};
+use crate::protocol::ProtocolError;
+use crate::train::Progress;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Errors of a subcommand; each names the file or shape concerned.
+#[derive(Debug, thiserror::Error)]
+pub enum JobError {
+    /// The pipeline failed.
+    #[error(transparent)]
+    Experiment(#[from] ExperimentError),
+    /// The real-data split could not be loaded.
+    #[error(transparent)]
+    Protocol(#[from] ProtocolError),
+    /// The dataset folder is unusable.
+    #[error(transparent)]
+    Dataset(#[from] crate::dataset::DatasetError),
+    /// A model could not be written or read.
+    #[error(transparent)]
+    Export(#[from] ExportError),
+    /// Encoding or matching failed.
+    #[error(transparent)]
+    Codes(#[from] CodesError),
+    /// A mesh could not be read or written.
+    #[error(transparent)]
+    Mesh(#[from] crate::mesh::MeshError),
+    /// A spectrum file could not be read.
+    #[error(transparent)]
+    Spectrum(#[from] crate::spectrum_file::SpectrumFileError),
+    /// Computing a spectrum failed.
+    #[error("{path}: {source}")]
+    Compute {
+        /// The mesh.
+        path: PathBuf,
+        /// Why.
+        source: crate::spectrum_file::ComputeError,
+    },
+    /// Writing an output failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// An argument is unusable; the text says why.
+    #[error("{0}")]
+    Usage(String),
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> JobError + '_ {
+    move |source| JobError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// A JSON-lines training log: one object per step with the loss terms, learning rate and speed.
+pub struct JsonlLog {
+    out: std::io::BufWriter<std::fs::File>,
+}
+
+impl JsonlLog {
+    /// Creates (truncates) the log file.
+    ///
+    /// # Errors
+    /// [`JobError::Io`].
+    pub fn create(path: &Path) -> Result<Self, JobError> {
+        let f = std::fs::File::create(path).map_err(io(path))?;
+        Ok(JsonlLog {
+            out: std::io::BufWriter::new(f),
+        })
+    }
+
+    /// Appends one step (I/O errors are ignored: the log must not stop training).
+    pub fn record(&mut self, label: &str, p: &Progress) {
+        let _ = writeln!(
+            self.out,
+            "{{\"model\":\"{label}\",\"epoch\":{},\"step\":{},\"total_steps\":{},\"loss\":{:.6e},\"positive\":{:.6e},\"negative\":{:.6e},\"quantization\":{:.6e},\"decay\":{:.6e},\"decorrelation\":{:.6e},\"lr\":{:.6e},\"pairs_per_second\":{:.1}}}",
+            p.epoch,
+            p.step,
+            p.total_steps,
+            p.loss.total(),
+            p.loss.positive,
+            p.loss.negative,
+            p.loss.quantization,
+            p.loss.decay,
+            p.loss.decorrelation,
+            p.lr,
+            p.pairs_per_second
+        );
+    }
+}
+
+/// Where `lbssd demo` wrote its outputs.
+#[derive(Clone, Debug)]
+pub struct DemoOutputs {
+    /// The report and plots.
+    pub report: Vec<PathBuf>,
+    /// The trained LBSSD models, one per width.
+    pub models: Vec<PathBuf>,
+    /// The correspondence of the first test pair and its coloured meshes.
+    pub correspondence: Vec<PathBuf>,
+}
+
+fn save_outputs(
+    out: &Path,
+    stem: &str,
+    title: &str,
+    preamble: &str,
+    results: &[crate::experiment::PairResult],
+    fitted: &[(Fitted, usize)],
+    pair: (&PreparedShape, &PreparedShape),
+) -> Result<DemoOutputs, JobError> {
+    let files =
+        crate::report::write_report(out, stem, title, preamble, results).map_err(io(out))?;
+    let mut models = Vec::new();
+    let mut corr = Vec::new();
+    for (f, bits) in fitted {
+        if let Fitted::Lbssd(model) = f {
+            let p = out.join(format!("{stem}-lbssd-{bits}.lbssd"));
+            model.save(&p)?;
+            models.push(p);
+            if corr.is_empty() {
+                corr = write_pair(out, stem, model, pair.0, pair.1)?;
+            }
+        }
+    }
+    Ok(DemoOutputs {
+        report: files.paths,
+        models,
+        correspondence: corr,
+    })
+}
+
+/// Matches `a` against `b` with `model` and writes `<stem>-corr.txt` plus `<stem>-A.ply` and
+/// `<stem>-B.ply` coloured so matched vertices share a colour.
+fn write_pair(
+    out: &Path,
+    stem: &str,
+    model: &TrainedModel,
+    a: &PreparedShape,
+    b: &PreparedShape,
+) -> Result<Vec<PathBuf>, JobError> {
+    let ca = Codes::encode_with(model, &a.values, a.vectors.as_ref())?;
+    let cb = Codes::encode_with(model, &b.values, b.vectors.as_ref())?;
+    let ab = ca.nearest_in(&cb)?;
+    let ba = cb.nearest_in(&ca)?;
+    let corr = out.join(format!("{stem}-corr.txt"));
+    write_correspondence(&corr, &ab).map_err(io(&corr))?;
+    let (col_a, col_b) = pair_colors(&a.mesh, &ba);
+    let pa = out.join(format!("{stem}-{}.ply", a.name));
+    let pb = out.join(format!("{stem}-{}.ply", b.name));
+    crate::mesh::write_ply(&pa, &a.mesh, Some(&col_a))?;
+    crate::mesh::write_ply(&pb, &b.mesh, Some(&col_b))?;
+    Ok(vec![corr, pa, pb])
+}
+
+/// `lbssd demo`: without `data`, the procedural demo (worm poses); with `data`, the SCAPE
+/// protocol with the default recipe. Writes the report, plots, models and one correspondence
+/// into `out`.
+///
+/// # Errors
+/// Any [`JobError`].
+pub fn demo(
+    out: &Path,
+    data: Option<&Path>,
+    log: &mut dyn FnMut(&str),
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<DemoOutputs, JobError> {
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    match data {
+        None => {
+            let cfg = DemoConfig::standard();
+            let r = run_demo(&cfg, log)?;
+            let preamble = format!(
+                "Produced by `lbssd demo` (procedural worm poses: {} train, {} test, {} ordered test pairs; {} eigenpairs; {} training pairs).",
+                cfg.train,
+                cfg.test,
+                cfg.test * (cfg.test - 1),
+                cfg.eigenpairs,
+                cfg.train_config.pairs
+            );
+            save_outputs(
+                out,
+                "demo",
+                "Procedural worms",
+                &preamble,
+                &r.pairs,
+                &r.fitted,
+                (&r.test[0], &r.test[1]),
+            )
+        }
+        Some(root) => {
+            let ds = Dataset::open(root)?;
+            let cache = out.join("cache");
+            log("preparing SCAPE spectra (cached under out/cache)");
+            let split = crate::protocol::scape(&ds, 300, Some(&cache))?;
+            let cfg = TrainConfig::default_recipe(32);
+            let bench = run_benchmark(
+                &split.train,
+                &split.test,
+                &split.pairs,
+                &MethodKind::ALL,
+                &[16, 32, 64],
+                &cfg,
+                1000,
+                log,
+                progress,
+            )?;
+            let preamble = "Produced by `lbssd demo --data DIR` (SCAPE: 12 training poses, the 10 pairs among meshes 018, 021, 035, 043, 057; default recipe).";
+            save_outputs(
+                out,
+                "scape",
+                "SCAPE",
+                preamble,
+                &bench.results,
+                &bench.fitted,
+                (&split.test[0], &split.test[1]),
+            )
+        }
+    }
+}
+
+/// Options of `lbssd train`.
+#[derive(Clone, Debug)]
+pub struct TrainOptions {
+    /// The data root.
+    pub data: PathBuf,
+    /// `scape` (TOSCA training needs per-class references; not yet supported).
+    pub dataset: String,
+    /// Descriptor bits.
+    pub bits: usize,
+    /// The recipe.
+    pub recipe: Recipe,
+    /// Override the number of training pairs.
+    pub pairs: Option<usize>,
+    /// Override the number of epochs.
+    pub epochs: Option<usize>,
+    /// Where the model goes.
+    pub output: PathBuf,
+    /// Spectrum cache folder.
+    pub cache: Option<PathBuf>,
+}
+
+/// `lbssd train`: trains an LBSSD model on the protocol's training shapes and writes it.
+///
+/// # Errors
+/// Any [`JobError`]; [`JobError::Usage`] for an unsupported dataset or width.
+pub fn train(
+    opts: &TrainOptions,
+    log: &mut dyn FnMut(&str),
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<crate::experiment::TrainSummary, JobError> {
+    if !lbssd_core::SUPPORTED_BITS.contains(&(opts.bits as u16)) {
+        return Err(JobError::Usage(format!(
+            "--bits {}: must be 16, 32, 64, 128, 192 or 256",
+            opts.bits
+        )));
+    }
+    if opts.dataset != "scape" {
+        return Err(JobError::Usage(format!(
+            "--dataset {}: only `scape` is supported for training so far",
+            opts.dataset
+        )));
+    }
+    let ds = Dataset::open(&opts.data)?;
+    log("preparing spectra");
+    let split = crate::protocol::scape(&ds, 300, opts.cache.as_deref())?;
+    let mut cfg = match opts.recipe {
+        Recipe::Default => TrainConfig::default_recipe(opts.bits),
+        Recipe::Paper => TrainConfig::paper_recipe(opts.bits),
+    };
+    if let Some(p) = opts.pairs {
+        cfg.pairs = p;
+    }
+    if let Some(e) = opts.epochs {
+        cfg.epochs = e;
+    }
+    log("building training data");
+    let data = training_data(&split.train, &cfg)?;
+    let (model, summary) = train_lbssd(&data, &cfg, progress);
+    model.save(&opts.output)?;
+    log(&format!(
+        "wrote {} ({} pairs, {:.1} s)",
+        opts.output.display(),
+        summary.pairs,
+        summary.seconds
+    ));
+    Ok(summary)
+}
+
+/// Reads a shape's spectrum: a `.spec` file as is, or a mesh whose spectrum is computed with
+/// `k` eigenpairs. Returns the mesh too when the input was one.
+///
+/// # Errors
+/// [`JobError`] naming the file.
+pub fn load_spectrum(path: &Path, k: usize) -> Result<LoadedSpectrum, JobError> {
+    if path.extension().is_some_and(|e| e == "spec") {
+        let rec = crate::spectrum_file::SpectrumRecord::read(path)?;
+        return Ok(LoadedSpectrum {
+            mesh: None,
+            values: rec.values,
+            vectors: rec.vectors,
+        });
+    }
+    let mesh = crate::mesh::read(path)?.mesh;
+    let params = crate::eigen::EigenParams {
+        k,
+        ..Default::default()
+    };
+    let c = crate::spectrum_file::compute(&mesh, &params).map_err(|source| JobError::Compute {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(LoadedSpectrum {
+        mesh: Some(mesh),
+        values: c.record.values,
+        vectors: c.record.vectors,
+    })
+}
+
+/// A shape's spectrum as [`load_spectrum`] found it.
+#[derive(Clone, Debug)]
+pub struct LoadedSpectrum {
+    /// The mesh, when the input was a mesh.
+    pub mesh: Option<crate::mesh::Mesh>,
+    /// Unit-area eigenvalues.
+    pub values: Vec<f64>,
+    /// `#V × k` eigenvectors.
+    pub vectors: faer::Mat<f64>,
+}
+
+/// `lbssd encode`: the codes of every vertex of `input` (a mesh or a `.spec`) under `model`.
+///
+/// # Errors
+/// [`JobError`] naming the file.
+pub fn encode(model: &Path, input: &Path, output: &Path) -> Result<Codes, JobError> {
+    let m = TrainedModel::load(model)?;
+    let s = load_spectrum(input, m.eigenpairs)?;
+    let codes = Codes::encode_with(&m, &s.values, s.vectors.as_ref())?;
+    codes.save(output)?;
+    Ok(codes)
+}
+
+/// `lbssd match`: for every vertex of mesh `a`, its match on mesh `b` and the Hamming distance,
+/// written to `output`; with `ply_dir`, both meshes coloured so matched vertices share a colour.
+///
+/// # Errors
+/// [`JobError`] naming the file.
+pub fn match_meshes(
+    model: &Path,
+    a: &Path,
+    b: &Path,
+    output: &Path,
+    ply_dir: Option<&Path>,
+) -> Result<Vec<lbssd_core::Match>, JobError> {
+    let m = TrainedModel::load(model)?;
+    let sa = load_spectrum(a, m.eigenpairs)?;
+    let sb = load_spectrum(b, m.eigenpairs)?;
+    let ca = Codes::encode_with(&m, &sa.values, sa.vectors.as_ref())?;
+    let cb = Codes::encode_with(&m, &sb.values, sb.vectors.as_ref())?;
+    let ab = ca.nearest_in(&cb)?;
+    write_correspondence(output, &ab).map_err(io(output))?;
+    if let Some(dir) = ply_dir {
+        let (Some(ma), Some(mb)) = (sa.mesh, sb.mesh) else {
+            return Err(JobError::Usage(
+                "--ply needs mesh inputs (a .spec file has no faces)".into(),
+            ));
+        };
+        std::fs::create_dir_all(dir).map_err(io(dir))?;
+        let ba = cb.nearest_in(&ca)?;
+        let (col_a, col_b) = pair_colors(&ma, &ba);
+        let stem = |p: &Path| {
+            p.file_stem()
+                .map_or("shape".into(), |s| s.to_string_lossy().into_owned())
+        };
+        crate::mesh::write_ply(dir.join(format!("{}.ply", stem(a))), &ma, Some(&col_a))?;
+        crate::mesh::write_ply(dir.join(format!("{}.ply", stem(b))), &mb, Some(&col_b))?;
+    }
+    Ok(ab)
+}
