@@ -73,15 +73,29 @@ fn dense_int8(
         *pi = round_i16(xi * inv);
     }
     let p = p.get(..n_in).ok_or(Int8Error::Shape)?;
-    let rows = layer.weights.chunks_exact(n_in.max(1));
-    for (((yo, row), scale), bias) in y
-        .iter_mut()
-        .take(n_out)
-        .zip(rows)
-        .zip(layer.scales)
-        .zip(layer.bias)
+    let y = y.get_mut(..n_out).ok_or(Int8Error::Shape)?;
+    // Two rows at a time, like the f32 encoder, so each p_i is loaded once for two outputs.
+    let row_pairs = layer.weights.chunks_exact(2 * n_in.max(1));
+    let last_row = row_pairs.remainder();
+    let (y_pairs, y_last) = y.as_chunks_mut::<2>();
+    let (s_pairs, s_last) = layer.scales.as_chunks::<2>();
+    let (b_pairs, b_last) = layer.bias.as_chunks::<2>();
+    for (((yp, rows), sp), bp) in y_pairs.iter_mut().zip(row_pairs).zip(s_pairs).zip(b_pairs) {
+        let (r0, r1) = rows.split_at(n_in);
+        let (mut a0, mut a1) = (0i32, 0i32);
+        for ((&q0, &q1), &pi) in r0.iter().zip(r1).zip(p) {
+            a0 += i32::from(q0) * i32::from(pi);
+            a1 += i32::from(q1) * i32::from(pi);
+        }
+        *yp = [
+            bp[0] + (sp[0] * sx) * a0 as f32,
+            bp[1] + (sp[1] * sx) * a1 as f32,
+        ];
+    }
+    if let (Some(yo), Some(scale), Some(bias)) =
+        (y_last.first_mut(), s_last.first(), b_last.first())
     {
-        let acc: i32 = row
+        let acc: i32 = last_row
             .iter()
             .zip(p)
             .map(|(&q, &pi)| i32::from(q) * i32::from(pi))
