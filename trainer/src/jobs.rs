@@ -203,35 +203,111 @@ pub fn demo(
                 (&r.test[0], &r.test[1]),
             )
         }
-        Some(root) => {
-            let ds = Dataset::open(root)?;
-            let cache = out.join("cache");
-            log("preparing SCAPE spectra (cached under out/cache)");
-            let split = crate::protocol::scape(&ds, 300, Some(&cache))?;
-            let cfg = TrainConfig::default_recipe(32);
-            let bench = run_benchmark(
-                &split.train,
-                &split.test,
-                &split.pairs,
-                &MethodKind::ALL,
-                &[16, 32, 64],
-                &cfg,
-                1000,
-                log,
-                progress,
-            )?;
-            let preamble = "Produced by `lbssd demo --data DIR` (SCAPE: 12 training poses, the 10 pairs among meshes 018, 021, 035, 043, 057; default recipe).";
-            save_outputs(
-                out,
-                "scape",
-                "SCAPE",
-                preamble,
-                &bench.results,
-                &bench.fitted,
-                (&split.test[0], &split.test[1]),
-            )
-        }
+        Some(root) => eval(
+            &EvalOptions {
+                data: root.to_path_buf(),
+                dataset: "scape".into(),
+                methods: MethodKind::ALL.to_vec(),
+                bits: vec![16, 32, 64],
+                out: out.to_path_buf(),
+                recipe: Recipe::Default,
+                pairs: None,
+                epochs: None,
+                command: "lbssd demo --data DIR".into(),
+            },
+            log,
+            progress,
+        ),
     }
+}
+
+/// Options of `lbssd eval`.
+#[derive(Clone, Debug)]
+pub struct EvalOptions {
+    /// The data root.
+    pub data: PathBuf,
+    /// `scape`.
+    pub dataset: String,
+    /// Methods to compare.
+    pub methods: Vec<MethodKind>,
+    /// Bit counts for the binary methods.
+    pub bits: Vec<usize>,
+    /// Output folder (report, plots, models; spectra cached in `out/cache`).
+    pub out: PathBuf,
+    /// The LBSSD recipe.
+    pub recipe: Recipe,
+    /// Override the number of training pairs.
+    pub pairs: Option<usize>,
+    /// Override the number of epochs.
+    pub epochs: Option<usize>,
+    /// The command line to quote in the report.
+    pub command: String,
+}
+
+/// `lbssd eval`: fits the methods on the protocol's training shapes and evaluates every test
+/// pair; writes the report, plots, models and one correspondence into `opts.out`.
+///
+/// # Errors
+/// Any [`JobError`]; [`JobError::Usage`] for an unsupported dataset or width.
+pub fn eval(
+    opts: &EvalOptions,
+    log: &mut dyn FnMut(&str),
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<DemoOutputs, JobError> {
+    if opts.dataset != "scape" {
+        return Err(JobError::Usage(format!(
+            "--dataset {}: only `scape` is supported so far",
+            opts.dataset
+        )));
+    }
+    if let Some(b) = opts
+        .bits
+        .iter()
+        .find(|b| !lbssd_core::SUPPORTED_BITS.contains(&(**b as u16)))
+    {
+        return Err(JobError::Usage(format!(
+            "--bits {b}: must be 16, 32, 64, 128, 192 or 256"
+        )));
+    }
+    std::fs::create_dir_all(&opts.out).map_err(io(&opts.out))?;
+    let ds = Dataset::open(&opts.data)?;
+    let cache = opts.out.join("cache");
+    log("preparing SCAPE spectra (cached under <out>/cache)");
+    let split = crate::protocol::scape(&ds, 300, Some(&cache))?;
+    let mut cfg = match opts.recipe {
+        Recipe::Default => TrainConfig::default_recipe(32),
+        Recipe::Paper => TrainConfig::paper_recipe(32),
+    };
+    if let Some(p) = opts.pairs {
+        cfg.pairs = p;
+    }
+    if let Some(e) = opts.epochs {
+        cfg.epochs = e;
+    }
+    let bench = run_benchmark(
+        &split.train,
+        &split.test,
+        &split.pairs,
+        &opts.methods,
+        &opts.bits,
+        &cfg,
+        1000,
+        log,
+        progress,
+    )?;
+    let preamble = format!(
+        "Produced by `{}` (SCAPE: 12 training poses, the 10 pairs among meshes 018, 021, 035, 043, 057; {:?} recipe, {} training pairs, {} epochs).",
+        opts.command, opts.recipe, cfg.pairs, cfg.epochs
+    );
+    save_outputs(
+        &opts.out,
+        "scape",
+        "SCAPE",
+        &preamble,
+        &bench.results,
+        &bench.fitted,
+        (&split.test[0], &split.test[1]),
+    )
 }
 
 /// Options of `lbssd train`.
