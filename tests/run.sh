@@ -41,5 +41,11 @@ step "cargo test --workspace"
 cargo build --workspace --bins
 cargo test --workspace
 
+step "firmware under QEMU (firmware-sim/run.sh)"
+./firmware-sim/run.sh
+
+step "WASM module, JS API and the demo page in headless Chromium (web/run-tests.sh)"
+./web/run-tests.sh
+
 echo
 echo "tests/run.sh: all checks passed"

@@ -7,8 +7,13 @@
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
 use lbssd_trainer::eigen::EigenParams;
+use lbssd_trainer::experiment::Recipe;
+use lbssd_trainer::jobs::{self, JobError, JsonlLog};
+use lbssd_trainer::methods::MethodKind;
 use lbssd_trainer::spectrum_file::{self, ComputeError, Precision};
+use lbssd_trainer::train::Progress;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -57,6 +62,123 @@ enum Command {
         #[arg(long)]
         subspace: Option<usize>,
     },
+    /// The main job on an embedded default: generate near-isometric shapes (or, with --data, run
+    /// the SCAPE protocol), train LBSSD, fit the baselines, evaluate, and write the report, plots,
+    /// trained models and a coloured correspondence.
+    Demo {
+        /// Output folder.
+        #[arg(long, default_value = "out/demo")]
+        out: PathBuf,
+        /// Data root holding scape/ and tosca/ (run the SCAPE protocol instead of the demo).
+        #[arg(long)]
+        data: Option<PathBuf>,
+        #[command(flatten)]
+        ui: Ui,
+    },
+    /// Train an LBSSD model on the protocol's training shapes and write a `.lbssd` model file.
+    Train {
+        /// Data root holding scape/ and tosca/.
+        #[arg(long)]
+        data: PathBuf,
+        /// Dataset (`scape`).
+        #[arg(long, default_value = "scape")]
+        dataset: String,
+        /// Descriptor bits (16, 32, 64, 128, 192, 256).
+        #[arg(long, default_value_t = 32)]
+        bits: usize,
+        /// `default` (hinge, z-score, Adam) or `paper` (Eq. 9 as written, gradient descent).
+        #[arg(long, default_value = "default", value_parser = ["default", "paper"])]
+        recipe: String,
+        /// Training pairs (default: the recipe's).
+        #[arg(long)]
+        pairs: Option<usize>,
+        /// Epochs (default: the recipe's).
+        #[arg(long)]
+        epochs: Option<usize>,
+        /// Spectrum cache folder.
+        #[arg(long, default_value = "out/cache")]
+        cache: PathBuf,
+        /// Output model file.
+        #[arg(short, long)]
+        output: PathBuf,
+        #[command(flatten)]
+        ui: Ui,
+    },
+    /// Fit and evaluate methods on the protocol's test pairs; write CSV, markdown and SVG plots.
+    Eval {
+        /// Data root holding scape/ and tosca/.
+        #[arg(long)]
+        data: PathBuf,
+        /// Dataset (`scape`).
+        #[arg(long, default_value = "scape")]
+        dataset: String,
+        /// Comma-separated methods: lbssd, ossd-lsh, hks-lsh, wks-lsh, hks, wks.
+        #[arg(
+            long,
+            default_value = "lbssd,ossd-lsh,hks-lsh,wks-lsh,hks,wks",
+            value_delimiter = ','
+        )]
+        methods: Vec<String>,
+        /// Comma-separated bit counts of the binary methods.
+        #[arg(long, default_value = "16,32,64", value_delimiter = ',')]
+        bits: Vec<usize>,
+        /// `default` or `paper` (the LBSSD recipe).
+        #[arg(long, default_value = "default", value_parser = ["default", "paper"])]
+        recipe: String,
+        /// Training pairs (default: the recipe's).
+        #[arg(long)]
+        pairs: Option<usize>,
+        /// Epochs (default: the recipe's).
+        #[arg(long)]
+        epochs: Option<usize>,
+        /// Output folder.
+        #[arg(long, default_value = "out/eval")]
+        out: PathBuf,
+        #[command(flatten)]
+        ui: Ui,
+    },
+    /// Encode every vertex of a mesh (or a `.spec` spectrum) into a `.codes` file.
+    Encode {
+        /// Model file.
+        #[arg(long)]
+        model: PathBuf,
+        /// Mesh (.off, .obj, .ply) or spectrum (.spec).
+        input: PathBuf,
+        /// Output `.codes` file.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Match every vertex of A to B: one line per vertex of A, `matched_vertex hamming_distance`.
+    Match {
+        /// Shape A (mesh or .spec).
+        a: PathBuf,
+        /// Shape B (mesh or .spec).
+        b: PathBuf,
+        /// Model file.
+        #[arg(long)]
+        model: PathBuf,
+        /// Output correspondence file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Also write both meshes as PLY into this folder, coloured so matched vertices share a
+        /// colour.
+        #[arg(long)]
+        ply: Option<PathBuf>,
+    },
+    /// Write the browser demo's pack (`.lbssdweb`, see `lbssd_trainer::web_pack`): the procedural
+    /// pair with an untrained model until trained models are packed, plus the native core's
+    /// results (`expected.json`) that the browser test checks the page against.
+    ExportWeb {
+        /// Output directory; it gets `demo.lbssdweb` and `expected.json` (the page reads `web/demo`).
+        #[arg(short, long, default_value = "web/demo")]
+        output: PathBuf,
+        /// Icosphere subdivisions of the procedural shapes (4: 2,562 vertices).
+        #[arg(long, default_value_t = 4)]
+        subdivisions: u32,
+        /// Eigenpairs per shape (the model's s).
+        #[arg(short, default_value_t = 64)]
+        k: usize,
+    },
     /// Heat-method geodesic distances (mesh units) from the given source vertices, written as an
     /// `#V × #sources` float64 `.npy` (Fortran order), one column per source.
     Geodesics {
@@ -71,9 +193,163 @@ enum Command {
     },
 }
 
+/// Progress display options shared by the training commands.
+#[derive(clap::Args)]
+struct Ui {
+    /// No progress bar and no log lines (errors are still printed).
+    #[arg(long)]
+    quiet: bool,
+    /// Append one JSON object per training step to this file.
+    #[arg(long)]
+    log: Option<PathBuf>,
+}
+
+fn recipe(name: &str) -> Recipe {
+    if name == "paper" {
+        Recipe::Paper
+    } else {
+        Recipe::Default
+    }
+}
+
+/// Runs `job` with a progress bar (loss, pairs/s) and log lines on stderr, unless quiet.
+fn with_ui<T>(
+    ui: &Ui,
+    job: impl FnOnce(&mut dyn FnMut(&str), &mut dyn FnMut(&Progress)) -> Result<T, JobError>,
+) -> anyhow::Result<T> {
+    let mut jsonl = match &ui.log {
+        Some(p) => Some(JsonlLog::create(p)?),
+        None => None,
+    };
+    let bar = if ui.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(0)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:30} {pos}/{len} steps  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let quiet = ui.quiet;
+    let log_bar = bar.clone();
+    let mut log = move |s: &str| {
+        if !quiet {
+            log_bar.println(s);
+        }
+    };
+    let mut progress = |p: &Progress| {
+        if bar.length() != Some(p.total_steps as u64) {
+            bar.set_length(p.total_steps as u64);
+            bar.reset();
+        }
+        bar.set_position(p.step as u64);
+        bar.set_message(format!(
+            "loss {:.4}  {:.0} pairs/s",
+            p.loss.total(),
+            p.pairs_per_second
+        ));
+        if let Some(j) = jsonl.as_mut() {
+            j.record("lbssd", p);
+        }
+    };
+    let out = job(&mut log, &mut progress);
+    bar.finish_and_clear();
+    Ok(out?)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Demo { out, data, ui } => with_ui(&ui, |log, progress| {
+            jobs::demo(&out, data.as_deref(), log, progress)
+        })
+        .map(|o| report_outputs(&o)),
+        Command::Train {
+            data,
+            dataset,
+            bits,
+            recipe: r,
+            pairs,
+            epochs,
+            cache,
+            output,
+            ui,
+        } => with_ui(&ui, |log, progress| {
+            jobs::train(
+                &jobs::TrainOptions {
+                    data,
+                    dataset,
+                    bits,
+                    recipe: recipe(&r),
+                    pairs,
+                    epochs,
+                    output,
+                    cache: Some(cache),
+                },
+                log,
+                progress,
+            )
+        })
+        .map(|_| ()),
+        Command::Eval {
+            data,
+            dataset,
+            methods,
+            bits,
+            recipe: r,
+            pairs,
+            epochs,
+            out,
+            ui,
+        } => parse_methods(&methods).and_then(|methods| {
+            let command = std::env::args().collect::<Vec<_>>().join(" ");
+            with_ui(&ui, |log, progress| {
+                jobs::eval(
+                    &jobs::EvalOptions {
+                        data,
+                        dataset,
+                        methods,
+                        bits,
+                        out,
+                        recipe: recipe(&r),
+                        pairs,
+                        epochs,
+                        command,
+                    },
+                    log,
+                    progress,
+                )
+            })
+            .map(|o| report_outputs(&o))
+        }),
+        Command::ExportWeb {
+            output,
+            subdivisions,
+            k,
+        } => export_web(&output, subdivisions, k),
+        Command::Encode {
+            model,
+            input,
+            output,
+        } => jobs::encode(&model, &input, &output)
+            .map(|c| {
+                println!(
+                    "wrote {} ({} codes of {} bits)",
+                    output.display(),
+                    c.len(),
+                    c.bits()
+                )
+            })
+            .map_err(Into::into),
+        Command::Match {
+            a,
+            b,
+            model,
+            output,
+            ply,
+        } => jobs::match_meshes(&model, &a, &b, &output, ply.as_deref())
+            .map(|m| println!("wrote {} ({} matches)", output.display(), m.len()))
+            .map_err(Into::into),
         Command::Inspect { model } => inspect(&model),
         Command::Geodesics {
             mesh,
@@ -106,15 +382,72 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("lbssd: error: {e:#}");
-            if e.downcast_ref::<ComputeError>()
-                .is_some_and(|c| matches!(c, ComputeError::Eigen(_)))
-            {
-                ExitCode::from(3)
-            } else {
-                ExitCode::from(1)
-            }
+            ExitCode::from(exit_code(&e))
         }
     }
+}
+
+/// 2 for usage errors, 3 for numerical failures of the eigensolver, 1 for everything else.
+fn exit_code(e: &anyhow::Error) -> u8 {
+    use lbssd_trainer::experiment::ExperimentError;
+    let eigen = |c: &ComputeError| matches!(c, ComputeError::Eigen(_));
+    if let Some(c) = e.downcast_ref::<ComputeError>() {
+        return if eigen(c) { 3 } else { 1 };
+    }
+    match e.downcast_ref::<JobError>() {
+        Some(JobError::Usage(_)) => 2,
+        Some(JobError::Compute { source, .. }) if eigen(source) => 3,
+        Some(JobError::Experiment(ExperimentError::Spectrum { source, .. })) if eigen(source) => 3,
+        _ if e.to_string().starts_with("--methods") => 2,
+        _ => 1,
+    }
+}
+
+fn parse_methods(names: &[String]) -> anyhow::Result<Vec<MethodKind>> {
+    names
+        .iter()
+        .map(|n| {
+            MethodKind::parse(n.trim()).ok_or_else(|| {
+                anyhow::anyhow!(
+                    "--methods: unknown method {n:?} (lbssd, ossd-lsh, hks-lsh, wks-lsh, hks, wks)"
+                )
+            })
+        })
+        .collect()
+}
+
+fn report_outputs(o: &jobs::DemoOutputs) {
+    for p in o.report.iter().chain(&o.models).chain(&o.correspondence) {
+        println!("wrote {}", p.display());
+    }
+}
+
+fn export_web(dir: &std::path::Path, subdivisions: u32, k: usize) -> anyhow::Result<()> {
+    use lbssd_trainer::web_pack::{demo, DemoParams};
+    let d = demo(&DemoParams {
+        subdivisions,
+        eigenpairs: k,
+        ..DemoParams::default()
+    })?;
+    let bytes = d.pack.to_bytes()?;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let pack = dir.join("demo.lbssdweb");
+    lbssd_trainer::atomic::write_bytes_atomic(&pack, &bytes)
+        .with_context(|| format!("writing {}", pack.display()))?;
+    let expected = dir.join("expected.json");
+    lbssd_trainer::atomic::write_bytes_atomic(&expected, d.expected_json().as_bytes())
+        .with_context(|| format!("writing {}", expected.display()))?;
+    println!(
+        "{}: {} bytes, {} + {} vertices, {} of {} top-1 matches correct, {} mutual",
+        pack.display(),
+        bytes.len(),
+        d.codes_a.len(),
+        d.codes_b.len(),
+        d.correct,
+        d.codes_a.len(),
+        d.mutual
+    );
+    Ok(())
 }
 
 fn inspect(path: &std::path::Path) -> anyhow::Result<()> {
