@@ -32,6 +32,7 @@
 //! - [`encode`]: geometry vector (Eq. 5), MLP forward (Eqs. 6–7), sign bits (Eq. 8).
 //! - [`code`]: descriptor types and the bit order.
 //! - [`matching`]: Hamming nearest neighbour, top-k, distance counts, ranks, mutual pairs.
+//! - [`rng`]: a deterministic splitmix64 generator for reproducible test vectors and sampling.
 #![no_std]
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
@@ -56,6 +57,7 @@ pub mod encode;
 pub mod error;
 pub mod matching;
 pub mod model;
+pub mod rng;
 pub mod spline;
 
 pub use code::{read_codes, write_codes, Code};
@@ -67,4 +69,5 @@ pub use model::{
     crc32, Activation, F32Le, Layer, Model, Normalization, SplineTable, FORMAT_VERSION, HEADER_LEN,
     MAGIC, MAX_EIGENPAIRS, MAX_LAYERS, MAX_WIDTH, SUPPORTED_BITS,
 };
+pub use rng::SplitMix64;
 pub use spline::{cubic_bspline, SplineTap};

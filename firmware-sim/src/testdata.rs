@@ -29,29 +29,7 @@ pub const SEED: u64 = 0x1b55_d0f1_4a11_0004;
 pub const ROW_NOISE: f64 = 0.05;
 /// Spline knot spacing of the test model, in unit-area eigenvalue units.
 pub const SPACING: f32 = 25.0;
-
-/// splitmix64: a small, fixed, well-mixed generator (no dependency, the same on every host).
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    /// Uniform in `[0, 1)`.
-    fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// Standard normal (Box–Muller).
-    fn normal(&mut self) -> f64 {
-        let u1 = self.uniform().max(1e-300);
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-    }
-}
+use lbssd_core::SplitMix64 as Rng;
 
 /// The test data and the expected results, in owned memory.
 #[derive(Clone, Debug, PartialEq)]

@@ -78,8 +78,7 @@ pub fn worm(p: &WormParams, pose: u32, seed: u64) -> Mesh {
         )
     };
     let norm = (a.abs() + c.abs()).max(1e-12);
-    let kappa =
-        |s: f64| p.max_curvature / norm * (a * (TAU * f * s / p.length + phase).sin() + c);
+    let kappa = |s: f64| p.max_curvature / norm * (a * (TAU * f * s / p.length + phase).sin() + c);
     // Integrate the planar centre line (tangent angle α, position) with fine steps.
     let steps = 4000;
     let ds = p.length / steps as f64;

@@ -144,42 +144,9 @@ impl<T: Real> Grads<T> {
     }
 }
 
-/// splitmix64, the seeded generator behind every random choice in training (initialisation,
-/// shuffling): tiny, fast and reproducible across platforms.
-#[derive(Clone, Debug)]
-pub struct SplitMix(pub u64);
-
-impl SplitMix {
-    /// Next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-    /// Uniform in `[0, 1)` with 53 random bits.
-    pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// Uniform integer in `0..n` (`n > 0`; Lemire's multiply-shift, negligible bias for n ≪ 2⁶⁴).
-    pub fn below(&mut self, n: usize) -> usize {
-        ((u128::from(self.next_u64()) * n as u128) >> 64) as usize
-    }
-    /// Standard normal (Box–Muller).
-    pub fn normal(&mut self) -> f64 {
-        let u1 = self.uniform().max(f64::MIN_POSITIVE);
-        let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
-    }
-    /// Fisher–Yates shuffle.
-    pub fn shuffle<X>(&mut self, v: &mut [X]) {
-        for i in (1..v.len()).rev() {
-            let j = self.below(i + 1);
-            v.swap(i, j);
-        }
-    }
-}
+/// The seeded generator behind every random choice in training (initialisation, shuffling):
+/// the core's splitmix64, so the trainer, the firmware test data and the WASM fixtures share one.
+pub use lbssd_core::SplitMix64 as SplitMix;
 
 impl<T: Real> Mlp<T> {
     /// A network with the given widths (`sizes[0]` inputs … `sizes.last()` outputs), `act` on
@@ -719,20 +686,5 @@ mod tests {
         assert_eq!(cosine_lr(1e-3, 0, 100), 1e-3);
         assert!(cosine_lr(1e-3, 100, 100).abs() < 1e-18);
         assert!((cosine_lr(1e-3, 50, 100) - 5e-4).abs() < 1e-12);
-    }
-
-    #[test]
-    fn splitmix_is_reproducible_and_uniform_enough() {
-        let mut a = SplitMix(42);
-        let mut b = SplitMix(42);
-        assert_eq!(a.next_u64(), b.next_u64());
-        let mean: f64 = (0..10_000).map(|_| a.uniform()).sum::<f64>() / 10_000.0;
-        assert!((mean - 0.5).abs() < 0.01);
-        let mut v: Vec<usize> = (0..50).collect();
-        a.shuffle(&mut v);
-        let mut sorted = v.clone();
-        sorted.sort();
-        assert_eq!(sorted, (0..50).collect::<Vec<_>>());
-        assert_ne!(v, sorted);
     }
 }
