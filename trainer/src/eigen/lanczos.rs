@@ -14,11 +14,12 @@ use faer::prelude::{IntoConst, Reborrow, ReborrowMut};
 use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
 use sprs::CsMat;
 
-/// See [`expand`]: a column whose norm drops below this fraction in the first Gram–Schmidt pass
-/// triggers a second pass for its block (the Daniel–Gragg–Kaufman–Stewart criterion). A looser
-/// threshold (1e-2) was tried: single classical passes then lose enough orthogonality over a
+/// See [`expand`]: when the full re-orthogonalisation pass removes more than this fraction of
+/// what remains of a column (relative to its norm afterwards), the pass is repeated for the
+/// block (a Daniel–Gragg–Kaufman–Stewart-style test). Skipping the full second pass altogether
+/// (one classical pass against the whole basis) was tried: it loses enough orthogonality over a
 /// sweep that graph Laplacians with clustered eigenvalues fail the final residual check.
-const REORTH_DROP: f64 = std::f64::consts::FRAC_1_SQRT_2;
+const REORTH_DROP: f64 = 1.0;
 
 struct ShiftInvert<'a> {
     factor: SpdFactor,
@@ -84,11 +85,15 @@ pub(super) fn solve(
     }
     let mut m = 0usize; // processed columns
     let mut restarts = 0usize;
-    // Ritz data of the last check.
+    // True before the first expansion and right after a restart, when the pending block couples
+    // to every kept vector.
+    let mut fresh = true;
     loop {
         // Expand until the subspace is full.
         while m + b <= mmax {
-            expand(&mut op, q.as_mut(), h.as_mut(), m, b, &mut rng, par);
+            let lo = if fresh { 0 } else { m - b };
+            expand(&mut op, q.as_mut(), h.as_mut(), m, lo, b, &mut rng, par);
+            fresh = false;
             m += b;
         }
 
@@ -145,7 +150,8 @@ pub(super) fn solve(
             });
         }
         restarts += 1;
-        // Thick restart: keep p Ritz vectors, p between k + b and m - b.
+        // Thick restart: keep the p = (k + m_max)/2 leading Ritz vectors (at most m_max − b, so
+        // that at least one block is expanded before the next check).
         let p = ((k + mmax) / 2).clamp(k.min(mmax - b), mmax - b);
         let mut kept = Mat::<f64>::zeros(n, p);
         matmul(
@@ -171,6 +177,7 @@ pub(super) fn solve(
             }
         }
         m = p;
+        fresh = true;
     }
 }
 
@@ -180,11 +187,13 @@ fn q_empty(n: usize) -> MatRef<'static, f64> {
 
 /// Computes the image of the pending block `Q[:, m..m+b]`, orthogonalises it against
 /// `Q[:, ..m+b]`, stores the coefficients in `H` and the new block in `Q[:, m+b..m+2b]`.
+#[allow(clippy::too_many_arguments)]
 fn expand(
     op: &mut ShiftInvert<'_>,
     mut q: MatMut<'_, f64>,
     mut h: MatMut<'_, f64>,
     m: usize,
+    lo: usize,
     b: usize,
     rng: &mut SplitMix64,
     par: Par,
@@ -195,29 +204,58 @@ fn expand(
     let basis = q.rb().subcols(0, m + b);
     let mut c = Mat::<f64>::zeros(m + b, b);
     let mut c2 = Mat::<f64>::zeros(m + b, b);
+    // Pass 1, local: in exact arithmetic `T Q_j` only has components along `Q[:, lo..m+b]` (the
+    // previous and the current block, or everything kept right after a restart), so this pass
+    // removes all of its large components with a product of size `n × 2b`.
+    let local = basis.subcols(lo, m + b - lo);
     matmul(
-        c.as_mut(),
+        c.as_mut().subrows_mut(lo, m + b - lo),
+        Accum::Replace,
+        local.transpose(),
+        w.as_ref(),
+        1.0,
+        par,
+    );
+    matmul(
+        w.as_mut(),
+        Accum::Add,
+        local,
+        c.as_ref().subrows(lo, m + b - lo),
+        -1.0,
+        par,
+    );
+    // Pass 2, full: against the whole basis. What is left is small along every basis vector, so
+    // one classical pass restores orthogonality to rounding level (full re-orthogonalisation).
+    matmul(
+        c2.as_mut(),
         Accum::Replace,
         basis.transpose(),
         w.as_ref(),
         1.0,
         par,
     );
-    matmul(w.as_mut(), Accum::Add, basis, c.as_ref(), -1.0, par);
-    let worst = (0..b)
-        .map(|j| w.col(j).norm_l2() / norms[j].max(f64::MIN_POSITIVE))
-        .fold(f64::INFINITY, f64::min);
-    // Second Gram–Schmidt pass unless every column kept most of its norm.
-    if worst < REORTH_DROP {
+    matmul(w.as_mut(), Accum::Add, basis, c2.as_ref(), -1.0, par);
+    // Pass 3, DGKS: only if the full pass still removed a sizeable part of some column.
+    let after: Vec<f64> = (0..b).map(|j| w.col(j).norm_l2()).collect();
+    let removed = (0..b)
+        .map(|j| c2.col(j).norm_l2() / after[j].max(f64::MIN_POSITIVE))
+        .fold(0.0f64, f64::max);
+    if removed > REORTH_DROP {
+        let mut c3 = Mat::<f64>::zeros(m + b, b);
         matmul(
-            c2.as_mut(),
+            c3.as_mut(),
             Accum::Replace,
             basis.transpose(),
             w.as_ref(),
             1.0,
             par,
         );
-        matmul(w.as_mut(), Accum::Add, basis, c2.as_ref(), -1.0, par);
+        matmul(w.as_mut(), Accum::Add, basis, c3.as_ref(), -1.0, par);
+        for j in 0..b {
+            for i in 0..m + b {
+                c2[(i, j)] += c3[(i, j)];
+            }
+        }
     }
     for j in 0..b {
         for i in 0..m + b {

@@ -18,8 +18,9 @@
 //! `T = D (L − σM)⁻¹ D` (σ < 0 makes `L − σM` positive definite), whose largest eigenvalues
 //! `θ = 1/(λ − σ)` are the wanted smallest `λ`. `L − σM` is factored once with faer's supernodal
 //! sparse Cholesky ([`SpdFactor`]). A thick-restarted block Lanczos on `T` with full
-//! re-orthogonalisation (classical Gram–Schmidt as dense matrix products, with a second pass
-//! by the DGKS criterion) runs until the
+//! re-orthogonalisation (a local classical Gram–Schmidt pass against the previous block, then a
+//! full pass against the whole basis as dense matrix products, repeated only when it removed
+//! more than what remains) runs until the
 //! `k` wanted Ritz pairs have relative residual `‖T y − θ y‖ ≤ tol·θ`; then the Ritz vectors are
 //! refined by one more application of `T` and a final Rayleigh–Ritz step with `(L, M)` itself,
 //! and every returned pair is checked against `L` and `M` directly.
