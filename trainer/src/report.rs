@@ -252,6 +252,7 @@ pub fn write_report(
         .filter(|s| s.bits > 0)
         .map(|s| s.bits)
         .collect();
+    widths.sort_unstable();
     widths.dedup();
     let cmc_x: Vec<f64> = (0..=50).map(|i| i as f64 * 0.5).collect();
     let err_x = error_thresholds();
@@ -320,6 +321,12 @@ mod tests {
             result(MethodKind::WksLsh, 32, 0.3),
             result(MethodKind::Wks, 0, 0.4),
         ];
+        // Regression: widths of several methods are plotted once each.
+        let mut two = rs.clone();
+        two.push(result(MethodKind::HksLsh, 32, 0.2));
+        let dir2 = std::env::temp_dir().join(format!("lbssd-report2-{}", std::process::id()));
+        assert_eq!(write_report(&dir2, "y", "T", "", &two).unwrap().paths.len(), 5);
+        std::fs::remove_dir_all(&dir2).ok();
         let s = summarise(&rs);
         assert_eq!(s.len(), 3);
         assert_eq!(s[0].method, MethodKind::Lbssd);
