@@ -233,7 +233,13 @@ fn with_ui<T>(
     let quiet = ui.quiet;
     let log_bar = bar.clone();
     let mut log = move |s: &str| {
-        if !quiet {
+        if quiet {
+            return;
+        }
+        if log_bar.is_hidden() {
+            // Not a terminal (CI, a pipe): indicatif drops println, so print plainly.
+            eprintln!("{s}");
+        } else {
             log_bar.println(s);
         }
     };
