@@ -325,7 +325,10 @@ mod tests {
         let mut two = rs.clone();
         two.push(result(MethodKind::HksLsh, 32, 0.2));
         let dir2 = std::env::temp_dir().join(format!("lbssd-report2-{}", std::process::id()));
-        assert_eq!(write_report(&dir2, "y", "T", "", &two).unwrap().paths.len(), 5);
+        assert_eq!(
+            write_report(&dir2, "y", "T", "", &two).unwrap().paths.len(),
+            5
+        );
         std::fs::remove_dir_all(&dir2).ok();
         let s = summarise(&rs);
         assert_eq!(s.len(), 3);
