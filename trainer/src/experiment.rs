@@ -511,45 +511,52 @@ pub struct EvalGeodesics {
     pub diameter: f64,
 }
 
-/// Computes [`EvalGeodesics`] of `shape` for the given sample vertices.
+/// Evaluation geodesics of every test shape: `count` geodesic farthest points of `test[0]` (the
+/// class shares vertex ids, so the same ids serve every shape), then each shape's distance fields
+/// from them and its diameter. One heat-method factorisation per shape.
 ///
 /// # Errors
-/// [`ExperimentError::Geodesic`].
+/// [`ExperimentError::Geodesic`] naming the shape.
 pub fn eval_geodesics(
-    shape: &PreparedShape,
-    samples: &[u32],
-) -> Result<EvalGeodesics, ExperimentError> {
-    let err = |source| ExperimentError::Geodesic {
-        shape: shape.name.clone(),
-        source,
+    test: &[PreparedShape],
+    count: usize,
+) -> Result<Vec<EvalGeodesics>, ExperimentError> {
+    let solvers: Vec<HeatGeodesics> = test
+        .par_iter()
+        .map(|shape| {
+            HeatGeodesics::new(&shape.mesh).map_err(|source| ExperimentError::Geodesic {
+                shape: shape.name.clone(),
+                source,
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let (Some(first), Some(g0)) = (test.first(), solvers.first()) else {
+        return Ok(Vec::new());
     };
-    let g = HeatGeodesics::new(&shape.mesh).map_err(err)?;
-    let src: Vec<usize> = samples.iter().map(|&s| s as usize).collect();
-    let d = g.distances(&src).map_err(err)?;
-    let s = shape.area_scale;
-    let fields = DMatrix::from_fn(d.nrows(), d.ncols(), |i, j| (d[(i, j)] * s) as f32);
-    let (_, _, diam) = g.diameter().map_err(err)?;
-    Ok(EvalGeodesics {
-        samples: samples.to_vec(),
-        fields,
-        diameter: diam * s,
-    })
-}
-
-/// Samples for evaluation: `count` geodesic farthest points of `shape`.
-///
-/// # Errors
-/// [`ExperimentError::Geodesic`].
-pub fn eval_samples(shape: &PreparedShape, count: usize) -> Result<Vec<u32>, ExperimentError> {
-    let err = |source| ExperimentError::Geodesic {
-        shape: shape.name.clone(),
-        source,
-    };
-    let g = HeatGeodesics::new(&shape.mesh).map_err(err)?;
-    let (s, _) = g
-        .farthest_point_sampling(count.min(shape.mesh.vertices.len()), 0)
-        .map_err(err)?;
-    Ok(s.into_iter().map(|v| v as u32).collect())
+    let (samples, _) = g0
+        .farthest_point_sampling(count.min(first.mesh.vertices.len()), 0)
+        .map_err(|source| ExperimentError::Geodesic {
+            shape: first.name.clone(),
+            source,
+        })?;
+    test.par_iter()
+        .zip(&solvers)
+        .map(|(shape, g)| {
+            let err = |source| ExperimentError::Geodesic {
+                shape: shape.name.clone(),
+                source,
+            };
+            let d = g.distances(&samples).map_err(err)?;
+            let s = shape.area_scale;
+            let fields = DMatrix::from_fn(d.nrows(), d.ncols(), |i, j| (d[(i, j)] * s) as f32);
+            let (_, _, diam) = g.diameter().map_err(err)?;
+            Ok(EvalGeodesics {
+                samples: samples.iter().map(|&v| v as u32).collect(),
+                fields,
+                diameter: diam * s,
+            })
+        })
+        .collect()
 }
 
 /// CMC percentages reported (0 = top-1).
@@ -671,9 +678,9 @@ pub fn run_benchmark(
     log: &mut dyn FnMut(&str),
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<Benchmark, ExperimentError> {
-    let first = test
-        .first()
-        .ok_or_else(|| ExperimentError::Config("no test shapes".into()))?;
+    if test.is_empty() {
+        return Err(ExperimentError::Config("no test shapes".into()));
+    }
     let t = Instant::now();
     let data = training_data(train, cfg)?;
     log(&format!(
@@ -683,11 +690,7 @@ pub fn run_benchmark(
         data.mean_diameter,
         t.elapsed().as_secs_f64()
     ));
-    let sample_ids = eval_samples(first, samples)?;
-    let geo: Vec<EvalGeodesics> = test
-        .par_iter()
-        .map(|s| eval_geodesics(s, &sample_ids))
-        .collect::<Result<_, _>>()?;
+    let geo = eval_geodesics(test, samples)?;
     let mut results = Vec::new();
     let mut fitted_all = Vec::new();
     for &method in methods {
