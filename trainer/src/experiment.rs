@@ -589,31 +589,47 @@ pub struct PairResult {
     pub match_seconds: f64,
 }
 
-/// Evaluates one method on a test pair `(a, b)` with identity ground truth; `geo_b` holds B's
-/// distance fields from the evaluation samples.
+/// Describes every shape with a fitted method (in parallel), once, for all the pairs it is in.
 ///
 /// # Errors
-/// [`ExperimentError::Codes`] when a shape cannot be described.
-pub fn evaluate_pair(
+/// [`ExperimentError::Codes`] naming the shape that cannot be described.
+pub fn describe_all(
     fitted: &Fitted,
+    shapes: &[PreparedShape],
+) -> Result<Vec<Descriptors>, ExperimentError> {
+    shapes
+        .par_iter()
+        .map(|p| {
+            fitted
+                .describe(&p.values, p.vectors.as_ref())
+                .map_err(|source| ExperimentError::Codes {
+                    shape: p.name.clone(),
+                    source,
+                })
+        })
+        .collect()
+}
+
+/// Evaluates one method on a test pair `(a, b)` with identity ground truth, given both shapes'
+/// descriptors under `method` ([`describe_all`]); `geo_b` holds B's distance fields from the
+/// evaluation samples.
+///
+/// # Errors
+/// [`ExperimentError::Codes`] when the two descriptor sets cannot be compared.
+///
+/// # Panics
+/// When `da` and `db` are not of the same kind (one binary, one real-valued).
+pub fn evaluate_pair(
+    method: MethodKind,
     bits: usize,
-    a: &PreparedShape,
-    b: &PreparedShape,
+    (a, da): (&PreparedShape, &Descriptors),
+    (b, db): (&PreparedShape, &Descriptors),
     geo_b: &EvalGeodesics,
 ) -> Result<PairResult, ExperimentError> {
-    let describe = |p: &PreparedShape| {
-        fitted
-            .describe(&p.values, p.vectors.as_ref())
-            .map_err(|source| ExperimentError::Codes {
-                shape: p.name.clone(),
-                source,
-            })
-    };
-    let (da, db) = (describe(a)?, describe(b)?);
     let n = a.mesh.vertices.len().min(b.mesh.vertices.len());
     let truth: Vec<u32> = (0..n as u32).collect();
     let t = Instant::now();
-    let ranks: Ranks = match (&da, &db) {
+    let ranks: Ranks = match (da, db) {
         (Descriptors::Binary(ca), Descriptors::Binary(cb)) => {
             ca.ranks_in(cb, &truth)
                 .map_err(|source| ExperimentError::Codes {
@@ -627,7 +643,7 @@ pub fn evaluate_pair(
         _ => unreachable!("both shapes are described by the same method"),
     };
     // Time top-1 matching alone (ranks also counts every candidate for the CMC).
-    let match_seconds = match (&da, &db) {
+    let match_seconds = match (da, db) {
         (Descriptors::Binary(ca), Descriptors::Binary(cb)) => {
             let t = Instant::now();
             let _ = ca.nearest_in(cb);
@@ -647,8 +663,8 @@ pub fn evaluate_pair(
     let fig5 = errors.iter().take(100).filter(|e| **e < 0.1).count();
     let curve_points: Vec<f64> = (0..=50).map(|i| i as f64 * 0.5).collect();
     Ok(PairResult {
-        method: fitted.kind(),
-        bits: if fitted.kind().is_binary() { bits } else { 0 },
+        method,
+        bits: if method.is_binary() { bits } else { 0 },
         pair: (a.name.clone(), b.name.clone()),
         cmc: ranks.cmc(&CMC_PERCENTS),
         cmc_curve: ranks.cmc(&curve_points),
@@ -704,8 +720,15 @@ pub fn run_benchmark(
             let fitted = fit_method(method, w.max(16), train, &data, cfg, progress);
             let fit_seconds = t.elapsed().as_secs_f64();
             let start = results.len();
+            let descs = describe_all(&fitted, test)?;
             for &(i, j) in pairs {
-                results.push(evaluate_pair(&fitted, w, &test[i], &test[j], &geo[j])?);
+                results.push(evaluate_pair(
+                    method,
+                    w,
+                    (&test[i], &descs[i]),
+                    (&test[j], &descs[j]),
+                    &geo[j],
+                )?);
             }
             let rows = &results[start..];
             let mean = |f: &dyn Fn(&PairResult) -> f64| {
