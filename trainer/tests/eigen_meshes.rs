@@ -5,7 +5,6 @@ use lbssd_trainer::eigen::{self, EigenParams};
 use lbssd_trainer::operators::{self, OperatorParams};
 use lbssd_trainer::shapes;
 use std::f64::consts::PI;
-use std::path::PathBuf;
 
 /// Unit-area sphere: λ_l = l(l+1)·4π with multiplicity 2l+1.
 #[test]
@@ -127,22 +126,11 @@ fn eigenvalues_scale_with_inverse_area() {
     }
 }
 
-fn data_dir() -> Option<PathBuf> {
-    if let Ok(d) = std::env::var("LBSSD_DATA") {
-        let p = PathBuf::from(d);
-        if p.is_dir() {
-            return Some(p);
-        }
-    }
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data");
-    p.is_dir().then_some(p)
-}
-
 /// A real SCAPE pose: 100 eigenpairs, residuals and orthogonality at the documented tolerance,
 /// λ₁ in the range REFERENCE.md reports (≈ 4.6 at unit area).
 #[test]
 fn scape_mesh_spectrum_is_accurate() {
-    let Some(dir) = data_dir() else {
+    let Some(dir) = lbssd_trainer::dataset::data_root() else {
         eprintln!("skipping: no ../shared/data and no $LBSSD_DATA");
         return;
     };

@@ -4,7 +4,6 @@ use lbssd_trainer::geodesic::{edge_dijkstra, GeodesicError, HeatGeodesics};
 use lbssd_trainer::mesh::Mesh;
 use lbssd_trainer::shapes;
 use std::f64::consts::PI;
-use std::path::PathBuf;
 
 fn great_circle(a: [f64; 3], b: [f64; 3], r: f64) -> f64 {
     let c = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) / (r * r);
@@ -102,23 +101,12 @@ fn flat_rectangle_distances_are_euclidean() {
     assert!(worst < 0.03 * 1.118);
 }
 
-fn data_dir() -> Option<PathBuf> {
-    if let Ok(d) = std::env::var("LBSSD_DATA") {
-        let p = PathBuf::from(d);
-        if p.is_dir() {
-            return Some(p);
-        }
-    }
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/data");
-    p.is_dir().then_some(p)
-}
-
 /// Real SCAPE pose: Euclidean distance ≤ geodesic ≤ shortest edge path (both bounds hold for the
 /// exact geodesic), checked for the heat method with a small tolerance, plus the median ratio to
 /// the edge path (edge paths overestimate by a few percent on triangle meshes).
 #[test]
 fn scape_distances_lie_between_euclidean_and_edge_path_bounds() {
-    let Some(dir) = data_dir() else {
+    let Some(dir) = lbssd_trainer::dataset::data_root() else {
         eprintln!("skipping: no ../shared/data and no $LBSSD_DATA");
         return;
     };
