@@ -28,6 +28,106 @@ pub trait Real: RealField + Copy + Send + Sync + 'static {
     fn of(v: f64) -> Self;
     /// Converts to `f64`.
     fn f64(self) -> f64;
+    /// `dst ← α·op(a)·op(b)` (or `dst += …` when `accumulate`), with `dst` a column-major
+    /// `rows × cols` slice. One sequential call into faer's SIMD kernels (AVX-512 where the CPU has
+    /// it), so the result does not depend on the thread count.
+    fn gemm(
+        dst: &mut [Self],
+        rows: usize,
+        cols: usize,
+        accumulate: bool,
+        a: View<'_, Self>,
+        b: View<'_, Self>,
+        alpha: Self,
+    );
+    /// `tanh` as training computes it: for `f32` [`tanh_f32`] (vectorisable, absolute error
+    /// below 2e-7), for `f64` the standard library's (the gradient checks need it exact).
+    fn train_tanh(self) -> Self;
+}
+
+/// A vectorisable `tanh` for training: `(1 − t)/(1 + t)` with `t = e^{−2|x|}` from a degree-7
+/// polynomial of `2^f` (`f ∈ [−½, ½]`) times an exponent-bit power of two, and an odd Taylor
+/// polynomial through `x⁷` below `|x| = 1/8`; `|x| ≥ 9` gives `±1` (as f32's `tanh` rounds to).
+/// Absolute error below 2e-7 everywhere (test). The encoders (this crate's forward pass and the
+/// core's) keep the exact `tanh`; the approximation only steers gradient steps.
+pub fn tanh_f32(x: f32) -> f32 {
+    let a = x.abs().min(9.0);
+    let y = -2.0 * std::f32::consts::LOG2_E * a; // e^{-2a} = 2^y, y ∈ [−26, 0]
+                                                 // Round to nearest with the 1.5·2^23 trick (exact for |y| < 2^22, vectorises).
+    let n = (y + 12_582_912.0) - 12_582_912.0;
+    let f = (y - n) * std::f32::consts::LN_2; // |f| ≤ ln2/2
+    let p = 1.0
+        + f * (1.0
+            + f * (0.5
+                + f * (1.0 / 6.0
+                    + f * (1.0 / 24.0
+                        + f * (1.0 / 120.0 + f * (1.0 / 720.0 + f * (1.0 / 5040.0)))))));
+    let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
+    let t = p * scale;
+    let far = (1.0 - t) / (1.0 + t);
+    let a2 = a * a;
+    let near = a * (1.0 + a2 * (-1.0 / 3.0 + a2 * (2.0 / 15.0 + a2 * (-17.0 / 315.0))));
+    let v = if a < 0.125 { near } else { far };
+    v.copysign(x)
+}
+
+/// A column-major matrix operand of [`Real::gemm`]: `data` holds `rows × cols` (column `j` is
+/// `data[j·rows .. (j+1)·rows]`); `transposed` uses its transpose instead.
+#[derive(Clone, Copy, Debug)]
+pub struct View<'a, T> {
+    /// Column-major storage.
+    pub data: &'a [T],
+    /// Stored rows.
+    pub rows: usize,
+    /// Stored columns.
+    pub cols: usize,
+    /// Use the transpose.
+    pub transposed: bool,
+}
+
+impl<'a, T> View<'a, T> {
+    /// The stored matrix itself.
+    pub fn of(data: &'a [T], rows: usize, cols: usize) -> Self {
+        View {
+            data,
+            rows,
+            cols,
+            transposed: false,
+        }
+    }
+    /// Its transpose.
+    pub fn t(self) -> Self {
+        View {
+            transposed: !self.transposed,
+            ..self
+        }
+    }
+}
+
+macro_rules! faer_gemm {
+    ($t:ty) => {
+        fn gemm(
+            dst: &mut [$t],
+            rows: usize,
+            cols: usize,
+            accumulate: bool,
+            a: View<'_, $t>,
+            b: View<'_, $t>,
+            alpha: $t,
+        ) {
+            let d = faer::MatMut::from_column_major_slice_mut(dst, rows, cols);
+            let av = faer::MatRef::from_column_major_slice(a.data, a.rows, a.cols);
+            let bv = faer::MatRef::from_column_major_slice(b.data, b.rows, b.cols);
+            let av = if a.transposed { av.transpose() } else { av };
+            let bv = if b.transposed { bv.transpose() } else { bv };
+            let accum = if accumulate {
+                faer::Accum::Add
+            } else {
+                faer::Accum::Replace
+            };
+            faer::linalg::matmul::matmul(d, accum, av, bv, alpha, faer::Par::Seq);
+        }
+    };
 }
 
 impl Real for f32 {
@@ -37,6 +137,10 @@ impl Real for f32 {
     fn f64(self) -> f64 {
         f64::from(self)
     }
+    faer_gemm!(f32);
+    fn train_tanh(self) -> Self {
+        tanh_f32(self)
+    }
 }
 
 impl Real for f64 {
@@ -45,6 +149,10 @@ impl Real for f64 {
     }
     fn f64(self) -> f64 {
         self
+    }
+    faer_gemm!(f64);
+    fn train_tanh(self) -> Self {
+        self.tanh()
     }
 }
 
@@ -65,6 +173,13 @@ impl Act {
             Act::Identity => s,
             Act::Tanh => s.tanh(),
             Act::Relu => s.max(T::zero()),
+        }
+    }
+    /// `φ(s)` as training computes it ([`Real::train_tanh`] for tanh).
+    fn apply_train<T: Real>(self, s: T) -> T {
+        match self {
+            Act::Tanh => s.train_tanh(),
+            _ => self.apply(s),
         }
     }
     /// `φ'(s)` written in terms of the output `h = φ(s)` (all three allow it).
@@ -134,14 +249,6 @@ impl<T: Real> Grads<T> {
                 .collect(),
         }
     }
-    fn add_assign(&mut self, other: &Grads<T>) {
-        for (a, b) in self.w.iter_mut().zip(&other.w) {
-            *a += b;
-        }
-        for (a, b) in self.b.iter_mut().zip(&other.b) {
-            *a += b;
-        }
-    }
 }
 
 /// The seeded generator behind every random choice in training (initialisation, shuffling):
@@ -192,10 +299,7 @@ impl<T: Real> Mlp<T> {
         acts.push(x);
         for layer in &self.layers {
             let prev = acts.last().expect("acts starts non-empty");
-            let mut s = &layer.w * prev;
-            for mut col in s.column_iter_mut() {
-                col += &layer.b;
-            }
+            let mut s = layer.affine(prev.as_slice(), prev.ncols());
             s.apply(|v| *v = layer.act.apply(*v));
             acts.push(s);
         }
@@ -214,50 +318,102 @@ impl<T: Real> Mlp<T> {
         let (last, hidden) = self.layers.split_last().expect("an MLP has layers");
         let mut h = x;
         for layer in hidden {
-            let mut s = &layer.w * &h;
-            for mut col in s.column_iter_mut() {
-                col += &layer.b;
-            }
+            let mut s = layer.affine(h.as_slice(), h.ncols());
             s.apply(|v| *v = layer.act.apply(*v));
             h = s;
         }
-        let mut s = &last.w * &h;
-        for mut col in s.column_iter_mut() {
-            col += &last.b;
-        }
-        s
+        last.affine(h.as_slice(), h.ncols())
     }
 
     /// Backpropagation (Eqs. 16–19): given the forward activations and `∂J/∂h^K` (`r × n`),
     /// returns `∂J/∂W^k` and `∂J/∂b^k` for every layer (summed over the batch).
     pub fn backward(&self, acts: &[DMatrix<T>], grad_out: DMatrix<T>) -> Grads<T> {
-        let n_layers = self.layers.len();
-        let mut gw = Vec::with_capacity(n_layers);
-        let mut gb = Vec::with_capacity(n_layers);
-        let mut delta = grad_out;
-        for k in (0..n_layers).rev() {
+        let mut grads = Grads::zeros_like(self);
+        let n = grad_out.ncols();
+        let slices: Vec<&[T]> = acts.iter().map(|a| a.as_slice()).collect();
+        let mut delta = grad_out.as_slice().to_vec();
+        let mut next = Vec::new();
+        self.backward_into(&slices, n, &mut delta, &mut next, &mut grads);
+        grads
+    }
+
+    /// [`Mlp::backward`] on column-major slices without allocating: `acts[k]` holds layer `k`'s
+    /// input (`acts[0]` the batch, `inputs × n`) and `acts[K]` the output; `delta` holds
+    /// `∂J/∂h^K` (`r × n`) on entry and is overwritten, as is `next` (scratch); `grads` is
+    /// overwritten with the batch sums.
+    fn backward_into(
+        &self,
+        acts: &[&[T]],
+        n: usize,
+        delta: &mut Vec<T>,
+        next: &mut Vec<T>,
+        grads: &mut Grads<T>,
+    ) {
+        for k in (0..self.layers.len()).rev() {
             let layer = &self.layers[k];
-            let out = &acts[k + 1];
+            let (outs, ins) = (layer.w.nrows(), layer.w.ncols());
             // δ = ∂J/∂h ⊙ φ'(s), with φ' expressed through h = φ(s).
-            delta.zip_apply(out, |d, h| *d *= layer.act.derivative_from_output(h));
-            gw.push(&delta * acts[k].transpose());
-            gb.push(row_sums(&delta));
+            for (d, h) in delta.iter_mut().zip(acts[k + 1].iter()) {
+                *d *= layer.act.derivative_from_output(*h);
+            }
+            T::gemm(
+                grads.w[k].as_mut_slice(),
+                outs,
+                ins,
+                false,
+                View::of(delta, outs, n),
+                View::of(acts[k], ins, n).t(),
+                T::one(),
+            );
+            let gb = grads.b[k].as_mut_slice();
+            gb.iter_mut().for_each(|v| *v = T::zero());
+            for col in delta.chunks_exact(outs) {
+                for (g, d) in gb.iter_mut().zip(col) {
+                    *g += *d;
+                }
+            }
             if k > 0 {
-                delta = layer.w.transpose() * &delta;
+                next.resize(ins * n, T::zero());
+                T::gemm(
+                    next,
+                    ins,
+                    n,
+                    false,
+                    View::of(layer.w.as_slice(), outs, ins).t(),
+                    View::of(delta, outs, n),
+                    T::one(),
+                );
+                std::mem::swap(delta, next);
             }
         }
-        gw.reverse();
-        gb.reverse();
-        Grads { w: gw, b: gb }
     }
 }
 
-fn row_sums<T: Real>(m: &DMatrix<T>) -> DVector<T> {
-    let mut s = DVector::zeros(m.nrows());
-    for col in m.column_iter() {
-        s += col;
+impl<T: Real> Dense<T> {
+    /// `W x + b 1ᵀ` for a column-major batch `x` (`inputs × n`), without the nonlinearity.
+    fn affine(&self, x: &[T], n: usize) -> DMatrix<T> {
+        let mut s = DMatrix::<T>::zeros(self.w.nrows(), n);
+        self.affine_into(x, n, s.as_mut_slice());
+        s
     }
-    s
+
+    /// [`Dense::affine`] into `out` (`outputs × n`, overwritten).
+    fn affine_into(&self, x: &[T], n: usize, out: &mut [T]) {
+        let (outs, ins) = (self.w.nrows(), self.w.ncols());
+        let bias = self.b.as_slice();
+        for col in out.chunks_exact_mut(outs) {
+            col.copy_from_slice(bias);
+        }
+        T::gemm(
+            out,
+            outs,
+            n,
+            true,
+            View::of(self.w.as_slice(), outs, ins),
+            View::of(x, ins, n),
+            T::one(),
+        );
+    }
 }
 
 /// How negative pairs enter the loss.
@@ -326,8 +482,15 @@ pub fn output_loss<T: Real>(
     let bf = b.max(1) as f64;
     for (pair, &pos) in positive.iter().enumerate() {
         let (i, j) = (pair, pair + b);
-        let diff: Vec<f64> = (0..r).map(|k| (h[(k, i)] - h[(k, j)]).f64()).collect();
-        let d2: f64 = diff.iter().map(|v| v * v).sum();
+        let (hi, hj) = (h.column(i), h.column(j));
+        let d2: f64 = hi
+            .iter()
+            .zip(hj.iter())
+            .map(|(a, b)| {
+                let d = (*a - *b).f64();
+                d * d
+            })
+            .sum();
         // coefficient c such that ∂/∂h_i = c · (h_i − h_j), ∂/∂h_j = −c · (h_i − h_j)
         let c = if pos {
             terms.positive += p.alpha / bf * 0.5 * d2;
@@ -354,10 +517,13 @@ pub fn output_loss<T: Real>(
                 }
             }
         };
-        for (k, dk) in diff.iter().enumerate() {
-            let v = T::of(c * dk);
-            g[(k, i)] += v;
-            g[(k, j)] -= v;
+        if c != 0.0 {
+            let c = T::of(c);
+            for k in 0..r {
+                let v = c * (h[(k, i)] - h[(k, j)]);
+                g[(k, i)] += v;
+                g[(k, j)] -= v;
+            }
         }
     }
     if p.lambda > 0.0 {
@@ -410,43 +576,118 @@ pub fn loss_and_grad<T: Real>(
     let mut x = DMatrix::<T>::zeros(d, 2 * b);
     x.columns_mut(0, b).copy_from(left);
     x.columns_mut(b, b).copy_from(right);
-    let n = 2 * b;
-    let chunks = chunks.clamp(1, n.max(1));
-    let width = n.div_ceil(chunks);
-    let ranges: Vec<(usize, usize)> = (0..n)
-        .step_by(width.max(1))
-        .map(|s| (s, width.min(n - s)))
-        .collect();
-    let forwards: Vec<Vec<DMatrix<T>>> = ranges
-        .par_iter()
-        .map(|&(s, w)| mlp.forward(x.columns(s, w).into_owned()))
-        .collect();
-    let r = mlp.outputs();
-    let mut h = DMatrix::<T>::zeros(r, n);
-    for (&(s, w), acts) in ranges.iter().zip(&forwards) {
-        h.columns_mut(s, w)
-            .copy_from(acts.last().expect("forward output"));
-    }
-    let (mut terms, g) = output_loss(&h, positive, p);
-    let parts: Vec<Grads<T>> = ranges
-        .par_iter()
-        .zip(forwards.par_iter())
-        .map(|(&(s, w), acts)| mlp.backward(acts, g.columns(s, w).into_owned()))
-        .collect();
-    // Summed in chunk order, so the result does not depend on thread scheduling.
-    let mut grads = Grads::zeros_like(mlp);
-    for part in &parts {
-        grads.add_assign(part);
-    }
-    if p.gamma > 0.0 {
-        let mut decay = 0.0;
-        for (gw, layer) in grads.w.iter_mut().zip(&mlp.layers) {
-            decay += layer.w.iter().map(|v| v.f64() * v.f64()).sum::<f64>();
-            *gw += &layer.w * T::of(p.gamma);
+    let mut ws = Workspace::new(mlp, chunks);
+    let terms = ws.loss_and_grad(mlp, &x, positive, p);
+    (terms, ws.grads)
+}
+
+/// Reusable buffers of [`Workspace::loss_and_grad`], so a training loop allocates nothing per
+/// batch but the loss gradient.
+#[derive(Clone, Debug)]
+pub struct Workspace<T: Real> {
+    chunks: Vec<ChunkWork<T>>,
+    /// The gradients of the last batch (written by [`Workspace::loss_and_grad`]).
+    pub grads: Grads<T>,
+}
+
+#[derive(Clone, Debug)]
+struct ChunkWork<T: Real> {
+    /// Layer outputs, `outputs_k × width` each.
+    acts: Vec<Vec<T>>,
+    delta: Vec<T>,
+    next: Vec<T>,
+    grads: Grads<T>,
+}
+
+impl<T: Real> Workspace<T> {
+    /// Buffers for `mlp` with `chunks` column blocks per batch (a fixed count, not the thread
+    /// count, so results are the same on every machine).
+    pub fn new(mlp: &Mlp<T>, chunks: usize) -> Self {
+        let chunk = ChunkWork {
+            acts: vec![Vec::new(); mlp.layers.len()],
+            delta: Vec::new(),
+            next: Vec::new(),
+            grads: Grads::zeros_like(mlp),
+        };
+        Workspace {
+            chunks: vec![chunk; chunks.max(1)],
+            grads: Grads::zeros_like(mlp),
         }
-        terms.decay = 0.5 * p.gamma * decay;
     }
-    (terms, grads)
+
+    /// Loss and parameter gradients (into [`Workspace::grads`]) of one batch `x` (`inputs × 2B`:
+    /// columns `0..B` the pairs' left sides, `B..2B` their right sides); `positive[p]` says
+    /// whether pair `p` is a positive.
+    ///
+    /// # Panics
+    /// When `x` does not have `2 · positive.len()` columns or `mlp.inputs()` rows.
+    pub fn loss_and_grad(
+        &mut self,
+        mlp: &Mlp<T>,
+        x: &DMatrix<T>,
+        positive: &[bool],
+        p: &LossParams,
+    ) -> LossTerms {
+        let n = 2 * positive.len();
+        assert_eq!(x.ncols(), n, "batch columns");
+        let d = mlp.inputs();
+        assert_eq!(x.nrows(), d, "batch rows");
+        let width = n.div_ceil(self.chunks.len()).max(1);
+        let ranges: Vec<(usize, usize)> = (0..n)
+            .step_by(width)
+            .map(|s| (s, width.min(n - s)))
+            .collect();
+        let xs = x.as_slice();
+        let used = &mut self.chunks[..ranges.len()];
+        used.par_iter_mut()
+            .zip(ranges.par_iter())
+            .for_each(|(c, &(s, w))| {
+                let mut prev: &[T] = &xs[s * d..(s + w) * d];
+                for (layer, out) in mlp.layers.iter().zip(c.acts.iter_mut()) {
+                    out.resize(layer.w.nrows() * w, T::zero());
+                    layer.affine_into(prev, w, out);
+                    out.iter_mut().for_each(|v| *v = layer.act.apply_train(*v));
+                    prev = out;
+                }
+            });
+        let r = mlp.outputs();
+        let mut h = DMatrix::<T>::zeros(r, n);
+        for (c, &(s, w)) in used.iter().zip(&ranges) {
+            h.as_mut_slice()[s * r..(s + w) * r]
+                .copy_from_slice(c.acts.last().expect("an MLP has layers"));
+        }
+        let (mut terms, g) = output_loss(&h, positive, p);
+        let gs = g.as_slice();
+        used.par_iter_mut()
+            .zip(ranges.par_iter())
+            .for_each(|(c, &(s, w))| {
+                c.delta.clear();
+                c.delta.extend_from_slice(&gs[s * r..(s + w) * r]);
+                let mut acts: Vec<&[T]> = Vec::with_capacity(c.acts.len() + 1);
+                acts.push(&xs[s * d..(s + w) * d]);
+                acts.extend(c.acts.iter().map(|a| a.as_slice()));
+                mlp.backward_into(&acts, w, &mut c.delta, &mut c.next, &mut c.grads);
+            });
+        // Summed in chunk order, so the result does not depend on thread scheduling.
+        let grads = &mut self.grads;
+        for k in 0..mlp.layers.len() {
+            grads.w[k].copy_from(&used[0].grads.w[k]);
+            grads.b[k].copy_from(&used[0].grads.b[k]);
+            for c in &used[1..] {
+                grads.w[k] += &c.grads.w[k];
+                grads.b[k] += &c.grads.b[k];
+            }
+        }
+        if p.gamma > 0.0 {
+            let mut decay = 0.0;
+            for (gw, layer) in grads.w.iter_mut().zip(&mlp.layers) {
+                decay += layer.w.iter().map(|v| v.f64() * v.f64()).sum::<f64>();
+                gw.zip_apply(&layer.w, |g, w| *g += w * T::of(p.gamma));
+            }
+            terms.decay = 0.5 * p.gamma * decay;
+        }
+        terms
+    }
 }
 
 /// The Adam optimiser (Kingma & Ba) with bias correction.
@@ -679,6 +920,22 @@ mod tests {
             assert_eq!(bits(p), bits(p % 2), "column {p}");
         }
         assert_ne!(bits(0), bits(1));
+    }
+
+    #[test]
+    fn fast_tanh_is_accurate_and_odd() {
+        let mut worst: f64 = 0.0;
+        for i in -200_000..=200_000 {
+            let x = i as f32 * 6e-5; // ±12, crossing both branch points
+            let got = tanh_f32(x);
+            worst = worst.max((f64::from(got) - f64::from(x).tanh()).abs());
+            assert_eq!(got, -tanh_f32(-x));
+            assert!(got.abs() <= 1.0);
+        }
+        assert!(worst < 2e-7, "worst absolute error {worst:e}");
+        assert_eq!(tanh_f32(0.0), 0.0);
+        assert_eq!(tanh_f32(50.0), 1.0);
+        assert_eq!(tanh_f32(f32::MAX), 1.0);
     }
 
     #[test]

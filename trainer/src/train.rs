@@ -4,7 +4,7 @@
 //! Inputs are one feature matrix holding every training vertex of every training shape as a
 //! column (`dim × N`), and pairs of column indices with a positive/negative label (Section 3.2).
 
-use crate::nn::{cosine_lr, loss_and_grad, sgd_step, Adam, LossParams, LossTerms, Mlp, SplitMix};
+use crate::nn::{cosine_lr, sgd_step, Adam, LossParams, LossTerms, Mlp, SplitMix, Workspace};
 use nalgebra::DMatrix;
 use std::time::Instant;
 
@@ -91,30 +91,39 @@ pub fn fit(
     let mut done = 0usize;
     let mut last_epoch = LossTerms::default();
     let d = features.nrows();
+    let mut ws = Workspace::new(mlp, params.chunks);
+    let mut x = DMatrix::<f32>::zeros(d, 0);
+    let mut positive = Vec::with_capacity(batch);
     for epoch in 0..params.epochs {
         rng.shuffle(&mut order);
         let mut sum = LossTerms::default();
         for chunk in order.chunks(batch) {
             let b = chunk.len();
-            let mut left = DMatrix::<f32>::zeros(d, b);
-            let mut right = DMatrix::<f32>::zeros(d, b);
-            let mut positive = Vec::with_capacity(b);
-            for (c, &p) in chunk.iter().enumerate() {
-                let pair = pairs[p as usize];
-                left.set_column(c, &features.column(pair.a as usize));
-                right.set_column(c, &features.column(pair.b as usize));
-                positive.push(pair.positive);
+            if x.ncols() != 2 * b {
+                x = DMatrix::<f32>::zeros(d, 2 * b);
             }
-            let (terms, grads) =
-                loss_and_grad(mlp, &left, &right, &positive, &params.loss, params.chunks);
+            positive.clear();
+            {
+                let xs = x.as_mut_slice();
+                let fs = features.as_slice();
+                for (c, &p) in chunk.iter().enumerate() {
+                    let pair = pairs[p as usize];
+                    let (a, bb) = (pair.a as usize, pair.b as usize);
+                    xs[c * d..(c + 1) * d].copy_from_slice(&fs[a * d..(a + 1) * d]);
+                    xs[(b + c) * d..(b + c + 1) * d].copy_from_slice(&fs[bb * d..(bb + 1) * d]);
+                    positive.push(pair.positive);
+                }
+            }
+            let terms = ws.loss_and_grad(mlp, &x, &positive, &params.loss);
+            let grads = &ws.grads;
             let lr = if params.cosine {
                 cosine_lr(params.lr, step, total_steps)
             } else {
                 params.lr
             };
             match params.optimizer {
-                Optimizer::Adam => adam.step(mlp, &grads, lr),
-                Optimizer::Sgd => sgd_step(mlp, &grads, lr),
+                Optimizer::Adam => adam.step(mlp, grads, lr),
+                Optimizer::Sgd => sgd_step(mlp, grads, lr),
             }
             step += 1;
             done += b;
@@ -243,6 +252,46 @@ mod tests {
             near < 1.0 && far > 3.0,
             "mean Hamming: neighbours {near}, opposite {far}"
         );
+    }
+
+    /// Same seed, one thread or two: bit-identical weights (the chunking is fixed, not the pool).
+    #[test]
+    fn training_does_not_depend_on_the_thread_count() {
+        let mut rng = SplitMix(4);
+        let features = DMatrix::from_fn(10, 300, |_, _| rng.normal() as f32);
+        let pairs: Vec<Pair> = (0..3000)
+            .map(|i| Pair {
+                a: rng.below(300) as u32,
+                b: rng.below(300) as u32,
+                positive: i % 3 == 0,
+            })
+            .collect();
+        let params = TrainParams {
+            epochs: 2,
+            batch: 256,
+            lr: 1e-3,
+            cosine: true,
+            loss: LossParams {
+                alpha: 0.25,
+                lambda: 0.06,
+                gamma: 0.001,
+                negative: NegativeLoss::Hinge { margin: 4.0 },
+                decorrelation: 0.05,
+            },
+            optimizer: Optimizer::Adam,
+            seed: 9,
+            chunks: 4,
+        };
+        let train = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("thread pool");
+            let mut mlp = Mlp::<f32>::new(&[10, 12, 16], Act::Tanh, 3);
+            pool.install(|| fit(&mut mlp, &features, &pairs, &params, &mut |_| {}));
+            mlp
+        };
+        assert_eq!(train(1), train(2));
     }
 
     #[test]
