@@ -247,8 +247,23 @@ pub struct TrainingData {
     pub eigenpairs: usize,
 }
 
-/// Builds the training data: spline fit, geometry vectors, reference points (geodesic FPS on the
-/// first shape), balls of `radius_fraction × mean diameter` on every shape.
+/// The class index of each shape, classes numbered in order of first appearance.
+pub fn class_indices(shapes: &[PreparedShape]) -> Vec<usize> {
+    let mut names: Vec<&str> = Vec::new();
+    shapes
+        .iter()
+        .map(|p| {
+            names.iter().position(|n| *n == p.class).unwrap_or_else(|| {
+                names.push(&p.class);
+                names.len() - 1
+            })
+        })
+        .collect()
+}
+
+/// Builds the training data: spline fit, geometry vectors, reference points per class
+/// (`cfg.references` geodesic farthest points on the class's first shape), balls of
+/// `radius_fraction × mean diameter` on every shape.
 ///
 /// # Errors
 /// [`ExperimentError::Config`] for fewer than one shape or too few eigenpairs; geodesic errors.
@@ -256,9 +271,9 @@ pub fn training_data(
     shapes: &[PreparedShape],
     cfg: &TrainConfig,
 ) -> Result<TrainingData, ExperimentError> {
-    let first = shapes
-        .first()
-        .ok_or_else(|| ExperimentError::Config("no training shapes".into()))?;
+    if shapes.is_empty() {
+        return Err(ExperimentError::Config("no training shapes".into()));
+    }
     let s = cfg.eigenpairs;
     if let Some(short) = shapes.iter().find(|p| p.values.len() < s) {
         return Err(ExperimentError::Config(format!(
@@ -305,18 +320,32 @@ pub fn training_data(
         })
         .collect::<Result<_, _>>()?;
     let mean_diameter = diameters.iter().sum::<f64>() / diameters.len() as f64;
-    let refs_count = cfg.references.min(first.mesh.vertices.len());
-    let (refs, _) = solvers[0]
-        .farthest_point_sampling(refs_count, 0)
-        .map_err(geo_err(&first.name))?;
+    let class_of = class_indices(shapes);
+    let classes = class_of.iter().max().map_or(0, |c| c + 1);
+    // References per class: geodesic FPS on the class's first training shape.
+    let refs: Vec<Vec<usize>> = (0..classes)
+        .into_par_iter()
+        .map(|c| {
+            let s = class_of
+                .iter()
+                .position(|&x| x == c)
+                .expect("class has a shape");
+            let count = cfg.references.min(shapes[s].mesh.vertices.len());
+            solvers[s]
+                .farthest_point_sampling(count, 0)
+                .map(|(r, _)| r)
+                .map_err(geo_err(&shapes[s].name))
+        })
+        .collect::<Result<_, _>>()?;
     let radius = cfg.radius_fraction * mean_diameter;
     let members: Vec<Vec<Vec<u32>>> = shapes
         .par_iter()
         .zip(&solvers)
-        .map(|(p, g)| {
-            let d = g.distances(&refs).map_err(geo_err(&p.name))?;
+        .zip(&class_of)
+        .map(|((p, g), &c)| {
+            let d = g.distances(&refs[c]).map_err(geo_err(&p.name))?;
             let limit = radius / p.area_scale; // back to mesh units
-            Ok((0..refs.len())
+            Ok((0..refs[c].len())
                 .map(|r| {
                     (0..d.nrows() as u32)
                         .filter(|&v| d[(v as usize, r)] <= limit)
@@ -336,7 +365,11 @@ pub fn training_data(
         spline,
         features,
         balls: Balls {
-            refs: refs.iter().map(|&r| r as u32).collect(),
+            refs: refs
+                .iter()
+                .map(|r| r.iter().map(|&v| v as u32).collect())
+                .collect(),
+            class_of,
             members,
             vertices,
             offsets,
@@ -511,9 +544,10 @@ pub struct EvalGeodesics {
     pub diameter: f64,
 }
 
-/// Evaluation geodesics of every test shape: `count` geodesic farthest points of `test[0]` (the
-/// class shares vertex ids, so the same ids serve every shape), then each shape's distance fields
-/// from them and its diameter. One heat-method factorisation per shape.
+/// Evaluation geodesics of every test shape: `count` geodesic farthest points of the first test
+/// shape of its class (a class shares vertex ids, so the same ids serve each of its shapes), then
+/// each shape's distance fields from them and its diameter. One heat-method factorisation per
+/// shape.
 ///
 /// # Errors
 /// [`ExperimentError::Geodesic`] naming the shape.
@@ -530,28 +564,38 @@ pub fn eval_geodesics(
             })
         })
         .collect::<Result<_, _>>()?;
-    let (Some(first), Some(g0)) = (test.first(), solvers.first()) else {
-        return Ok(Vec::new());
-    };
-    let (samples, _) = g0
-        .farthest_point_sampling(count.min(first.mesh.vertices.len()), 0)
-        .map_err(|source| ExperimentError::Geodesic {
-            shape: first.name.clone(),
-            source,
-        })?;
+    let class_of = class_indices(test);
+    let classes = class_of.iter().max().map_or(0, |c| c + 1);
+    let samples: Vec<Vec<usize>> = (0..classes)
+        .into_par_iter()
+        .map(|c| {
+            let s = class_of
+                .iter()
+                .position(|&x| x == c)
+                .expect("class has a shape");
+            solvers[s]
+                .farthest_point_sampling(count.min(test[s].mesh.vertices.len()), 0)
+                .map(|(r, _)| r)
+                .map_err(|source| ExperimentError::Geodesic {
+                    shape: test[s].name.clone(),
+                    source,
+                })
+        })
+        .collect::<Result<_, _>>()?;
     test.par_iter()
         .zip(&solvers)
-        .map(|(shape, g)| {
+        .zip(&class_of)
+        .map(|((shape, g), &c)| {
             let err = |source| ExperimentError::Geodesic {
                 shape: shape.name.clone(),
                 source,
             };
-            let d = g.distances(&samples).map_err(err)?;
+            let d = g.distances(&samples[c]).map_err(err)?;
             let s = shape.area_scale;
             let fields = DMatrix::from_fn(d.nrows(), d.ncols(), |i, j| (d[(i, j)] * s) as f32);
             let (_, _, diam) = g.diameter().map_err(err)?;
             Ok(EvalGeodesics {
-                samples: samples.iter().map(|&v| v as u32).collect(),
+                samples: samples[c].iter().map(|&v| v as u32).collect(),
                 fields,
                 diameter: diam * s,
             })
@@ -676,7 +720,7 @@ pub fn evaluate_pair(
 
 /// Fits every requested method on `train` and evaluates it on the ordered test `pairs`
 /// (indices into `test`; A queries, B candidates) with identity ground truth. Evaluation
-/// samples are `samples` geodesic farthest points of `test[0]` (shapes of one class share vertex
+/// samples are `samples` geodesic farthest points of the first test shape of each class (its shapes share vertex
 /// ids, so the same ids serve every test shape). Returns the per-pair results and the fitted
 /// methods in the order run. `log` receives one summary line per method and width.
 ///
@@ -702,7 +746,7 @@ pub fn run_benchmark(
     log(&format!(
         "training data: {} vertices, {} references, mean diameter {:.3} ({:.1} s)",
         data.features.ncols(),
-        data.balls.refs.len(),
+        data.balls.refs.iter().map(Vec::len).sum::<usize>(),
         data.mean_diameter,
         t.elapsed().as_secs_f64()
     ));

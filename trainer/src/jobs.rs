@@ -203,21 +203,115 @@ pub fn demo(
                 (&r.test[0], &r.test[1]),
             )
         }
-        Some(root) => eval(
-            &EvalOptions {
-                data: root.to_path_buf(),
-                dataset: "scape".into(),
-                methods: MethodKind::ALL.to_vec(),
-                bits: vec![16, 32, 64],
-                out: out.to_path_buf(),
-                recipe: Recipe::Default,
-                pairs: None,
-                epochs: None,
-                command: "lbssd demo --data DIR".into(),
-            },
-            log,
-            progress,
-        ),
+        Some(root) => {
+            let scape = eval(
+                &EvalOptions {
+                    data: root.to_path_buf(),
+                    dataset: "scape".into(),
+                    methods: MethodKind::ALL.to_vec(),
+                    bits: vec![16, 32, 64],
+                    out: out.to_path_buf(),
+                    recipe: Recipe::Default,
+                    pairs: None,
+                    epochs: None,
+                    command: "lbssd demo --data DIR".into(),
+                },
+                log,
+                progress,
+            )?;
+            if !root.join("tosca").is_dir() {
+                log("no tosca/ under the data root: TOSCA protocol skipped");
+                return Ok(scape);
+            }
+            let tosca = eval(
+                &EvalOptions {
+                    data: root.to_path_buf(),
+                    dataset: "tosca".into(),
+                    methods: MethodKind::ALL.to_vec(),
+                    bits: vec![16, 32, 64],
+                    out: out.to_path_buf(),
+                    recipe: Recipe::Default,
+                    pairs: None,
+                    epochs: None,
+                    command: "lbssd demo --data DIR".into(),
+                },
+                log,
+                progress,
+            )?;
+            Ok(DemoOutputs {
+                report: [scape.report, tosca.report].concat(),
+                models: [scape.models, tosca.models].concat(),
+                correspondence: [scape.correspondence, tosca.correspondence].concat(),
+            })
+        }
+    }
+}
+
+/// The real-data protocols of [`crate::protocol`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Protocol {
+    /// SCAPE: 12 training poses, 10 test pairs.
+    Scape,
+    /// TOSCA: every class decimated to 10k vertices, 23 within-class test pairs.
+    Tosca,
+}
+
+impl Protocol {
+    /// Parses `scape` or `tosca`.
+    ///
+    /// # Errors
+    /// [`JobError::Usage`] for anything else.
+    pub fn parse(name: &str) -> Result<Self, JobError> {
+        match name {
+            "scape" => Ok(Protocol::Scape),
+            "tosca" => Ok(Protocol::Tosca),
+            other => Err(JobError::Usage(format!(
+                "--dataset {other}: must be scape or tosca"
+            ))),
+        }
+    }
+    /// File stem of the outputs.
+    pub fn stem(self) -> &'static str {
+        match self {
+            Protocol::Scape => "scape",
+            Protocol::Tosca => "tosca",
+        }
+    }
+    /// Human-readable name.
+    pub fn title(self) -> &'static str {
+        match self {
+            Protocol::Scape => "SCAPE",
+            Protocol::Tosca => "TOSCA",
+        }
+    }
+    /// Loads the split with 300-eigenpair spectra.
+    ///
+    /// # Errors
+    /// [`JobError::Protocol`].
+    pub fn split(
+        self,
+        ds: &Dataset,
+        cache: Option<&Path>,
+    ) -> Result<crate::protocol::Split, JobError> {
+        Ok(match self {
+            Protocol::Scape => crate::protocol::scape(ds, 300, cache)?,
+            Protocol::Tosca => crate::protocol::tosca(ds, 300, cache, None)?,
+        })
+    }
+    /// One sentence on the split, for the report.
+    pub fn describe(self, split: &crate::protocol::Split) -> String {
+        match self {
+            Protocol::Scape => {
+                "SCAPE: 12 training poses, the 10 pairs among meshes 018, 021, 035, 043, 057".into()
+            }
+            Protocol::Tosca => format!(
+                "TOSCA, every class compatibly decimated to about {} vertices: {} training shapes, \
+                 the {} within-class pairs among wolf0–2, centaur1–5 and horse5, 6, 10, 14, 17",
+                crate::protocol::TOSCA_VERTICES,
+                split.train.len(),
+                split.pairs.len()
+            ),
+        }
     }
 }
 
@@ -226,7 +320,7 @@ pub fn demo(
 pub struct EvalOptions {
     /// The data root.
     pub data: PathBuf,
-    /// `scape`.
+    /// `scape` or `tosca` ([`crate::protocol`]).
     pub dataset: String,
     /// Methods to compare.
     pub methods: Vec<MethodKind>,
@@ -254,12 +348,7 @@ pub fn eval(
     log: &mut dyn FnMut(&str),
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<DemoOutputs, JobError> {
-    if opts.dataset != "scape" {
-        return Err(JobError::Usage(format!(
-            "--dataset {}: only `scape` is supported so far",
-            opts.dataset
-        )));
-    }
+    let dataset = Protocol::parse(&opts.dataset)?;
     if let Some(b) = opts
         .bits
         .iter()
@@ -272,8 +361,11 @@ pub fn eval(
     std::fs::create_dir_all(&opts.out).map_err(io(&opts.out))?;
     let ds = Dataset::open(&opts.data)?;
     let cache = opts.out.join("cache");
-    log("preparing SCAPE spectra (cached under <out>/cache)");
-    let split = crate::protocol::scape(&ds, 300, Some(&cache))?;
+    log(&format!(
+        "preparing {} spectra (cached under <out>/cache)",
+        dataset.title()
+    ));
+    let split = dataset.split(&ds, Some(&cache))?;
     let mut cfg = match opts.recipe {
         Recipe::Default => TrainConfig::default_recipe(32),
         Recipe::Paper => TrainConfig::paper_recipe(32),
@@ -296,13 +388,17 @@ pub fn eval(
         progress,
     )?;
     let preamble = format!(
-        "Produced by `{}` (SCAPE: 12 training poses, the 10 pairs among meshes 018, 021, 035, 043, 057; {:?} recipe, {} training pairs, {} epochs).",
-        opts.command, opts.recipe, cfg.pairs, cfg.epochs
+        "Produced by `{}` ({}; {:?} recipe, {} training pairs, {} epochs).",
+        opts.command,
+        dataset.describe(&split),
+        opts.recipe,
+        cfg.pairs,
+        cfg.epochs
     );
     save_outputs(
         &opts.out,
-        "scape",
-        "SCAPE",
+        dataset.stem(),
+        dataset.title(),
         &preamble,
         &bench.results,
         &bench.fitted,
@@ -315,7 +411,7 @@ pub fn eval(
 pub struct TrainOptions {
     /// The data root.
     pub data: PathBuf,
-    /// `scape` (TOSCA training needs per-class references; not yet supported).
+    /// `scape` or `tosca` ([`crate::protocol`]).
     pub dataset: String,
     /// Descriptor bits.
     pub bits: usize,
@@ -346,15 +442,10 @@ pub fn train(
             opts.bits
         )));
     }
-    if opts.dataset != "scape" {
-        return Err(JobError::Usage(format!(
-            "--dataset {}: only `scape` is supported for training so far",
-            opts.dataset
-        )));
-    }
+    let dataset = Protocol::parse(&opts.dataset)?;
     let ds = Dataset::open(&opts.data)?;
     log("preparing spectra");
-    let split = crate::protocol::scape(&ds, 300, opts.cache.as_deref())?;
+    let split = dataset.split(&ds, opts.cache.as_deref())?;
     let mut cfg = match opts.recipe {
         Recipe::Default => TrainConfig::default_recipe(opts.bits),
         Recipe::Paper => TrainConfig::paper_recipe(opts.bits),

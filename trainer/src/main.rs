@@ -63,13 +63,13 @@ enum Command {
         subspace: Option<usize>,
     },
     /// The main job on an embedded default: generate near-isometric shapes (or, with --data, run
-    /// the SCAPE protocol), train LBSSD, fit the baselines, evaluate, and write the report, plots,
+    /// the SCAPE and TOSCA protocols), train LBSSD, fit the baselines, evaluate, and write the report, plots,
     /// trained models and a coloured correspondence.
     Demo {
         /// Output folder.
         #[arg(long, default_value = "out/demo")]
         out: PathBuf,
-        /// Data root holding scape/ and tosca/ (run the SCAPE protocol instead of the demo).
+        /// Data root holding scape/ and tosca/ (run the SCAPE and TOSCA protocols instead of the demo).
         #[arg(long)]
         data: Option<PathBuf>,
         #[command(flatten)]
@@ -80,7 +80,7 @@ enum Command {
         /// Data root holding scape/ and tosca/.
         #[arg(long)]
         data: PathBuf,
-        /// Dataset (`scape`).
+        /// Dataset: `scape` or `tosca` (see `lbssd_trainer::protocol`).
         #[arg(long, default_value = "scape")]
         dataset: String,
         /// Descriptor bits (16, 32, 64, 128, 192, 256).
@@ -109,7 +109,7 @@ enum Command {
         /// Data root holding scape/ and tosca/.
         #[arg(long)]
         data: PathBuf,
-        /// Dataset (`scape`).
+        /// Dataset: `scape` or `tosca` (see `lbssd_trainer::protocol`).
         #[arg(long, default_value = "scape")]
         dataset: String,
         /// Comma-separated methods: lbssd, ossd-lsh, hks-lsh, wks-lsh, hks, wks.

@@ -3,7 +3,8 @@
 //! other shape, negatives outside them.
 //!
 //! Ground truth `η` is "the same vertex id" (all shapes of a class share vertex ids), so a
-//! reference vertex `x` has one ball per training shape. Balls are stored as sorted vertex lists
+//! reference vertex `x` has one ball per training shape of its class. Shapes of different
+//! classes (TOSCA's cat, dog, …) never form a pair: each class has its own references. Balls are stored as sorted vertex lists
 //! (a 2% ball holds a few dozen vertices), not as distance fields.
 
 use crate::nn::SplitMix;
@@ -12,9 +13,12 @@ use crate::train::Pair;
 /// Geodesic balls around the reference vertices on every training shape.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Balls {
-    /// Reference vertex ids (shared by all shapes of the class).
-    pub refs: Vec<u32>,
-    /// `members[shape][r]`: the sorted vertices of `shape` within the radius of `refs[r]`.
+    /// `refs[c]`: the reference vertex ids of class `c` (shared by all its shapes).
+    pub refs: Vec<Vec<u32>>,
+    /// The class of each shape (an index into `refs`).
+    pub class_of: Vec<usize>,
+    /// `members[shape][r]`: the sorted vertices of `shape` within the radius of
+    /// `refs[class_of[shape]][r]`.
     pub members: Vec<Vec<Vec<u32>>>,
     /// Vertex count of each shape.
     pub vertices: Vec<usize>,
@@ -23,8 +27,8 @@ pub struct Balls {
 }
 
 impl Balls {
-    /// Builds the balls from distance fields: `distance(shape, r)` returns the geodesic distance
-    /// from `refs[r]` to every vertex of `shape` (in the units of `radius`).
+    /// Builds the balls of one class from distance fields: `distance(shape, r)` returns the
+    /// geodesic distance from `refs[r]` to every vertex of `shape` (in the units of `radius`).
     pub fn from_distances(
         refs: Vec<u32>,
         vertices: Vec<usize>,
@@ -50,11 +54,19 @@ impl Balls {
             })
             .collect();
         Balls {
-            refs,
+            class_of: vec![0; vertices.len()],
+            refs: vec![refs],
             members,
             vertices,
             offsets,
         }
+    }
+
+    /// The shapes of class `c`, ascending.
+    pub fn class_shapes(&self, c: usize) -> Vec<usize> {
+        (0..self.class_of.len())
+            .filter(|&s| self.class_of[s] == c)
+            .collect()
     }
 }
 
@@ -86,30 +98,39 @@ impl PairMix {
     }
 }
 
-/// Draws about `count` pairs: each draw picks an ordered pair of distinct training shapes
-/// `(A, B)` (or `A = B` when there is one shape) and a reference `x`, then adds the `mix` of
-/// pairs anchored at `x` on `A`. Deterministic for a seed.
+/// Draws about `count` pairs: each draw picks a training shape `A` uniformly, a distinct shape
+/// `B` of the same class (or `A = B` when the class has one training shape) and a reference `x`
+/// of that class, then adds the `mix` of pairs anchored at `x` on `A`. Deterministic for a seed.
 ///
 /// # Panics
-/// When `balls` has no shape or no reference (a programming error of the caller).
+/// When `balls` has no shape or a class without references (a programming error of the caller).
 pub fn sample_pairs(balls: &Balls, count: usize, mix: PairMix, seed: u64) -> Vec<Pair> {
     let shapes = balls.vertices.len();
     assert!(
-        shapes > 0 && !balls.refs.is_empty(),
+        shapes > 0 && balls.class_of.iter().all(|&c| !balls.refs[c].is_empty()),
         "no shapes or no references"
     );
+    let classes: Vec<Vec<usize>> = (0..balls.refs.len())
+        .map(|c| balls.class_shapes(c))
+        .collect();
     let mut rng = SplitMix(seed);
     let draws = count.div_ceil(mix.per_draw().max(1));
     let mut pairs = Vec::with_capacity(draws * mix.per_draw());
     for _ in 0..draws {
         let a = rng.below(shapes);
-        let b = if shapes > 1 {
-            (a + 1 + rng.below(shapes - 1)) % shapes
+        let class = &classes[balls.class_of[a]];
+        let b = if class.len() > 1 {
+            let pa = class
+                .iter()
+                .position(|&s| s == a)
+                .expect("a is in its class");
+            class[(pa + 1 + rng.below(class.len() - 1)) % class.len()]
         } else {
             a
         };
-        let r = rng.below(balls.refs.len());
-        let anchor = (balls.offsets[a] + balls.refs[r] as usize) as u32;
+        let refs = &balls.refs[balls.class_of[a]];
+        let r = rng.below(refs.len());
+        let anchor = (balls.offsets[a] + refs[r] as usize) as u32;
         for (shape, n_pos, n_neg) in [
             (a, mix.positive_same, mix.negative_same),
             (b, mix.positive_cross, mix.negative_cross),
@@ -185,8 +206,7 @@ mod tests {
         for p in &pairs {
             let (sa, va) = (shape_of(p.a), p.a % 100);
             let (sb, vb) = (shape_of(p.b), p.b % 100);
-            let r = b
-                .refs
+            let r = b.refs[0]
                 .iter()
                 .position(|&x| x == va)
                 .expect("anchor is a reference");
@@ -200,5 +220,25 @@ mod tests {
         // Deterministic for a seed, different across seeds.
         assert_eq!(pairs, sample_pairs(&b, 10_000, PairMix::PAPER, 9));
         assert_ne!(pairs, sample_pairs(&b, 10_000, PairMix::PAPER, 10));
+    }
+
+    /// Two classes: shape 0 alone in class 0, shapes 1 and 2 in class 1 with other references.
+    /// No pair crosses classes, anchors are the class's references, and the lone shape pairs
+    /// with itself.
+    #[test]
+    fn pairs_stay_within_a_class() {
+        let mut b = balls();
+        b.class_of = vec![0, 1, 1];
+        b.refs = vec![vec![10, 50, 90], vec![20, 60, 80]];
+        let pairs = sample_pairs(&b, 4_000, PairMix::PAPER, 3);
+        let shape_of = |c: u32| c as usize / 100;
+        let mut seen = [0usize; 3];
+        for p in &pairs {
+            let (sa, sb) = (shape_of(p.a), shape_of(p.b));
+            assert_eq!(b.class_of[sa], b.class_of[sb], "{p:?}");
+            assert!(b.refs[b.class_of[sa]].contains(&(p.a % 100)), "{p:?}");
+            seen[sa] += 1;
+        }
+        assert!(seen.iter().all(|&n| n > 0), "{seen:?}");
     }
 }

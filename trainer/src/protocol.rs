@@ -4,6 +4,14 @@
 //! mesh035, mesh043 and mesh057 — their 10 unordered pairs are the test pairs (the first of each
 //! pair is the query shape); training shapes are the 12 poses mesh000, 006, 012, 024, 030, 036,
 //! 042, 048, 054, 060, 066 and 070, none of which is a test shape.
+//!
+//! **TOSCA** (eight classes; every class compatibly decimated to about [`TOSCA_VERTICES`]
+//! vertices: the class's first pose is simplified and every pose keeps those vertex ids and that
+//! connectivity, so the same-vertex-id ground truth stays exact): test shapes wolf0–2,
+//! centaur1–5 and horse5, 6, 10, 14, 17; test pairs are the unordered within-class pairs among
+//! them (3 + 10 + 10 = 23). Training shapes are all the other poses: centaur0; horse0, 7, 15;
+//! every cat, david, dog, gorilla and michael (wolf has no training pose). No test shape is
+//! trained on; pairs and references never cross classes (each class has its own references).
 
 use crate::dataset::{load_class, Dataset, DatasetError, SCAPE_CLASS};
 use crate::experiment::{prepare, ExperimentError, PreparedShape};
@@ -14,6 +22,16 @@ use std::path::Path;
 pub const SCAPE_TEST: [u32; 5] = [18, 21, 35, 43, 57];
 /// SCAPE training poses (disjoint from [`SCAPE_TEST`]).
 pub const SCAPE_TRAIN: [u32; 12] = [0, 6, 12, 24, 30, 36, 42, 48, 54, 60, 66, 70];
+
+/// TOSCA test poses per class (the rest of each class trains).
+pub const TOSCA_TEST: [(&str, &[u32]); 3] = [
+    ("wolf", &[0, 1, 2]),
+    ("centaur", &[1, 2, 3, 4, 5]),
+    ("horse", &[5, 6, 10, 14, 17]),
+];
+
+/// TOSCA classes are compatibly decimated to this many vertices (SCAPE's 12,500 is used as is).
+pub const TOSCA_VERTICES: usize = 10_000;
 
 /// Errors of loading a protocol split.
 #[derive(Debug, thiserror::Error)]
@@ -75,6 +93,84 @@ fn load_poses(
     Ok(prepared)
 }
 
+/// The TOSCA split ([module docs](self)) with `k`-eigenpair spectra (cached under `cache`):
+/// each class is loaded whole, decimated once, then divided into training and test poses.
+/// `training_classes` limits the training shapes to those classes (`None`: all of them).
+///
+/// # Errors
+/// [`ProtocolError`] naming the missing pose or the shape that failed.
+pub fn tosca(
+    ds: &Dataset,
+    k: usize,
+    cache: Option<&Path>,
+    training_classes: Option<&[&str]>,
+) -> Result<Split, ProtocolError> {
+    let mut train = Vec::new();
+    let mut test = Vec::new();
+    let mut pairs = Vec::new();
+    let test_poses = |class: &str| {
+        TOSCA_TEST
+            .iter()
+            .find(|(c, _)| *c == class)
+            .map_or(&[][..], |(_, p)| *p)
+    };
+    for (class, poses) in TOSCA_TEST {
+        for p in poses {
+            if !ds.class(class).iter().any(|s| s.index == *p) {
+                return Err(ProtocolError::MissingPose {
+                    class: class.to_string(),
+                    pose: *p,
+                });
+            }
+        }
+    }
+    for (class, shapes) in &ds.classes {
+        if class == SCAPE_CLASS || shapes.is_empty() {
+            continue;
+        }
+        let wanted: Vec<_> = shapes
+            .iter()
+            .filter(|s| {
+                test_poses(class).contains(&s.index)
+                    || training_classes.is_none_or(|t| t.contains(&class.as_str()))
+            })
+            .cloned()
+            .collect();
+        if wanted.is_empty() {
+            continue;
+        }
+        // Decimate on the class's first pose whichever poses are wanted, so train and test
+        // shapes of a class always share the same vertex ids.
+        let mut all = shapes.clone();
+        all.sort_by_key(|s| s.index);
+        let meshes = load_class(&all, Some(TOSCA_VERTICES))?;
+        let chosen: Vec<(crate::dataset::Shape, crate::mesh::Mesh)> = all
+            .into_iter()
+            .zip(meshes.meshes)
+            .filter(|(s, _)| wanted.contains(s))
+            .collect();
+        let prepared = chosen
+            .into_par_iter()
+            .map(|(s, m)| prepare(&s.name, class, m, k, cache, 1).map(|p| (s.index, p)))
+            .collect::<Result<Vec<_>, _>>()?;
+        let first_test = test.len();
+        for (index, p) in prepared {
+            if test_poses(class).contains(&index) {
+                test.push(p);
+            } else {
+                train.push(p);
+            }
+        }
+        let n = test.len() - first_test;
+        pairs.extend(
+            unordered_pairs(n)
+                .into_iter()
+                .map(|(i, j)| (first_test + i, first_test + j)),
+        );
+    }
+    Ok(Split { train, test, pairs })
+}
+
 /// Unordered pairs `(i, j)`, `i < j`, of `n` shapes.
 pub fn unordered_pairs(n: usize) -> Vec<(usize, usize)> {
     (0..n)
@@ -104,5 +200,10 @@ mod tests {
         let p = unordered_pairs(5);
         assert_eq!(p.len(), 10);
         assert!(p.iter().all(|(i, j)| i < j));
+        let tosca_pairs: usize = TOSCA_TEST
+            .iter()
+            .map(|(_, p)| unordered_pairs(p.len()).len())
+            .sum();
+        assert_eq!(tosca_pairs, 23);
     }
 }
