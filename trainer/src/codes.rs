@@ -178,21 +178,13 @@ impl Codes {
         self.len() == 0
     }
 
-    /// For every code of `self`, its nearest code in `db` (lowest index among equals).
+    /// For every code of `self`, its nearest code in `db` (lowest index among equals), through
+    /// [`crate::fastmatch`] (identical to `lbssd_core::nearest`, SIMD and all cores).
     ///
     /// # Errors
     /// [`CodesError::WidthMismatch`]; [`CodesError::Core`] for an empty `db`.
     pub fn nearest_in(&self, db: &Codes) -> Result<Vec<Match>, CodesError> {
-        fn run<C: Code + Sync>(q: &[C], db: &[C]) -> Result<Vec<Match>, lbssd_core::Error> {
-            let parts: Vec<Vec<Match>> = q
-                .par_chunks(1024)
-                .map(|chunk| {
-                    let mut out = vec![Match::default(); chunk.len()];
-                    lbssd_core::nearest_all(chunk, db, &mut out).map(|_| out)
-                })
-                .collect::<Result<_, _>>()?;
-            Ok(parts.concat())
-        }
+        use crate::fastmatch::nearest_all as run;
         Ok(match (self, db) {
             (Codes::B16(q), Codes::B16(d)) => run(q, d)?,
             (Codes::B32(q), Codes::B32(d)) => run(q, d)?,
@@ -204,7 +196,8 @@ impl Codes {
         })
     }
 
-    /// Expected ranks of the true matches (`truth[q]` in `db`) and top-1 matches, for CMC curves.
+    /// Expected ranks of the true matches (`truth[q]` in `db`) and top-1 matches, for CMC curves
+    /// (as [`crate::eval::ranks_binary`], with the top-1 matches from [`crate::fastmatch`]).
     ///
     /// # Errors
     /// [`CodesError::WidthMismatch`].
@@ -212,16 +205,40 @@ impl Codes {
     /// # Panics
     /// When a truth index is out of range or `db` is empty.
     pub fn ranks_in(&self, db: &Codes, truth: &[u32]) -> Result<crate::eval::Ranks, CodesError> {
-        use crate::eval::ranks_binary;
-        Ok(match (self, db) {
-            (Codes::B16(q), Codes::B16(d)) => ranks_binary(q, d, truth),
-            (Codes::B32(q), Codes::B32(d)) => ranks_binary(q, d, truth),
-            (Codes::B64(q), Codes::B64(d)) => ranks_binary(q, d, truth),
-            (Codes::B128(q), Codes::B128(d)) => ranks_binary(q, d, truth),
-            (Codes::B192(q), Codes::B192(d)) => ranks_binary(q, d, truth),
-            (Codes::B256(q), Codes::B256(d)) => ranks_binary(q, d, truth),
-            _ => return Err(CodesError::WidthMismatch(self.bits(), db.bits())),
-        })
+        fn run<C: crate::fastmatch::FastCode>(
+            q: &[C],
+            d: &[C],
+            truth: &[u32],
+        ) -> Result<crate::eval::Ranks, CodesError> {
+            assert_eq!(q.len(), truth.len(), "one truth index per query");
+            let top1 = crate::fastmatch::nearest_all(q, d)?
+                .into_iter()
+                .map(|m| m.index)
+                .collect();
+            let expected = q
+                .par_iter()
+                .zip(truth.par_iter())
+                .map(|(x, &t)| {
+                    lbssd_core::rank_of(x, d, t as usize)
+                        .expect("truth index in range")
+                        .expected()
+                })
+                .collect();
+            Ok(crate::eval::Ranks {
+                expected,
+                top1,
+                candidates: d.len(),
+            })
+        }
+        match (self, db) {
+            (Codes::B16(q), Codes::B16(d)) => run(q, d, truth),
+            (Codes::B32(q), Codes::B32(d)) => run(q, d, truth),
+            (Codes::B64(q), Codes::B64(d)) => run(q, d, truth),
+            (Codes::B128(q), Codes::B128(d)) => run(q, d, truth),
+            (Codes::B192(q), Codes::B192(d)) => run(q, d, truth),
+            (Codes::B256(q), Codes::B256(d)) => run(q, d, truth),
+            _ => Err(CodesError::WidthMismatch(self.bits(), db.bits())),
+        }
     }
 
     /// The `.codes` file bytes.
@@ -361,6 +378,27 @@ mod tests {
             let bytes = codes.to_bytes();
             assert_eq!(bytes.len(), 20 + 300 * bits / 8);
             assert_eq!(Codes::from_bytes(&bytes, Path::new("x")).unwrap(), codes);
+        }
+    }
+
+    #[test]
+    fn fast_ranks_and_matches_equal_the_core_ones() {
+        for bits in [16, 64] {
+            let (model, values, vectors) = setup(bits);
+            let a = Codes::encode_with(&model, &values, vectors.as_ref()).unwrap();
+            let mut rng = SplitMix(7);
+            let shuffled = Mat::from_fn(300, 25, |i, j| {
+                vectors[((i * 7) % 300, j)] + 0.1 * rng.normal()
+            });
+            let b = Codes::encode_with(&model, &values, shuffled.as_ref()).unwrap();
+            let truth: Vec<u32> = (0..300).map(|i| ((i * 7) % 300) as u32).collect();
+            let got = a.ranks_in(&b, &truth).unwrap();
+            let want = match (&a, &b) {
+                (Codes::B16(q), Codes::B16(d)) => crate::eval::ranks_binary(q, d, &truth),
+                (Codes::B64(q), Codes::B64(d)) => crate::eval::ranks_binary(q, d, &truth),
+                _ => unreachable!(),
+            };
+            assert_eq!(got, want);
         }
     }
 

@@ -9,6 +9,7 @@
 #![deny(missing_docs)]
 
 pub mod atomic;
+pub mod bench;
 pub mod codes;
 pub mod correspond;
 pub mod dataset;
@@ -19,6 +20,7 @@ pub mod eigen;
 pub mod eval;
 pub mod experiment;
 pub mod export;
+pub mod fastmatch;
 pub mod geodesic;
 pub mod jobs;
 pub mod mesh;

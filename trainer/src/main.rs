@@ -179,6 +179,8 @@ enum Command {
         #[arg(short, default_value_t = 64)]
         k: usize,
     },
+    /// Benchmarks next to their peers (FAISS, the core, scipy/numpy), printed as Markdown.
+    Bench(lbssd_trainer::bench::cli::BenchArgs),
     /// Heat-method geodesic distances (mesh units) from the given source vertices, written as an
     /// `#V × #sources` float64 `.npy` (Fortran order), one column per source.
     Geodesics {
@@ -357,6 +359,7 @@ fn main() -> ExitCode {
             .map(|m| println!("wrote {} ({} matches)", output.display(), m.len()))
             .map_err(Into::into),
         Command::Inspect { model } => inspect(&model),
+        Command::Bench(args) => lbssd_trainer::bench::cli::run(args).map_err(Into::into),
         Command::Geodesics {
             mesh,
             sources,

@@ -1,0 +1,73 @@
+//! `lbssd bench` runs end to end at tiny sizes and prints its tables (figures are not checked:
+//! speed goals live in the benchmark output, not in tests).
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn lbssd(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lbssd"))
+        .args(args)
+        .output()
+        .expect("run lbssd")
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lbssd-bench-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn bench_match_prints_its_table_checks_the_core_and_writes_csv() {
+    let d = dir("match");
+    let csv = d.join("m.csv");
+    let out = lbssd(&[
+        "bench",
+        "match",
+        "--sizes",
+        "700",
+        "--bits",
+        "16,32,64",
+        "--k",
+        "1,10",
+        "--threads",
+        "1,2",
+        "--repeat",
+        "1",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // 3 widths x 2 k x 2 thread counts.
+    assert_eq!(
+        stdout
+            .lines()
+            .filter(|l| l.starts_with("| 700 × 700"))
+            .count(),
+        12,
+        "{stdout}"
+    );
+    // The fast matcher equals the core at every width, top-1 and top-10.
+    assert_eq!(
+        stdout.matches("identical results: yes").count(),
+        6,
+        "{stdout}"
+    );
+    assert!(stdout.contains("FAISS not run"));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.starts_with(lbssd_trainer::bench::CSV_HEADER));
+    assert_eq!(text.lines().count(), 1 + 12 + 6);
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn bench_match_rejects_unsupported_widths() {
+    let out = lbssd(&["bench", "match", "--sizes", "10", "--bits", "128"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--bits 128"));
+}
