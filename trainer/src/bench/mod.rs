@@ -3,20 +3,13 @@
 //!
 //! - [`matching`]: all-pairs top-1 / top-k Hamming matching ([`crate::fastmatch`]) against
 //!   `faiss.IndexBinaryFlat` on the same codes, with the fraction of the popcount limit.
-//! - [`encoding`]: vertices/s of the batched encoder ([`crate::batch_encode`]) against the core's
-//!   per-vertex encoder, and descriptor formation per shape (spectrum + encode).
-//! - [`training`]: pairs/s and wall time of the training recipes.
-//! - [`memory`]: peak resident memory of spectrum + encode + match on one mesh.
 //!
 //! Timings are the best of `repeat` runs (the least disturbed by other processes on a shared
 //! machine); every table states the load average around it.
 
 pub mod cli;
 pub mod clock;
-// pub mod encoding;
 pub mod matching;
-// pub mod memory;
-// pub mod training;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
