@@ -57,6 +57,9 @@ pub enum ExperimentError {
     /// The configuration cannot work (for example fewer than two training shapes).
     #[error("{0}")]
     Config(String),
+    /// Interrupted by [`crate::interrupt::request`] (SIGINT in `lbssd`).
+    #[error(transparent)]
+    Interrupted(#[from] crate::interrupt::Interrupted),
 }
 
 /// A shape ready for the experiments: its mesh and its unit-area spectrum.
@@ -750,7 +753,9 @@ pub fn run_benchmark(
         data.mean_diameter,
         t.elapsed().as_secs_f64()
     ));
+    crate::interrupt::check()?;
     let geo = eval_geodesics(test, samples)?;
+    crate::interrupt::check()?;
     let mut results = Vec::new();
     let mut fitted_all = Vec::new();
     for &method in methods {
@@ -762,10 +767,13 @@ pub fn run_benchmark(
         for w in widths {
             let t = Instant::now();
             let fitted = fit_method(method, w.max(16), train, &data, cfg, progress);
+            // Training stops early when interrupted: never evaluate (or save) such a model.
+            crate::interrupt::check()?;
             let fit_seconds = t.elapsed().as_secs_f64();
             let start = results.len();
             let descs = describe_all(&fitted, test)?;
             for &(i, j) in pairs {
+                crate::interrupt::check()?;
                 results.push(evaluate_pair(
                     method,
                     w,

@@ -22,6 +22,7 @@ pub mod experiment;
 pub mod export;
 pub mod fastmatch;
 pub mod geodesic;
+pub mod interrupt;
 pub mod jobs;
 pub mod mesh;
 pub mod methods;

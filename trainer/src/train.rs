@@ -95,9 +95,16 @@ pub fn fit(
     let mut x = DMatrix::<f32>::zeros(d, 0);
     let mut positive = Vec::with_capacity(batch);
     for epoch in 0..params.epochs {
+        // Interrupted (SIGINT): stop early; the caller checks `crate::interrupt` and discards it.
+        if crate::interrupt::requested() {
+            break;
+        }
         rng.shuffle(&mut order);
         let mut sum = LossTerms::default();
         for chunk in order.chunks(batch) {
+            if crate::interrupt::requested() {
+                break;
+            }
             let b = chunk.len();
             if x.ncols() != 2 * b {
                 x = DMatrix::<f32>::zeros(d, 2 * b);

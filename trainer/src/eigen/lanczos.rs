@@ -91,6 +91,9 @@ pub(super) fn solve(
     loop {
         // Expand until the subspace is full.
         while m + b <= mmax {
+            if crate::interrupt::requested() {
+                return Err(EigenError::Interrupted);
+            }
             let lo = if fresh { 0 } else { m - b };
             expand(&mut op, q.as_mut(), h.as_mut(), m, lo, b, &mut rng, par);
             fresh = false;

@@ -187,6 +187,10 @@ pub enum EigenError {
         /// Restarts performed.
         restarts: usize,
     },
+    /// The run was interrupted ([`crate::interrupt::request`], the `lbssd` binary's SIGINT
+    /// handler) before the pairs converged.
+    #[error("interrupted")]
+    Interrupted,
     /// The final check against `L` and `M` failed: the eigenpairs are not trustworthy.
     #[error("max relative residual {max_residual:.3e} exceeds the tolerance {tolerance:.1e}")]
     ResidualTooLarge {
