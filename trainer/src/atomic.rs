@@ -2,12 +2,101 @@
 //! directory and is renamed over the destination only once it is complete and synced, so an error
 //! or a crash never leaves a half-written output (the rename is atomic on POSIX file systems).
 
+//!
+//! The temporary files of writes in progress are registered, so that a process that must stop
+//! at once (a second SIGINT in `lbssd`) can remove them with [`remove_pending`] before exiting.
+
 use std::fs::{self, File};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
 
 static COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// Temporary files created and not yet renamed or removed.
+static PENDING: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn register(tmp: &Path) {
+    if let Ok(mut p) = PENDING.lock() {
+        p.push(tmp.to_path_buf());
+    }
+}
+
+fn unregister(tmp: &Path) {
+    if let Ok(mut p) = PENDING.lock() {
+        p.retain(|x| x != tmp);
+    }
+}
+
+/// Removes every temporary file of a write still in progress (best effort); for a process about
+/// to exit without unwinding.
+pub fn remove_pending() {
+    if let Ok(p) = PENDING.lock() {
+        for tmp in p.iter() {
+            let _ = fs::remove_file(tmp);
+        }
+    }
+}
+
+/// A file written in pieces over time (a log) that appears at its destination only when
+/// [`commit`](Self::commit)ted; dropped uncommitted (an error, an interruption), its temporary
+/// file is removed and the destination left as it was.
+pub struct AtomicFile {
+    path: PathBuf,
+    tmp: PathBuf,
+    out: Option<BufWriter<File>>,
+}
+
+impl AtomicFile {
+    /// Creates the temporary file next to `path`.
+    ///
+    /// # Errors
+    /// The I/O error of creating it.
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        let tmp = temporary_path(path);
+        let file = File::options().write(true).create_new(true).open(&tmp)?;
+        register(&tmp);
+        Ok(Self {
+            path: path.to_path_buf(),
+            tmp,
+            out: Some(BufWriter::new(file)),
+        })
+    }
+
+    /// The buffered writer of the temporary file.
+    pub fn writer(&mut self) -> &mut BufWriter<File> {
+        // Only `commit` takes the writer, and it consumes `self`.
+        self.out.as_mut().expect("writer present until commit")
+    }
+
+    /// Flushes, syncs and renames the file into place.
+    ///
+    /// # Errors
+    /// The I/O error of flushing, syncing or renaming; the temporary file is then removed.
+    pub fn commit(mut self) -> std::io::Result<()> {
+        let result = (|| {
+            let w = self.out.take().expect("writer present until commit");
+            let file = w.into_inner().map_err(|e| e.into_error())?;
+            file.sync_all()?;
+            fs::rename(&self.tmp, &self.path)
+        })();
+        if result.is_ok() {
+            unregister(&self.tmp);
+        }
+        result
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if self.out.is_some() || Path::new(&self.tmp).exists() {
+            self.out = None;
+            let _ = fs::remove_file(&self.tmp);
+        }
+        unregister(&self.tmp);
+    }
+}
 
 /// Runs `body` on a buffered temporary file next to `path`, syncs it and renames it to `path`.
 /// On any error the temporary file is removed and `path` is left as it was.
@@ -22,6 +111,7 @@ pub fn write_atomic(
     let tmp = temporary_path(path);
     let result = (|| {
         let file = File::options().write(true).create_new(true).open(&tmp)?;
+        register(&tmp);
         let mut w = BufWriter::new(file);
         body(&mut w)?;
         w.flush()?;
@@ -33,6 +123,7 @@ pub fn write_atomic(
         // Best effort: the temporary may not exist if creating it was what failed.
         let _ = fs::remove_file(&tmp);
     }
+    unregister(&tmp);
     result
 }
 
@@ -86,6 +177,24 @@ mod tests {
             .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
             .collect();
         assert!(leftovers.is_empty());
+        // A streamed file appears only on commit; dropped, it leaves nothing.
+        let log = dir.join("log.jsonl");
+        let mut f = AtomicFile::create(&log).unwrap();
+        f.writer().write_all(b"{}\n").unwrap();
+        drop(f);
+        assert!(!log.exists());
+        let mut f = AtomicFile::create(&log).unwrap();
+        f.writer().write_all(b"{}\n").unwrap();
+        assert!(!log.exists());
+        f.commit().unwrap();
+        assert_eq!(fs::read(&log).unwrap(), b"{}\n");
+        assert!(PENDING.lock().unwrap().is_empty());
+        let leftovers = fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+            .count();
+        assert_eq!(leftovers, 0);
         // A destination in a missing directory is an error, not a panic.
         assert!(write_bytes_atomic(&dir.join("missing/x.bin"), b"x").is_err());
         fs::remove_dir_all(&dir).ok();

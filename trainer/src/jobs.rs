@@ -33,6 +33,14 @@ pub enum JobError {
     /// Encoding or matching failed.
     #[error(transparent)]
     Codes(#[from] CodesError),
+    /// Encoding one input failed (too few eigenpairs for the model, non-finite values, …).
+    #[error("{path}: {source}")]
+    Encode {
+        /// The input (mesh or spectrum file).
+        path: PathBuf,
+        /// Why.
+        source: CodesError,
+    },
     /// A mesh could not be read or written.
     #[error(transparent)]
     Mesh(#[from] crate::mesh::MeshError),
@@ -58,6 +66,10 @@ pub enum JobError {
     /// An argument is unusable; the text says why.
     #[error("{0}")]
     Usage(String),
+    /// Interrupted by [`crate::interrupt::request`] (SIGINT in `lbssd`) before any output was
+    /// written.
+    #[error(transparent)]
+    Interrupted(#[from] crate::interrupt::Interrupted),
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> JobError + '_ {
@@ -68,26 +80,39 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> JobError + '_ {
 }
 
 /// A JSON-lines training log: one object per step with the loss terms, learning rate and speed.
+/// Written like every other output: to a temporary file that [`JsonlLog::finish`] renames into
+/// place, so a failed or interrupted run leaves no partial log.
 pub struct JsonlLog {
-    out: std::io::BufWriter<std::fs::File>,
+    out: crate::atomic::AtomicFile,
+    path: PathBuf,
 }
 
 impl JsonlLog {
-    /// Creates (truncates) the log file.
+    /// Starts the log (its temporary file next to `path`).
     ///
     /// # Errors
     /// [`JobError::Io`].
     pub fn create(path: &Path) -> Result<Self, JobError> {
-        let f = std::fs::File::create(path).map_err(io(path))?;
+        let out = crate::atomic::AtomicFile::create(path).map_err(io(path))?;
         Ok(JsonlLog {
-            out: std::io::BufWriter::new(f),
+            out,
+            path: path.to_path_buf(),
         })
+    }
+
+    /// Moves the complete log into place (replacing an older file of that name).
+    ///
+    /// # Errors
+    /// [`JobError::Io`].
+    pub fn finish(self) -> Result<(), JobError> {
+        let path = self.path;
+        self.out.commit().map_err(io(&path))
     }
 
     /// Appends one step (I/O errors are ignored: the log must not stop training).
     pub fn record(&mut self, label: &str, p: &Progress) {
         let _ = writeln!(
-            self.out,
+            self.out.writer(),
             "{{\"model\":\"{label}\",\"epoch\":{},\"step\":{},\"total_steps\":{},\"loss\":{:.6e},\"positive\":{:.6e},\"negative\":{:.6e},\"quantization\":{:.6e},\"decay\":{:.6e},\"decorrelation\":{:.6e},\"lr\":{:.6e},\"pairs_per_second\":{:.1}}}",
             p.epoch,
             p.step,
@@ -124,6 +149,7 @@ fn save_outputs(
     fitted: &[(Fitted, usize)],
     pair: (&PreparedShape, &PreparedShape),
 ) -> Result<DemoOutputs, JobError> {
+    crate::interrupt::check()?;
     let files =
         crate::report::write_report(out, stem, title, preamble, results).map_err(io(out))?;
     let mut models = Vec::new();
@@ -459,6 +485,8 @@ pub fn train(
     log("building training data");
     let data = training_data(&split.train, &cfg)?;
     let (model, summary) = train_lbssd(&data, &cfg, progress);
+    // Training stops early when interrupted: never save that model.
+    crate::interrupt::check()?;
     model.save(&opts.output)?;
     log(&format!(
         "wrote {} ({} pairs, {:.1} s)",
@@ -470,12 +498,25 @@ pub fn train(
 }
 
 /// Reads a shape's spectrum: a `.spec` file as is, or a mesh whose spectrum is computed with
-/// `k` eigenpairs. Returns the mesh too when the input was one.
+/// `k` eigenpairs, or (with `spectrum`) a mesh and its precomputed `.spec`, which must belong to
+/// it (same mesh checksum and vertex count). Returns the mesh too when the input was one.
 ///
 /// # Errors
-/// [`JobError`] naming the file.
-pub fn load_spectrum(path: &Path, k: usize) -> Result<LoadedSpectrum, JobError> {
-    if path.extension().is_some_and(|e| e == "spec") {
+/// [`JobError`] naming the file; [`crate::spectrum_file::SpectrumFileError::MeshMismatch`] for
+/// a spectrum of another mesh; [`JobError::Usage`] for `spectrum` given with a `.spec` input.
+pub fn load_spectrum(
+    path: &Path,
+    spectrum: Option<&Path>,
+    k: usize,
+) -> Result<LoadedSpectrum, JobError> {
+    let is_spec = path.extension().is_some_and(|e| e == "spec");
+    if is_spec {
+        if spectrum.is_some() {
+            return Err(JobError::Usage(format!(
+                "{}: a precomputed spectrum goes with a mesh input, not a .spec",
+                path.display()
+            )));
+        }
         let rec = crate::spectrum_file::SpectrumRecord::read(path)?;
         return Ok(LoadedSpectrum {
             mesh: None,
@@ -484,6 +525,15 @@ pub fn load_spectrum(path: &Path, k: usize) -> Result<LoadedSpectrum, JobError> 
         });
     }
     let mesh = crate::mesh::read(path)?.mesh;
+    if let Some(spec) = spectrum {
+        let rec = crate::spectrum_file::SpectrumRecord::read(spec)?;
+        rec.check_mesh(&mesh, spec)?;
+        return Ok(LoadedSpectrum {
+            mesh: Some(mesh),
+            values: rec.values,
+            vectors: rec.vectors,
+        });
+    }
     let params = crate::eigen::EigenParams {
         k,
         ..Default::default()
@@ -510,20 +560,37 @@ pub struct LoadedSpectrum {
     pub vectors: faer::Mat<f64>,
 }
 
-/// `lbssd encode`: the codes of every vertex of `input` (a mesh or a `.spec`) under `model`.
+/// `lbssd encode`: the codes of every vertex of `input` (a mesh or a `.spec`; a mesh with its
+/// precomputed `spectrum`) under `model`.
 ///
 /// # Errors
 /// [`JobError`] naming the file.
-pub fn encode(model: &Path, input: &Path, output: &Path) -> Result<Codes, JobError> {
+pub fn encode(
+    model: &Path,
+    input: &Path,
+    spectrum: Option<&Path>,
+    output: &Path,
+) -> Result<Codes, JobError> {
     let m = TrainedModel::load(model)?;
-    let s = load_spectrum(input, m.eigenpairs)?;
-    let codes = Codes::encode_with(&m, &s.values, s.vectors.as_ref())?;
+    let s = load_spectrum(input, spectrum, m.eigenpairs)?;
+    let codes = encode_shape(&m, &s, spectrum.unwrap_or(input))?;
+    crate::interrupt::check()?;
     codes.save(output)?;
     Ok(codes)
 }
 
-/// `lbssd match`: for every vertex of mesh `a`, its match on mesh `b` and the Hamming distance,
+/// Encodes one loaded shape; errors name `path` (the spectrum's source).
+fn encode_shape(m: &TrainedModel, s: &LoadedSpectrum, path: &Path) -> Result<Codes, JobError> {
+    Codes::encode_with(m, &s.values, s.vectors.as_ref()).map_err(|source| JobError::Encode {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// `lbssd match`: for every vertex of shape `a`, its match on shape `b` and the Hamming distance,
 /// written to `output`; with `ply_dir`, both meshes coloured so matched vertices share a colour.
+/// `spectra` are optional precomputed spectra of mesh inputs `a` and `b` (see [`load_spectrum`]).
+/// Every input is checked before the first file is written.
 ///
 /// # Errors
 /// [`JobError`] naming the file.
@@ -531,31 +598,37 @@ pub fn match_meshes(
     model: &Path,
     a: &Path,
     b: &Path,
+    spectra: [Option<&Path>; 2],
     output: &Path,
     ply_dir: Option<&Path>,
 ) -> Result<Vec<lbssd_core::Match>, JobError> {
     let m = TrainedModel::load(model)?;
-    let sa = load_spectrum(a, m.eigenpairs)?;
-    let sb = load_spectrum(b, m.eigenpairs)?;
-    let ca = Codes::encode_with(&m, &sa.values, sa.vectors.as_ref())?;
-    let cb = Codes::encode_with(&m, &sb.values, sb.vectors.as_ref())?;
+    let sa = load_spectrum(a, spectra[0], m.eigenpairs)?;
+    let sb = load_spectrum(b, spectra[1], m.eigenpairs)?;
+    if ply_dir.is_some() && (sa.mesh.is_none() || sb.mesh.is_none()) {
+        return Err(JobError::Usage(
+            "--ply needs mesh inputs (a .spec file has no faces)".into(),
+        ));
+    }
+    let ca = encode_shape(&m, &sa, spectra[0].unwrap_or(a))?;
+    let cb = encode_shape(&m, &sb, spectra[1].unwrap_or(b))?;
     let ab = ca.nearest_in(&cb)?;
+    let colours = match (ply_dir, &sa.mesh) {
+        (Some(_), Some(ma)) => Some(pair_colors(ma, &cb.nearest_in(&ca)?)),
+        _ => None,
+    };
+    crate::interrupt::check()?;
     write_correspondence(output, &ab).map_err(io(output))?;
-    if let Some(dir) = ply_dir {
-        let (Some(ma), Some(mb)) = (sa.mesh, sb.mesh) else {
-            return Err(JobError::Usage(
-                "--ply needs mesh inputs (a .spec file has no faces)".into(),
-            ));
-        };
+    if let (Some(dir), Some((col_a, col_b)), Some(ma), Some(mb)) =
+        (ply_dir, colours, &sa.mesh, &sb.mesh)
+    {
         std::fs::create_dir_all(dir).map_err(io(dir))?;
-        let ba = cb.nearest_in(&ca)?;
-        let (col_a, col_b) = pair_colors(&ma, &ba);
         let stem = |p: &Path| {
             p.file_stem()
                 .map_or("shape".into(), |s| s.to_string_lossy().into_owned())
         };
-        crate::mesh::write_ply(dir.join(format!("{}.ply", stem(a))), &ma, Some(&col_a))?;
-        crate::mesh::write_ply(dir.join(format!("{}.ply", stem(b))), &mb, Some(&col_b))?;
+        crate::mesh::write_ply(dir.join(format!("{}.ply", stem(a))), ma, Some(&col_a))?;
+        crate::mesh::write_ply(dir.join(format!("{}.ply", stem(b))), mb, Some(&col_b))?;
     }
     Ok(ab)
 }

@@ -3,7 +3,11 @@
 //!
 //! Exit codes: 0 success; 1 input or I/O error (unreadable mesh, bad file, write failure);
 //! 2 usage error (from the argument parser); 3 numerical failure (the eigensolver did not converge
-//! or its residual check failed).
+//! or its residual check failed); 130 interrupted by SIGINT (no output written).
+//!
+//! SIGINT (Ctrl-C) sets [`lbssd_trainer::interrupt`]'s flag: the eigensolver, training and
+//! evaluation loops stop at their next poll and the job unwinds without writing its outputs. A
+//! second SIGINT exits at once after removing the temporary files of writes in progress.
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
@@ -147,6 +151,10 @@ enum Command {
         /// Output `.codes` file.
         #[arg(short, long)]
         output: PathBuf,
+        /// A precomputed `.spec` of the mesh input (checked against the mesh), used instead of
+        /// computing the spectrum.
+        #[arg(long)]
+        spectrum: Option<PathBuf>,
     },
     /// Match every vertex of A to B: one line per vertex of A, `matched_vertex hamming_distance`.
     Match {
@@ -164,6 +172,12 @@ enum Command {
         /// colour.
         #[arg(long)]
         ply: Option<PathBuf>,
+        /// A precomputed `.spec` of mesh A (checked against it).
+        #[arg(long)]
+        spectrum_a: Option<PathBuf>,
+        /// A precomputed `.spec` of mesh B (checked against it).
+        #[arg(long)]
+        spectrum_b: Option<PathBuf>,
     },
     /// Write the browser demo's pack (`.lbssdweb`, see `lbssd_trainer::web_pack`): the procedural
     /// pair with an untrained model until trained models are packed, plus the native core's
@@ -262,11 +276,34 @@ fn with_ui<T>(
     };
     let out = job(&mut log, &mut progress);
     bar.finish_and_clear();
-    Ok(out?)
+    let out = out?;
+    if let Some(j) = jsonl {
+        j.finish()?;
+    }
+    Ok(out)
 }
+
+/// SIGINT: the first asks the running job to stop (see the module docs); the second exits now.
+fn install_sigint_handler() {
+    let installed = ctrlc::set_handler(|| {
+        if lbssd_trainer::interrupt::requested() {
+            lbssd_trainer::atomic::remove_pending();
+            std::process::exit(i32::from(EXIT_INTERRUPTED));
+        }
+        lbssd_trainer::interrupt::request();
+        eprintln!("lbssd: interrupted, stopping (Ctrl-C again quits at once)");
+    });
+    if let Err(e) = installed {
+        eprintln!("lbssd: warning: no SIGINT handler ({e}); Ctrl-C stops the process at once");
+    }
+}
+
+/// Exit code of a run stopped by SIGINT (128 + 2, the shell convention).
+const EXIT_INTERRUPTED: u8 = 130;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    install_sigint_handler();
     let result = match cli.command {
         Command::Demo { out, data, ui } => with_ui(&ui, |log, progress| {
             jobs::demo(&out, data.as_deref(), log, progress)
@@ -339,7 +376,8 @@ fn main() -> ExitCode {
             model,
             input,
             output,
-        } => jobs::encode(&model, &input, &output)
+            spectrum,
+        } => jobs::encode(&model, &input, spectrum.as_deref(), &output)
             .map(|c| {
                 println!(
                     "wrote {} ({} codes of {} bits)",
@@ -355,9 +393,18 @@ fn main() -> ExitCode {
             model,
             output,
             ply,
-        } => jobs::match_meshes(&model, &a, &b, &output, ply.as_deref())
-            .map(|m| println!("wrote {} ({} matches)", output.display(), m.len()))
-            .map_err(Into::into),
+            spectrum_a,
+            spectrum_b,
+        } => jobs::match_meshes(
+            &model,
+            &a,
+            &b,
+            [spectrum_a.as_deref(), spectrum_b.as_deref()],
+            &output,
+            ply.as_deref(),
+        )
+        .map(|m| println!("wrote {} ({} matches)", output.display(), m.len()))
+        .map_err(Into::into),
         Command::Inspect { model } => inspect(&model),
         Command::Bench(args) => lbssd_trainer::bench::cli::run(args).map_err(Into::into),
         Command::Geodesics {
@@ -389,11 +436,31 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(_) if lbssd_trainer::interrupt::requested() => {
+            eprintln!("lbssd: interrupted (SIGINT); no output was written");
+            ExitCode::from(EXIT_INTERRUPTED)
+        }
         Err(e) => {
-            eprintln!("lbssd: error: {e:#}");
+            eprintln!("lbssd: error: {}", message(&e));
             ExitCode::from(exit_code(&e))
         }
     }
+}
+
+/// The error and its causes joined by `: `, leaving out a cause whose text the message already
+/// holds (most of our errors print their source inside their own message).
+fn message(e: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if !out.contains(&text) {
+            if !out.is_empty() {
+                out.push_str(": ");
+            }
+            out.push_str(&text);
+        }
+    }
+    out
 }
 
 /// 2 for usage errors, 3 for numerical failures of the eigensolver, 1 for everything else.
@@ -475,7 +542,10 @@ fn spectrum(
     f32: bool,
 ) -> anyhow::Result<()> {
     if output.is_none() && npz.is_none() {
-        anyhow::bail!("nothing to write: give -o OUT.spec and/or --npz OUT.npz");
+        return Err(JobError::Usage(
+            "nothing to write: give -o OUT.spec and/or --npz OUT.npz".into(),
+        )
+        .into());
     }
     let loaded = lbssd_trainer::mesh::read(mesh_path)?;
     for w in loaded.report.warnings() {
@@ -488,7 +558,10 @@ fn spectrum(
         mesh.vertices.len(),
         mesh.faces.len()
     );
-    let c = spectrum_file::compute(mesh, params)?;
+    let c = spectrum_file::compute(mesh, params).map_err(|source| JobError::Compute {
+        path: mesh_path.to_path_buf(),
+        source,
+    })?;
     println!("operators: {:.3} s", c.operator_seconds);
     println!(
         "eigenpairs: {} in {:.3} s (max residual {:.2e}, orthogonality error {:.2e}, restarts {}, factor nnz {})",

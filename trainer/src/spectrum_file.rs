@@ -15,7 +15,7 @@
 //! | 48 | 8 | shift σ used by the solver `f64` |
 //! | 56 | 8 | max relative residual `f64` |
 //! | 64 | 8 | orthogonality error `max|ΦᵀMΦ − I|` `f64` |
-//! | 72 | 8 | reserved, 0 |
+//! | 72 | 8 | reserved, 0 (readers reject other values) |
 //! | 80 | 8k | eigenvalues `f64`, ascending |
 //! | 80 + 8k | 8k | per-pair relative residuals `f64` |
 //! | 80 + 16k | 8nk or 4nk | eigenvectors, column-major `n × k` (column j = eigenvector j, M-orthonormal) |
@@ -103,6 +103,33 @@ pub enum SpectrumFileError {
         stored: u64,
         /// CRC of the bytes read.
         computed: u64,
+    },
+    /// A stored value is unusable: a NaN or infinite number, a non-positive area scale, or
+    /// eigenvalues out of ascending order (the file's CRC was valid, so it was written so).
+    #[error("{path}: {what}")]
+    BadValue {
+        /// The file.
+        path: PathBuf,
+        /// Which value and what is wrong with it.
+        what: String,
+    },
+    /// The spectrum belongs to another mesh: its stored [`mesh_checksum`] or vertex count differs
+    /// from the mesh's.
+    #[error(
+        "{path}: spectrum is for a different mesh (mesh checksum {stored:016x}, {n} vertices; \
+         the mesh has checksum {actual:016x}, {mesh_n} vertices)"
+    )]
+    MeshMismatch {
+        /// The spectrum file.
+        path: PathBuf,
+        /// Checksum stored in the file.
+        stored: u64,
+        /// Vertex count of the file.
+        n: usize,
+        /// Checksum of the mesh it was paired with.
+        actual: u64,
+        /// Vertex count of that mesh.
+        mesh_n: usize,
     },
     /// Data to write is inconsistent (vector rows ≠ n, an `.npz` member over 4 GiB, …).
     #[error("cannot write: {0}")]
@@ -206,8 +233,9 @@ impl SpectrumRecord {
     /// # Errors
     /// [`SpectrumFileError::BadMagic`], [`SpectrumFileError::UnsupportedVersion`],
     /// [`SpectrumFileError::BadHeader`], [`SpectrumFileError::Truncated`],
-    /// [`SpectrumFileError::ChecksumMismatch`]. Sizes are checked against the byte count before
-    /// anything is allocated.
+    /// [`SpectrumFileError::ChecksumMismatch`], [`SpectrumFileError::BadValue`] (NaN or infinite
+    /// numbers, a non-positive area scale, eigenvalues out of order). Sizes are checked against
+    /// the byte count before anything is allocated.
     pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Self, SpectrumFileError> {
         let p = || path.to_path_buf();
         let actual = bytes.len() as u64;
@@ -237,6 +265,12 @@ impl SpectrumRecord {
         }
         let width: u64 = if flags & FLAG_F32 != 0 { 4 } else { 8 };
         let (n64, k64) = (u64_at(16), u64_at(24));
+        if u64_at(72) != 0 {
+            return Err(SpectrumFileError::BadHeader {
+                path: p(),
+                reason: "reserved bytes 72..80 are not zero",
+            });
+        }
         if k64 == 0 || k64 >= n64 {
             return Err(SpectrumFileError::BadHeader {
                 path: p(),
@@ -281,7 +315,7 @@ impl SpectrumRecord {
                 f32::from_bits(u32_at(o)) as f64
             })
         };
-        Ok(Self {
+        let record = Self {
             values,
             residuals,
             vectors,
@@ -290,7 +324,68 @@ impl SpectrumRecord {
             shift: f64_at(48),
             max_residual: f64_at(56),
             orthogonality_error: f64_at(64),
-        })
+        };
+        record
+            .check_values()
+            .map_err(|what| SpectrumFileError::BadValue { path: p(), what })?;
+        Ok(record)
+    }
+
+    /// What a usable record satisfies: every number finite, a positive area scale, ascending
+    /// eigenvalues. The message names the first value that is not.
+    fn check_values(&self) -> Result<(), String> {
+        let scalars = [
+            ("area scale", self.area_scale),
+            ("shift", self.shift),
+            ("max residual", self.max_residual),
+            ("orthogonality error", self.orthogonality_error),
+        ];
+        if let Some((name, v)) = scalars.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(format!("{name} is {v}"));
+        }
+        if self.area_scale <= 0.0 {
+            return Err(format!("area scale is {}, must be > 0", self.area_scale));
+        }
+        if let Some(j) = self.values.iter().position(|v| !v.is_finite()) {
+            return Err(format!("eigenvalue {j} is {}", self.values[j]));
+        }
+        if let Some(j) = self.residuals.iter().position(|v| !v.is_finite()) {
+            return Err(format!("residual {j} is {}", self.residuals[j]));
+        }
+        if let Some(j) = self.values.windows(2).position(|w| w[1] < w[0]) {
+            return Err(format!(
+                "eigenvalues not ascending: λ{} = {} > λ{} = {}",
+                j,
+                self.values[j],
+                j + 1,
+                self.values[j + 1]
+            ));
+        }
+        for j in 0..self.k() {
+            if let Some(i) = self.vectors.col(j).iter().position(|v| !v.is_finite()) {
+                return Err(format!("eigenvector {j} is non-finite at vertex {i}"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks that this record belongs to `mesh` (same [`mesh_checksum`] and vertex count);
+    /// `path` names the record's file in the error.
+    ///
+    /// # Errors
+    /// [`SpectrumFileError::MeshMismatch`].
+    pub fn check_mesh(&self, mesh: &Mesh, path: &Path) -> Result<(), SpectrumFileError> {
+        let actual = mesh_checksum(mesh);
+        if actual != self.mesh_checksum || self.n() != mesh.vertices.len() {
+            return Err(SpectrumFileError::MeshMismatch {
+                path: path.to_path_buf(),
+                stored: self.mesh_checksum,
+                n: self.n(),
+                actual,
+                mesh_n: mesh.vertices.len(),
+            });
+        }
+        Ok(())
     }
 
     /// Writes the record to `path` atomically (temporary file in the same directory + rename).

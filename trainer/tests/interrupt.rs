@@ -1,0 +1,127 @@
+//! SIGINT through the real `lbssd` binary: the job stops, exits with 130, and leaves no output
+//! file and no temporary file.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn dir(name: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn sigint(child: &Child) {
+    let pid = libc::pid_t::try_from(child.id()).unwrap();
+    // SAFETY: `kill` only sends a signal to our own child process; no memory is involved.
+    let rc = unsafe { libc::kill(pid, libc::SIGINT) };
+    assert_eq!(rc, 0, "kill failed");
+}
+
+/// Waits for the child to exit, at most `limit`; its exit code.
+fn wait(child: &mut Child, limit: Duration) -> Option<i32> {
+    let t = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            return status.code();
+        }
+        if t.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("lbssd did not stop within {limit:?} of SIGINT");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Every file under `d` (recursively), as paths relative to it.
+fn files(d: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(d).unwrap().filter_map(|e| e.ok()) {
+        let p = e.path();
+        if p.is_dir() {
+            out.extend(files(&p));
+        } else {
+            out.push(p.strip_prefix(d).unwrap_or(&p).display().to_string());
+        }
+    }
+    out
+}
+
+#[test]
+fn sigint_stops_a_spectrum_run_without_output() {
+    let d = dir("interrupt_spectrum");
+    let input = d.join("input");
+    std::fs::create_dir_all(&input).unwrap();
+    // 40,962 vertices, 300 eigenpairs: many seconds of Lanczos iterations.
+    let mesh = input.join("sphere.off");
+    lbssd_trainer::mesh::write_off(&mesh, &lbssd_trainer::shapes::icosphere(6, 1.0)).unwrap();
+    let out = d.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lbssd"))
+        .arg("spectrum")
+        .arg(&mesh)
+        .args(["-k", "300", "-o"])
+        .arg(out.join("sphere.spec"))
+        .arg("--npz")
+        .arg(out.join("sphere.npz"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The mesh line is printed once the mesh is read, right before the eigensolve.
+    let mut stdout = BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    stdout.read_line(&mut line).unwrap();
+    assert!(line.starts_with("mesh:"), "{line}");
+    std::thread::sleep(Duration::from_millis(300));
+    sigint(&child);
+    let code = wait(&mut child, Duration::from_secs(60));
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut stderr).unwrap();
+    assert_eq!(code, Some(130), "{stderr}");
+    assert!(
+        stderr.contains("interrupted (SIGINT); no output was written"),
+        "{stderr}"
+    );
+    assert_eq!(files(&out), Vec::<String>::new());
+}
+
+#[test]
+fn sigint_stops_the_demo_without_output() {
+    let d = dir("interrupt_demo");
+    let out = d.join("demo");
+    let log = d.join("train.jsonl");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_lbssd"))
+        .arg("demo")
+        .arg("--out")
+        .arg(&out)
+        .arg("--log")
+        .arg(&log)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The demo first logs what it generates, then computes spectra and trains for a minute.
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    stderr.read_line(&mut line).unwrap();
+    assert!(line.contains("generating"), "{line}");
+    std::thread::sleep(Duration::from_millis(1500));
+    sigint(&child);
+    let code = wait(&mut child, Duration::from_secs(60));
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stderr, &mut rest).unwrap();
+    assert_eq!(code, Some(130), "{rest}");
+    assert!(rest.contains("no output was written"), "{rest}");
+    // The output folder may exist (it is created first) but holds nothing; no log either.
+    let left: Vec<String> = if out.exists() {
+        files(&out)
+    } else {
+        Vec::new()
+    };
+    assert_eq!(left, Vec::<String>::new());
+    assert_eq!(files(&d), Vec::<String>::new());
+}
