@@ -1,0 +1,597 @@
+//! The fuzz targets. Each takes arbitrary bytes and panics only on a bug (see the crate docs).
+
+use lbssd_core::{Code, Match, Model, SplineTap};
+use lbssd_trainer::codes::Codes;
+use lbssd_trainer::eigen::EigenParams;
+use lbssd_trainer::export::TrainedModel;
+use lbssd_trainer::mesh::{self, Format, LoadedMesh};
+use lbssd_trainer::spectrum_file::{self, SpectrumRecord};
+use std::path::Path;
+
+const CRC64: crc::Crc<u64> = crc::Crc::<u64>::new(&crc::CRC_64_XZ);
+
+/// ASCII OFF through `lbssd_trainer::mesh::parse`, then the operators (and, for tiny meshes, the
+/// eigensolver) on whatever it accepts.
+pub fn mesh_off(data: &[u8]) {
+    mesh_target(data, Format::Off, "fuzz.off");
+}
+
+/// Wavefront OBJ, as [`mesh_off`].
+pub fn mesh_obj(data: &[u8]) {
+    mesh_target(data, Format::Obj, "fuzz.obj");
+}
+
+/// PLY (ASCII and both binary encodings), as [`mesh_off`].
+pub fn mesh_ply(data: &[u8]) {
+    mesh_target(data, Format::Ply, "fuzz.ply");
+}
+
+fn mesh_target(data: &[u8], format: Format, name: &str) {
+    match mesh::parse(data, format, Path::new(name)) {
+        Ok(m) => check_mesh(&m),
+        Err(e) => {
+            let msg = e.to_string();
+            assert!(msg.starts_with(name), "error does not name the file: {msg}");
+        }
+    }
+    // The extension-less path sniffs the format the same way `mesh::read` does.
+    if let Some(f) = Format::sniff(data) {
+        let _ = mesh::parse(data, f, Path::new("fuzz.bin"));
+    }
+}
+
+/// What every accepted mesh satisfies, and what the geometry pipeline does with it.
+fn check_mesh(m: &LoadedMesh) {
+    let (v, f) = (&m.mesh.vertices, &m.mesh.faces);
+    assert!(!v.is_empty() && !f.is_empty(), "empty mesh accepted");
+    assert!(
+        v.iter().flatten().all(|x| x.is_finite()),
+        "non-finite coordinate accepted"
+    );
+    assert!(
+        f.iter().flatten().all(|&i| (i as usize) < v.len()),
+        "face index out of range accepted"
+    );
+    let area = m.mesh.area();
+    assert!(area > 0.0 && area.is_finite(), "area {area} accepted");
+    assert_eq!(
+        mesh::MeshReport::analyze(&m.mesh).boundary_edges,
+        m.report.boundary_edges
+    );
+    let _ = m.report.warnings();
+    let _ = spectrum_file::mesh_checksum(&m.mesh);
+    // Hostile geometry past the parser: degenerate, duplicate, isolated and non-manifold
+    // elements all reach the operator builder; tiny meshes go on to the eigensolver.
+    if v.len() > 400 || f.len() > 2000 {
+        return;
+    }
+    let Ok(ops) = lbssd_trainer::operators::build(&m.mesh) else {
+        return;
+    };
+    assert!(
+        ops.mass.iter().all(|x| *x > 0.0 && x.is_finite()),
+        "mass must be positive and finite"
+    );
+    assert!(
+        ops.stiffness.data().iter().all(|x| x.is_finite()),
+        "stiffness must be finite"
+    );
+    if v.len() <= 40 && v.len() >= 2 {
+        let params = EigenParams {
+            k: (v.len() - 1).min(4),
+            block_size: 4,
+            ..EigenParams::default()
+        };
+        if let Ok(s) = lbssd_trainer::eigen::solve(&ops.stiffness, &ops.mass, &params) {
+            assert_eq!(s.values.len(), params.k);
+            assert!(
+                s.values.windows(2).all(|w| w[0] <= w[1]),
+                "eigenvalues not ascending"
+            );
+            assert!(s.vectors.nrows() == v.len() && s.vectors.ncols() == params.k);
+        }
+    }
+}
+
+/// The header of a model file repaired around `data`: magic, a known version, zero flags, the
+/// payload length and its CRC-32, so the bytes after the header reach the payload decoder.
+pub fn repair_model(data: &[u8]) -> Vec<u8> {
+    let mut b = data.to_vec();
+    if b.len() < lbssd_core::HEADER_LEN {
+        b.resize(lbssd_core::HEADER_LEN, 0);
+    }
+    b[..8].copy_from_slice(&lbssd_core::MAGIC);
+    let version = u16::from_le_bytes([b[8], b[9]]);
+    if version == 0 || version > lbssd_core::FORMAT_VERSION {
+        b[8..10].copy_from_slice(&lbssd_core::FORMAT_VERSION.to_le_bytes());
+    }
+    b[10..12].fill(0);
+    let payload_len = (b.len() - lbssd_core::HEADER_LEN) as u32;
+    b[12..16].copy_from_slice(&payload_len.to_le_bytes());
+    let crc = lbssd_core::crc32(&b[lbssd_core::HEADER_LEN..]);
+    b[16..20].copy_from_slice(&crc.to_le_bytes());
+    b
+}
+
+/// `lbssd_core::Model::from_bytes` as given and with the header repaired; an accepted model must
+/// re-encode to a model equal to itself (core writer and the trainer's import/export), and must
+/// encode finite inputs without error.
+pub fn model(data: &[u8]) {
+    check_model(data);
+    check_model(&repair_model(data));
+}
+
+fn check_model(bytes: &[u8]) {
+    let m = match Model::from_bytes(bytes) {
+        Ok(m) => m,
+        Err(e) => {
+            let _ = e.to_string();
+            return;
+        }
+    };
+    let _ = m.summary().to_string();
+    let mut buf = vec![0u8; m.encoded_len()];
+    let written = m.write(&mut buf).expect("writing a decoded model");
+    assert_eq!(written.len(), buf.len(), "encoded_len disagrees with write");
+    let again = Model::from_bytes(&buf).expect("re-reading a written model");
+    assert_eq!(again, m, "core write/read round trip changed the model");
+    // The trainer's import (`TrainedModel::load`) and export.
+    let host = TrainedModel::from_core(&m);
+    let exported = host.to_bytes().expect("exporting an imported model");
+    let back = Model::from_bytes(&exported).expect("re-reading an exported model");
+    assert_eq!(
+        back, m,
+        "trainer import/export round trip changed the model"
+    );
+    // Finite inputs of the right shapes always encode.
+    let s = m.eigenpairs();
+    let eig: Vec<f32> = (0..s).map(|k| k as f32 * 0.37).collect();
+    let mut taps = vec![SplineTap::default(); s];
+    let taps = m
+        .spectrum_basis(&eig, &mut taps)
+        .expect("taps of finite eigenvalues");
+    let rows: Vec<f32> = (0..2 * s)
+        .map(|k| ((k * 7919) % 13) as f32 * 0.1 - 0.6)
+        .collect();
+    encode_any(&m, taps, &rows, 2).expect("encoding finite rows");
+}
+
+/// Encodes `n` rows in the model's own width; returns the codes' little-endian bytes.
+fn encode_any(
+    m: &Model<'_>,
+    taps: &[SplineTap],
+    rows: &[f32],
+    n: usize,
+) -> Result<Vec<u8>, lbssd_core::Error> {
+    fn run<C: Code>(
+        m: &Model<'_>,
+        taps: &[SplineTap],
+        rows: &[f32],
+        n: usize,
+    ) -> Result<Vec<u8>, lbssd_core::Error> {
+        let mut out = vec![C::ZERO; n];
+        m.encode_rows(taps, rows, &mut out)?;
+        let mut bytes = vec![0u8; n * C::BYTES];
+        lbssd_core::write_codes(&out, &mut bytes)?;
+        Ok(bytes)
+    }
+    match m.bits() {
+        16 => run::<u16>(m, taps, rows, n),
+        32 => run::<u32>(m, taps, rows, n),
+        64 => run::<u64>(m, taps, rows, n),
+        128 => run::<[u64; 2]>(m, taps, rows, n),
+        192 => run::<[u64; 3]>(m, taps, rows, n),
+        _ => run::<[u64; 4]>(m, taps, rows, n),
+    }
+}
+
+/// A `.spec` file repaired around `data`: magic, version, known flags, `n`/`k` consistent with
+/// the length (the input truncated to fit) and the CRC-64, so mutations reach the value checks.
+pub fn repair_spectrum(data: &[u8]) -> Option<Vec<u8>> {
+    let overhead = spectrum_file::HEADER_LEN + 8;
+    let mut b = data.to_vec();
+    if b.len() < overhead + 24 {
+        return None;
+    }
+    b[..8].copy_from_slice(&spectrum_file::MAGIC);
+    b[8..12].copy_from_slice(&spectrum_file::VERSION.to_le_bytes());
+    let flags = u32::from_le_bytes([b[12], b[13], b[14], b[15]]) & 1;
+    b[12..16].copy_from_slice(&flags.to_le_bytes());
+    let width = if flags == 1 { 4 } else { 8 };
+    let room = b.len() - overhead;
+    let k = (u64::from_le_bytes(b[24..32].try_into().ok()?) % 4 + 1) as usize;
+    let n = (room / k).checked_sub(16)? / width;
+    if n <= k {
+        return None;
+    }
+    b.truncate(overhead + k * (16 + n * width));
+    b[16..24].copy_from_slice(&(n as u64).to_le_bytes());
+    b[24..32].copy_from_slice(&(k as u64).to_le_bytes());
+    let end = b.len() - 8;
+    let crc = CRC64.checksum(&b[..end]);
+    b[end..].copy_from_slice(&crc.to_le_bytes());
+    Some(b)
+}
+
+/// `SpectrumRecord::from_bytes` as given and repaired; an accepted record re-serialises to
+/// the same bytes.
+pub fn spectrum(data: &[u8]) {
+    check_spectrum(data);
+    if let Some(r) = repair_spectrum(data) {
+        check_spectrum(&r);
+    }
+}
+
+fn check_spectrum(bytes: &[u8]) {
+    let path = Path::new("fuzz.spec");
+    match SpectrumRecord::from_bytes(bytes, path) {
+        Ok(rec) => {
+            assert!(rec.k() >= 1 && rec.k() < rec.n(), "k out of range accepted");
+            assert_eq!(rec.residuals.len(), rec.k());
+            let f32 = bytes[12] & 1 == 1;
+            let p = if f32 {
+                spectrum_file::Precision::F32
+            } else {
+                spectrum_file::Precision::F64
+            };
+            let out = rec.to_bytes(p).expect("serialising a read record");
+            assert!(out == bytes, "spectrum round trip changed the bytes");
+        }
+        Err(e) => {
+            let msg = e.to_string();
+            assert!(
+                msg.starts_with("fuzz.spec"),
+                "error does not name the file: {msg}"
+            );
+        }
+    }
+}
+
+/// A `.codes` file repaired around `data`: magic, version 1, a supported width, the count that
+/// fits the payload (truncated to whole codes) and the CRC-32.
+pub fn repair_codes(data: &[u8]) -> Vec<u8> {
+    let mut b = data.to_vec();
+    if b.len() < 20 {
+        b.resize(20, 0);
+    }
+    b[..8].copy_from_slice(b"LBSSDCOD");
+    b[8..10].copy_from_slice(&1u16.to_le_bytes());
+    let bits = lbssd_core::SUPPORTED_BITS[usize::from(b[10]) % 6];
+    b[10..12].copy_from_slice(&bits.to_le_bytes());
+    let size = usize::from(bits) / 8;
+    let n = (b.len() - 20) / size;
+    b.truncate(20 + n * size);
+    b[12..16].copy_from_slice(&(n as u32).to_le_bytes());
+    let crc = lbssd_core::crc32(&b[20..]);
+    b[16..20].copy_from_slice(&crc.to_le_bytes());
+    b
+}
+
+/// `Codes::from_bytes` as given and repaired; accepted files round-trip exactly and match
+/// against themselves at distance 0.
+pub fn codes(data: &[u8]) {
+    check_codes(data);
+    check_codes(&repair_codes(data));
+}
+
+fn check_codes(bytes: &[u8]) {
+    let path = Path::new("fuzz.codes");
+    match Codes::from_bytes(bytes, path) {
+        Ok(c) => {
+            assert!(c.to_bytes() == bytes, "codes round trip changed the bytes");
+            if !c.is_empty() && c.len() <= 64 {
+                let m = c.nearest_in(&c).expect("matching a file against itself");
+                assert!(m.iter().all(|m| m.distance == 0));
+            }
+        }
+        Err(e) => {
+            let msg = e.to_string();
+            assert!(
+                msg.starts_with("fuzz.codes"),
+                "error does not name the file: {msg}"
+            );
+        }
+    }
+}
+
+/// A cursor handing out values from the fuzz input (zeros once it is exhausted).
+struct Bytes<'a>(&'a [u8]);
+
+impl Bytes<'_> {
+    fn u8(&mut self) -> u8 {
+        match self.0.split_first() {
+            Some((&b, rest)) => {
+                self.0 = rest;
+                b
+            }
+            None => 0,
+        }
+    }
+    fn u16(&mut self) -> u16 {
+        u16::from_le_bytes([self.u8(), self.u8()])
+    }
+    /// A float that is usually ordinary, sometimes extreme, NaN or infinite.
+    fn f32(&mut self) -> f32 {
+        const SPECIAL: [f32; 12] = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            f32::MAX,
+            f32::MIN,
+            f32::MIN_POSITIVE,
+            1e-40,
+            1e30,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        ];
+        let b = self.u8();
+        if b >= 244 {
+            SPECIAL[usize::from(b - 244) % SPECIAL.len()]
+        } else {
+            (f32::from(b) - 122.0) / 37.0
+        }
+    }
+}
+
+/// The core's model constructor, encoder and the trainer's batch encoder with dimensions,
+/// weights and inputs taken from the fuzz input (mismatched lengths, NaN, huge values).
+pub fn encode(data: &[u8]) {
+    let mut d = Bytes(data);
+    let mode = d.u8();
+    let bits = if mode & 1 == 0 {
+        lbssd_core::SUPPORTED_BITS[usize::from(d.u8()) % 6]
+    } else {
+        d.u16()
+    };
+    let s = if mode & 2 == 0 {
+        u16::from(d.u8() % 24) + 1
+    } else {
+        d.u16()
+    };
+    let m = if mode & 4 == 0 {
+        u16::from(d.u8() % 20) + 4
+    } else {
+        d.u16()
+    };
+    let hidden = usize::from(d.u8() % 4);
+    let mut widths = vec![usize::from(m)];
+    for _ in 0..hidden {
+        widths.push(usize::from(d.u8() % 40) + 1);
+    }
+    widths.push(usize::from(bits));
+    if mode & 8 != 0 {
+        // A corrupted chain: one width off by one.
+        let i = usize::from(d.u8()) % widths.len();
+        widths[i] = widths[i].wrapping_add(1);
+    }
+    // Keep the weight buffers small: a chain this wide cannot be valid anyway.
+    if widths.iter().any(|&w| w > 300) {
+        let _ = lbssd_core::Model::new(
+            bits,
+            s,
+            spline(&mut d, m),
+            lbssd_core::Normalization::None,
+            &[],
+        );
+        return;
+    }
+    let spline = spline(&mut d, m);
+    let le = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
+    let weights: Vec<(Vec<u8>, Vec<u8>, lbssd_core::Activation)> = widths
+        .windows(2)
+        .map(|w| {
+            let ws: Vec<f32> = (0..w[0] * w[1]).map(|_| d.f32()).collect();
+            let bs: Vec<f32> = (0..w[1]).map(|_| d.f32()).collect();
+            let act = match d.u8() % 3 {
+                0 => lbssd_core::Activation::Identity,
+                1 => lbssd_core::Activation::Tanh,
+                _ => lbssd_core::Activation::Relu,
+            };
+            (le(&ws), le(&bs), act)
+        })
+        .collect();
+    let layers: Vec<lbssd_core::Layer<'_>> = widths
+        .windows(2)
+        .zip(&weights)
+        .filter_map(|(w, (ws, bs, act))| {
+            Some(lbssd_core::Layer {
+                inputs: u16::try_from(w[0]).ok()?,
+                outputs: u16::try_from(w[1]).ok()?,
+                activation: *act,
+                weights: lbssd_core::F32Le::new(ws).ok()?,
+                bias: lbssd_core::F32Le::new(bs).ok()?,
+            })
+        })
+        .collect();
+    let zscore = if mode & 16 != 0 {
+        let n = usize::from(m) + usize::from(mode & 32 != 0);
+        let mean: Vec<f32> = (0..n).map(|_| d.f32()).collect();
+        let inv: Vec<f32> = (0..n).map(|_| d.f32()).collect();
+        Some((le(&mean), le(&inv)))
+    } else {
+        None
+    };
+    let normalization = match &zscore {
+        None => lbssd_core::Normalization::None,
+        Some((mean, inv)) => match (lbssd_core::F32Le::new(mean), lbssd_core::F32Le::new(inv)) {
+            (Ok(mean), Ok(inv_std)) => lbssd_core::Normalization::ZScore { mean, inv_std },
+            _ => return,
+        },
+    };
+    let Ok(model) = lbssd_core::Model::new(bits, s, spline, normalization, &layers) else {
+        return;
+    };
+    // A model that `Model::new` accepts can be written and read back unchanged.
+    let mut file = vec![0u8; model.encoded_len()];
+    model.write(&mut file).expect("writing a constructed model");
+    assert_eq!(Model::from_bytes(&file).expect("reading it back"), model);
+
+    let s = usize::from(s);
+    let skew = usize::from(mode >> 6); // 0: right lengths, else off by one somewhere
+    let eig: Vec<f32> = (0..s + usize::from(skew == 1)).map(|_| d.f32()).collect();
+    let mut taps = vec![SplineTap::default(); s.saturating_sub(usize::from(skew == 2))];
+    let taps = match model.spectrum_basis(&eig, &mut taps) {
+        Ok(t) => t.to_vec(),
+        Err(_) => return,
+    };
+    let n = usize::from(d.u8() % 6);
+    let rows: Vec<f32> = (0..n * s + usize::from(skew == 3))
+        .map(|_| d.f32())
+        .collect();
+    let mut g = vec![0.0f32; usize::from(m).saturating_sub(usize::from(mode & 32 != 0))];
+    for row in rows.chunks(s.max(1)) {
+        if let Ok(g) = model.geometry_vector(&taps, row, &mut g) {
+            assert!(
+                g.iter().all(|x| x.is_finite()),
+                "non-finite geometry vector"
+            );
+        }
+        let mut h = vec![0.0f32; usize::from(bits)];
+        let _ = model.forward(&taps, row, &mut h);
+    }
+    let batch = encode_any(&model, &taps, &rows, n);
+    if let Ok(bytes) = &batch {
+        // The batch equals one-at-a-time encoding.
+        for (v, row) in rows.chunks_exact(s).enumerate() {
+            let one = encode_any(&model, &taps, row, 1).expect("a row of a good batch");
+            let w = one.len();
+            assert!(
+                bytes[v * w..(v + 1) * w] == one[..],
+                "batch differs from single"
+            );
+        }
+    }
+    // The trainer's encoder (eigenvalues as f64, an n × k eigenvector matrix) agrees.
+    let k = s + usize::from(skew == 1);
+    let values: Vec<f64> = eig.iter().map(|&x| f64::from(x)).collect();
+    let vectors = faer::Mat::from_fn(n, k, |i, j| {
+        rows.get(i * s + j).copied().map_or(0.0, f64::from)
+    });
+    let host = Codes::encode(&file, &values, vectors.as_ref());
+    if let (Ok(c), Ok(bytes), 0) = (&host, &batch, skew) {
+        assert!(
+            c.to_bytes()[20..] == bytes[..],
+            "trainer and core encodings differ"
+        );
+    }
+}
+
+/// The spline table: `bases` is `m` (the first layer's inputs), knots from the input.
+fn spline(d: &mut Bytes<'_>, m: u16) -> lbssd_core::SplineTable {
+    lbssd_core::SplineTable {
+        bases: m,
+        origin: d.f32() * 10.0,
+        spacing: d.f32(),
+    }
+}
+
+/// The Hamming matchers on codes taken from the fuzz input, each checked against brute force.
+pub fn matching(data: &[u8]) {
+    let Some((&head, rest)) = data.split_first() else {
+        return;
+    };
+    match head % 6 {
+        0 => matching_width::<u16>(head, rest),
+        1 => matching_width::<u32>(head, rest),
+        2 => matching_width::<u64>(head, rest),
+        3 => matching_width::<[u64; 2]>(head, rest),
+        4 => matching_width::<[u64; 3]>(head, rest),
+        _ => matching_width::<[u64; 4]>(head, rest),
+    }
+}
+
+fn matching_width<C: Code>(head: u8, rest: &[u8]) {
+    let whole = rest.len() / C::BYTES * C::BYTES;
+    let mut codes = vec![C::ZERO; whole / C::BYTES];
+    let n = lbssd_core::read_codes(&rest[..whole], &mut codes).expect("whole codes");
+    assert_eq!(n, codes.len());
+    // Writing them back gives the same bytes.
+    let mut back = vec![0u8; whole];
+    lbssd_core::write_codes(&codes, &mut back).expect("room for the codes");
+    assert!(back[..] == rest[..whole], "codes write/read round trip");
+    if !rest.len().is_multiple_of(C::BYTES) {
+        assert!(lbssd_core::read_codes(rest, &mut codes).is_err());
+    }
+    let split = (usize::from(head / 6) % (codes.len() + 1)).min(codes.len());
+    let (db, queries) = codes.split_at(split);
+    if db.is_empty() {
+        assert_eq!(
+            lbssd_core::nearest(&C::ZERO, db),
+            Err(lbssd_core::Error::Empty)
+        );
+        assert!(lbssd_core::top_k::<C, 3>(&C::ZERO, db).is_err());
+        return;
+    }
+    let brute = |q: &C| -> Match {
+        let mut best = Match {
+            distance: u32::MAX,
+            index: 0,
+        };
+        for (i, c) in db.iter().enumerate() {
+            let d = q.distance(c);
+            if d < best.distance {
+                best = Match {
+                    distance: d,
+                    index: i as u32,
+                };
+            }
+        }
+        best
+    };
+    let mut all = vec![Match::default(); queries.len()];
+    lbssd_core::nearest_all(queries, db, &mut all).expect("nearest_all");
+    let mut wrong = vec![Match::default(); queries.len() + 1];
+    assert!(lbssd_core::nearest_all(queries, db, &mut wrong).is_err());
+    for (q, got) in queries.iter().zip(&all) {
+        let expected = brute(q);
+        assert_eq!(lbssd_core::nearest(q, db).expect("nearest"), expected);
+        assert_eq!(*got, expected, "nearest_all differs from brute force");
+        let top = lbssd_core::top_k::<C, 5>(q, db).expect("top_k");
+        assert_eq!(top.len(), db.len().min(5));
+        assert_eq!(top[0], expected);
+        assert!(top
+            .windows(2)
+            .all(|w| (w[0].distance, w[0].index) < (w[1].distance, w[1].index)));
+        let mut counts = vec![0u32; C::BITS + 1];
+        let c = lbssd_core::distance_counts(q, db, &mut counts).expect("counts");
+        assert_eq!(c.iter().map(|&x| x as usize).sum::<usize>(), db.len());
+        let mut short = vec![0u32; C::BITS];
+        assert!(lbssd_core::distance_counts(q, db, &mut short).is_err());
+        let target = usize::from(head) % (db.len() + 1);
+        match lbssd_core::rank_of(q, db, target) {
+            Ok(r) => {
+                let dt = q.distance(&db[target]);
+                let closer = db.iter().filter(|c| q.distance(c) < dt).count() as u32;
+                let ties = db.iter().filter(|c| q.distance(c) == dt).count() as u32 - 1;
+                assert_eq!((r.distance, r.closer, r.tied), (dt, closer, ties));
+                assert!(r.best() <= r.worst());
+            }
+            Err(_) => assert_eq!(target, db.len()),
+        }
+        // Metric laws on a triple.
+        let (a, b) = (&db[0], &db[db.len() - 1]);
+        assert_eq!(q.distance(a), a.distance(q));
+        assert_eq!(q.distance(q), 0);
+        assert!(a.distance(b) <= a.distance(q) + q.distance(b));
+        assert_eq!(lbssd_core::hamming(q, a), q.distance(a));
+    }
+    if !queries.is_empty() {
+        let mut ba = vec![Match::default(); db.len()];
+        lbssd_core::nearest_all(db, queries, &mut ba).expect("reverse nearest_all");
+        for (a, b) in lbssd_core::mutual_pairs(&all, &ba) {
+            assert_eq!(ba[b as usize].index, a);
+            assert_eq!(all[a as usize].index, b);
+        }
+        // Arbitrary (out-of-range) match lists are skipped, not followed.
+        let junk: Vec<Match> = rest
+            .iter()
+            .map(|&x| Match {
+                distance: 0,
+                index: u32::from(x) * 1000,
+            })
+            .collect();
+        let _ = lbssd_core::mutual_pairs(&junk, &all).count();
+    }
+}
