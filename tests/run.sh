@@ -41,6 +41,9 @@ step "cargo test --workspace"
 cargo build --workspace --bins
 cargo test --workspace
 
+step "fuzz regression run (lbssd-fuzz check: corpus replay + fixed-seed mutations, about 20 s)"
+cargo run -q -p lbssd-fuzz -- check
+
 step "firmware under QEMU (firmware-sim/run.sh)"
 ./firmware-sim/run.sh
 

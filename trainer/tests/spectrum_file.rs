@@ -200,3 +200,78 @@ fn npz_export_holds_operators_and_spectrum() {
     let hlen = u16::from_le_bytes([data[8], data[9]]) as usize;
     assert_eq!(data.len() - 10 - hlen, 8 * ops.stiffness.nnz());
 }
+
+/// Re-signs `bytes` (the trailing CRC-64/XZ), as a file written with these values would be.
+fn resigned(mut bytes: Vec<u8>) -> Vec<u8> {
+    const CRC64: crc::Crc<u64> = crc::Crc::<u64>::new(&crc::CRC_64_XZ);
+    let end = bytes.len() - 8;
+    let crc = CRC64.checksum(&bytes[..end]);
+    bytes[end..].copy_from_slice(&crc.to_le_bytes());
+    bytes
+}
+
+/// Regression (fuzz target `spectrum`, stable harness): a file with a non-zero reserved field
+/// was accepted and did not round-trip; NaN values behind a valid CRC were accepted too.
+#[test]
+fn regression_fuzz_spectrum_reserved_bytes_and_bad_values_are_refused() {
+    let p = Path::new("v.spec");
+    let good = record(6, 3).to_bytes(Precision::F64).unwrap();
+    let err = |bytes: Vec<u8>| {
+        SpectrumRecord::from_bytes(&resigned(bytes), p)
+            .unwrap_err()
+            .to_string()
+    };
+    let mut reserved = good.clone();
+    reserved[75] = 1;
+    assert_eq!(
+        err(reserved),
+        "v.spec: bad header: reserved bytes 72..80 are not zero"
+    );
+    let mut bad = record(6, 3);
+    bad.values[2] = f64::NAN;
+    assert_eq!(
+        err(bad.to_bytes(Precision::F64).unwrap()),
+        "v.spec: eigenvalue 2 is NaN"
+    );
+    let mut bad = record(6, 3);
+    bad.values.swap(0, 1);
+    assert!(err(bad.to_bytes(Precision::F64).unwrap()).contains("eigenvalues not ascending"));
+    let mut bad = record(6, 3);
+    bad.vectors[(4, 1)] = f64::INFINITY;
+    assert_eq!(
+        err(bad.to_bytes(Precision::F32).unwrap()),
+        "v.spec: eigenvector 1 is non-finite at vertex 4"
+    );
+    let mut bad = record(6, 3);
+    bad.area_scale = 0.0;
+    assert!(err(bad.to_bytes(Precision::F64).unwrap()).contains("area scale is 0"));
+    let mut bad = record(6, 3);
+    bad.residuals[0] = f64::NEG_INFINITY;
+    assert_eq!(
+        err(bad.to_bytes(Precision::F64).unwrap()),
+        "v.spec: residual 0 is -inf"
+    );
+}
+
+#[test]
+fn a_spectrum_is_checked_against_its_mesh() {
+    let m = shapes::icosphere(1, 1.0);
+    let mut rec = record(m.vertices.len(), 3);
+    rec.mesh_checksum = mesh_checksum(&m);
+    rec.check_mesh(&m, Path::new("s.spec")).unwrap();
+    let other = shapes::icosphere(1, 2.0);
+    let e = rec.check_mesh(&other, Path::new("s.spec")).unwrap_err();
+    assert!(matches!(
+        e,
+        SpectrumFileError::MeshMismatch {
+            n: 42,
+            mesh_n: 42,
+            ..
+        }
+    ));
+    assert!(e
+        .to_string()
+        .starts_with("s.spec: spectrum is for a different mesh"));
+    let small = shapes::icosphere(0, 1.0);
+    assert!(rec.check_mesh(&small, Path::new("s.spec")).is_err());
+}
