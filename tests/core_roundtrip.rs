@@ -31,7 +31,7 @@ fn model_file() -> Vec<u8> {
         inputs: 8,
         outputs: 32,
         activation: Activation::Tanh,
-        weights: F32Le::new(&w).unwrap(),
+        weights: F32Le::new(&w).unwrap().into(),
         bias: F32Le::new(&b).unwrap(),
     };
     let spline = SplineTable {

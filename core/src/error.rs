@@ -48,6 +48,10 @@ pub enum Error {
     },
     /// An input that must hold at least one element is empty (for example a match database).
     Empty,
+    /// The spectrum cannot define the WKS: fewer than two distinct eigenvalues above
+    /// [`crate::wks::WKS_MIN_EIGENVALUE`] (so the energy range is empty), or an energy's weights
+    /// underflow to zero.
+    DegenerateSpectrum,
 }
 
 impl fmt::Display for Error {
@@ -60,7 +64,8 @@ impl fmt::Display for Error {
             Error::BadMagic => f.write_str("not an lbssd model file (bad magic)"),
             Error::UnsupportedVersion(v) => write!(
                 f,
-                "unsupported model format version {v} (this build reads version {})",
+                "unsupported model format version {v} (this build reads versions {} to {})",
+                crate::model::MIN_FORMAT_VERSION,
                 crate::FORMAT_VERSION
             ),
             Error::ChecksumMismatch { stored, computed } => write!(
@@ -80,6 +85,9 @@ impl fmt::Display for Error {
                 )
             }
             Error::Empty => f.write_str("input is empty"),
+            Error::DegenerateSpectrum => f.write_str(
+                "spectrum cannot define the WKS: fewer than two distinct eigenvalues above 1e-5",
+            ),
         }
     }
 }

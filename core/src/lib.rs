@@ -13,7 +13,7 @@
 //!     .collect();
 //! let b = [0u8; 16 * 4];
 //! let layer = Layer { inputs: 4, outputs: 16, activation: Activation::Tanh,
-//!     weights: F32Le::new(&w)?, bias: F32Le::new(&b)? };
+//!     weights: F32Le::new(&w)?.into(), bias: F32Le::new(&b)? };
 //! let spline = SplineTable { bases: 4, origin: -3.0, spacing: 1.0 };
 //! let model = Model::new(16, 2, spline, Normalization::None, &[layer])?;
 //!
@@ -27,9 +27,12 @@
 //! ```
 //!
 //! ## Modules
-//! - [`model`]: the `.lbssd` file format (magic, version, CRC-32, postcard payload), zero-copy.
+//! - [`model`]: the `.lbssd` file format (magic, version 1 or 2, CRC-32, postcard payload),
+//!   zero-copy.
 //! - [`spline`]: the cubic B-spline spectrum basis (per-shape taps).
-//! - [`encode`]: geometry vector (Eq. 5), MLP forward (Eqs. 6–7), sign bits (Eq. 8).
+//! - [`encode`]: input vector (geometry vector, Eq. 5, and optional WKS), MLP forward
+//!   (Eqs. 6–7, `f32` or int8 weights), sign bits (Eq. 8).
+//! - [`wks`]: the wave kernel signature input block (format version 2).
 //! - [`code`]: descriptor types and the bit order.
 //! - [`matching`]: Hamming nearest neighbour, top-k, distance counts, ranks, mutual pairs.
 //! - [`rng`]: a deterministic splitmix64 generator for reproducible test vectors and sampling.
@@ -59,15 +62,19 @@ pub mod matching;
 pub mod model;
 pub mod rng;
 pub mod spline;
+pub mod wks;
 
 pub use code::{read_codes, write_codes, Code};
+pub use encode::ShapeBasis;
 pub use error::{Error, Result};
 pub use matching::{
     distance_counts, hamming, mutual_pairs, nearest, nearest_all, rank_of, top_k, Match, Rank,
 };
 pub use model::{
-    crc32, Activation, F32Le, Layer, Model, Normalization, SplineTable, FORMAT_VERSION, HEADER_LEN,
-    MAGIC, MAX_EIGENPAIRS, MAX_LAYERS, MAX_WIDTH, SUPPORTED_BITS,
+    crc32, quantize_row, Activation, F32Le, I8s, Layer, Model, Normalization, SplineTable, Weights,
+    FORMAT_VERSION, HEADER_LEN, MAGIC, MAX_EIGENPAIRS, MAX_LAYERS, MAX_WIDTH, MIN_FORMAT_VERSION,
+    SUPPORTED_BITS,
 };
 pub use rng::SplitMix64;
 pub use spline::{cubic_bspline, SplineTap};
+pub use wks::{wks_vector, WksBlock, WKS_MIN_EIGENVALUE};

@@ -1,23 +1,45 @@
 //! The `.lbssd` model file: format, zero-copy decoding, validation and writing.
 //!
-//! # Layout (format version 1)
+//! # Header (every version)
 //! | offset | size | field |
 //! |---|---|---|
 //! | 0 | 8 | magic `LBSSDMDL` |
-//! | 8 | 2 | format version, `u16` little-endian ([`FORMAT_VERSION`]) |
+//! | 8 | 2 | format version, `u16` little-endian (1 or 2; [`FORMAT_VERSION`] is the newest) |
 //! | 10 | 2 | flags, `u16` LE, must be 0 (reserved) |
 //! | 12 | 4 | payload length in bytes, `u32` LE |
 //! | 16 | 4 | CRC-32 (ISO-HDLC, the zlib/PNG CRC) of the payload, `u32` LE |
-//! | 20 | n | payload: a [`Model`] in postcard encoding |
+//! | 20 | n | payload: the model in postcard encoding (below) |
 //!
-//! The payload is, in postcard's encoding (varint integers, `f32` as 4 little-endian bytes, byte
-//! strings as a varint length then the bytes): `bits: u16`, `eigenpairs: u16`, the
-//! [`SplineTable`] (`bases: u16`, `origin: f32`, `spacing: f32`), the [`Normalization`] (tag 0 =
-//! none; tag 1 = z-score, then `mean` and `inv_std` as byte strings of `bases` little-endian
-//! `f32`), then the layers (a varint count, then per [`Layer`]: `inputs: u16`, `outputs: u16`,
-//! [`Activation`] tag, `weights` as a byte string of `outputs × inputs` little-endian `f32` in
-//! row-major order — row `o` holds the weights into output `o` — and `bias` as a byte string of
-//! `outputs` little-endian `f32`). Nothing may follow the payload.
+//! Postcard's encoding: varint integers, `f32` as 4 little-endian bytes, byte strings as a varint
+//! length then the bytes, an `Option` as tag 0 (none) or tag 1 then the value, an enum as a
+//! varint variant tag then its fields. Nothing may follow the payload.
+//!
+//! # Payload, version 1
+//! `bits: u16`, `eigenpairs: u16`, the [`SplineTable`] (`bases: u16`, `origin: f32`,
+//! `spacing: f32`), the [`Normalization`] (tag 0 = none; tag 1 = z-score, then `mean` and
+//! `inv_std` as byte strings of `bases` little-endian `f32`), then the layers (a varint count,
+//! then per layer: `inputs: u16`, `outputs: u16`, [`Activation`] tag (0 identity, 1 tanh,
+//! 2 relu), `weights` as a byte string of `outputs × inputs` little-endian `f32` in row-major
+//! order — row `o` holds the weights into output `o` — and `bias` as a byte string of `outputs`
+//! little-endian `f32`).
+//!
+//! # Payload, version 2
+//! Version 2 adds an optional WKS input block and optional int8 weights:
+//! `bits`, `eigenpairs`, the [`SplineTable`] as in version 1; then the WKS block as an
+//! `Option<`[`WksBlock`]`>` (tag 0 = none; tag 1 then `energies: u16`); then the
+//! [`Normalization`], whose arrays now hold `m + E` values (the whole input vector); then the
+//! layers, each `inputs`, `outputs`, activation tag, then the weights as a [`Weights`] enum —
+//! tag 0 = `f32` (one byte string of `outputs × inputs` LE `f32`, row-major as in version 1),
+//! tag 1 = int8 (a byte string of `outputs` LE `f32` per-row scales, then a byte string of
+//! `outputs × inputs` two's-complement `i8`, row-major, each in `-127 ..= 127`) — and the `bias`
+//! byte string of `outputs` LE `f32`.
+//!
+//! The network's input is the **input vector** of width `m + E` (`E = 0` without a WKS block):
+//! the L2-normalised geometry vector (`m` values, Eq. 5) followed by the `E` WKS values of
+//! [`crate::wks`]. The z-score covers all `m + E` values and the first layer has `m + E` inputs.
+//!
+//! Int8 weights are symmetric, per output row: `w_oi ≈ scale_o · q_oi`, see [`Weights::Int8`]
+//! and [`crate::encode`] for how the encoder evaluates them.
 //!
 //! Decoding borrows every weight array from the input buffer: a model can sit in flash and be
 //! used in place. `f32` values are read with `f32::from_le_bytes`, so the buffer needs no
@@ -25,20 +47,26 @@
 //!
 //! # Versioning
 //! The version changes whenever the payload's meaning or layout changes; a reader rejects every
-//! version it was not built for with [`Error::UnsupportedVersion`] rather than guess.
+//! version it was not built for with [`Error::UnsupportedVersion`] rather than guess. This build
+//! reads versions 1 and 2. [`Model::write`] writes the oldest version that can hold the model:
+//! version 1 when it has no WKS block and only `f32` weights (so older readers still load it),
+//! version 2 otherwise ([`Model::format_version`]).
 
 use crate::error::{Error, Result};
+use crate::wks::WksBlock;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 /// The 8 bytes every model file starts with.
 pub const MAGIC: [u8; 8] = *b"LBSSDMDL";
-/// The model format version this build reads and writes.
-pub const FORMAT_VERSION: u16 = 1;
+/// The newest model format version this build reads and writes.
+pub const FORMAT_VERSION: u16 = 2;
+/// The oldest model format version this build reads.
+pub const MIN_FORMAT_VERSION: u16 = 1;
 /// Size of the fixed header before the postcard payload.
 pub const HEADER_LEN: usize = 20;
 /// Largest number of layers (weight matrices) a model may have.
 pub const MAX_LAYERS: usize = 4;
-/// Largest width of any layer, of the geometry vector (`m`) and of the output (`r`).
+/// Largest width of any layer, of the input vector (`m + E`) and of the output (`r`).
 pub const MAX_WIDTH: usize = 256;
 /// Largest number of eigenpairs `s` a model may consume.
 pub const MAX_EIGENPAIRS: usize = 4096;
@@ -137,17 +165,69 @@ pub struct SplineTable {
     pub spacing: f32,
 }
 
-/// The input normalisation applied to the L2-normalised geometry vector before the first layer.
+/// A borrowed array of `i8` values (two's complement bytes): the zero-copy form of int8 weights.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub struct I8s<'a>(&'a [u8]);
+
+impl<'a> I8s<'a> {
+    /// Wraps two's-complement bytes (any length).
+    pub fn new(bytes: &'a [u8]) -> Self {
+        I8s(bytes)
+    }
+    /// Number of values.
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+    /// `true` when the array holds no value.
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+    /// Value `i`, or `None` past the end.
+    #[inline(always)]
+    pub fn get(&self, i: usize) -> Option<i8> {
+        self.0.get(i).map(|b| i8::from_le_bytes([*b]))
+    }
+    /// The values in order.
+    #[inline(always)]
+    pub fn iter(&self) -> impl Iterator<Item = i8> + 'a {
+        self.0.iter().map(|b| i8::from_le_bytes([*b]))
+    }
+    /// The raw bytes.
+    pub fn bytes(&self) -> &'a [u8] {
+        self.0
+    }
+}
+
+impl core::fmt::Debug for I8s<'_> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "I8s[{} values]", self.len())
+    }
+}
+
+impl Serialize for I8s<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> core::result::Result<S::Ok, S::Error> {
+        s.serialize_bytes(self.0)
+    }
+}
+
+impl<'de: 'a, 'a> Deserialize<'de> for I8s<'a> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> core::result::Result<Self, D::Error> {
+        Ok(I8s(<&'de [u8]>::deserialize(d)?))
+    }
+}
+
+/// The input normalisation applied to the input vector (the L2-normalised geometry vector, then
+/// the WKS block if any) before the first layer.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Normalization<'a> {
-    /// None: the network sees the L2-normalised geometry vector.
+    /// None: the network sees the input vector as it is.
     None,
     /// Per-dimension z-score with training-set statistics: `x_j = (g_j − mean_j) · inv_std_j`.
     ZScore {
-        /// Mean of each geometry-vector dimension, `m` values.
+        /// Mean of each input dimension, `m + E` values.
         #[serde(borrow)]
         mean: F32Le<'a>,
-        /// Reciprocal standard deviation of each dimension, `m` values.
+        /// Reciprocal standard deviation of each input dimension, `m + E` values.
         #[serde(borrow)]
         inv_std: F32Le<'a>,
     },
@@ -182,6 +262,73 @@ impl Activation {
     }
 }
 
+/// A layer's weight matrix (`outputs × inputs`, row-major: row `o` feeds output `o`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Weights<'a> {
+    /// Little-endian `f32` weights (the only kind in format version 1).
+    F32(#[serde(borrow)] F32Le<'a>),
+    /// Symmetric int8 weights with one `f32` scale per output row: `w_oi ≈ scales_o · values_oi`
+    /// with `values_oi ∈ −127 ..= 127` (−128 is rejected) and `scales_o ≥ 0` finite. The trainer
+    /// quantises with `scales_o = max_i |w_oi| / 127` and rounds `w_oi / scales_o` to the nearest
+    /// integer, halves away from zero (a zero row gets scale 0).
+    Int8 {
+        /// One scale per output row, `outputs` values.
+        #[serde(borrow)]
+        scales: F32Le<'a>,
+        /// `outputs × inputs` quantised weights, row-major.
+        #[serde(borrow)]
+        values: I8s<'a>,
+    },
+}
+
+impl<'a> From<F32Le<'a>> for Weights<'a> {
+    fn from(w: F32Le<'a>) -> Self {
+        Weights::F32(w)
+    }
+}
+
+impl<'a> Weights<'a> {
+    /// The weights in row-major order as `f32` (int8 weights dequantised, `scale_row · q`).
+    pub fn iter(&self) -> impl Iterator<Item = f32> + 'a {
+        let w = *self;
+        (0..w.len()).map(move |k| w.get(k).unwrap_or(0.0))
+    }
+    /// Number of weights (`outputs × inputs` in a valid layer).
+    pub fn len(&self) -> usize {
+        match self {
+            Weights::F32(w) => w.len(),
+            Weights::Int8 { values, .. } => values.len(),
+        }
+    }
+    /// `true` when there is no weight.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// `true` for int8 weights.
+    pub fn is_int8(&self) -> bool {
+        matches!(self, Weights::Int8 { .. })
+    }
+    /// Weight `k` (row-major index) as `f32`: the stored value, or `scale_row · q` for int8 (`row =
+    /// k / inputs` with `inputs = len / scales.len()`). `None` past the end.
+    pub fn get(&self, k: usize) -> Option<f32> {
+        match self {
+            Weights::F32(w) => w.get(k),
+            Weights::Int8 { scales, values } => {
+                let inputs = values.len().checked_div(scales.len())?;
+                let scale = scales.get(k.checked_div(inputs)?)?;
+                Some(scale * f32::from(values.get(k)?))
+            }
+        }
+    }
+    /// Storage of the weight arrays in bytes (values and scales).
+    pub fn storage_bytes(&self) -> usize {
+        match self {
+            Weights::F32(w) => w.bytes().len(),
+            Weights::Int8 { scales, values } => scales.bytes().len() + values.len(),
+        }
+    }
+}
+
 /// One fully connected layer: `h' = φ(W h + b)` (Eq. 6).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Layer<'a> {
@@ -193,9 +340,9 @@ pub struct Layer<'a> {
     /// the pre-activation, and every supported `φ` keeps that sign (Relu maps `s ≤ 0` to 0, and
     /// `0` is bit 0).
     pub activation: Activation,
-    /// `outputs × inputs` weights, row-major (row `o` feeds output `o`).
+    /// `outputs × inputs` weights, row-major (row `o` feeds output `o`), `f32` or int8.
     #[serde(borrow)]
-    pub weights: F32Le<'a>,
+    pub weights: Weights<'a>,
     /// `outputs` biases.
     #[serde(borrow)]
     pub bias: F32Le<'a>,
@@ -203,39 +350,144 @@ pub struct Layer<'a> {
 
 /// A decoded, validated model. Borrows its weights from the bytes it was decoded from.
 ///
-/// Construct it with [`Model::from_bytes`] (a file) or [`Model::new`] (the trainer's export);
-/// both check every field, so every `Model` value satisfies the documented ranges and an encoder
-/// built on it never sees inconsistent dimensions.
+/// Construct it with [`Model::from_bytes`] (a file) or [`Model::new`] / [`Model::with_wks`] (the
+/// trainer's export); all check every field, so every `Model` value satisfies the documented
+/// ranges and an encoder built on it never sees inconsistent dimensions.
+///
+/// Its serde form is the version-2 payload.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Model<'a> {
     bits: u16,
     eigenpairs: u16,
     spline: SplineTable,
+    wks: Option<WksBlock>,
     #[serde(borrow)]
     normalization: Normalization<'a>,
     #[serde(borrow)]
     layers: heapless::Vec<Layer<'a>, MAX_LAYERS>,
 }
 
+/// The version-1 layer (`f32` weights only), for reading and writing version-1 files.
+#[derive(Serialize, Deserialize)]
+struct LayerV1<'a> {
+    inputs: u16,
+    outputs: u16,
+    activation: Activation,
+    #[serde(borrow)]
+    weights: F32Le<'a>,
+    #[serde(borrow)]
+    bias: F32Le<'a>,
+}
+
+/// The version-1 payload.
+#[derive(Serialize, Deserialize)]
+struct ModelV1<'a> {
+    bits: u16,
+    eigenpairs: u16,
+    spline: SplineTable,
+    #[serde(borrow)]
+    normalization: Normalization<'a>,
+    #[serde(borrow)]
+    layers: heapless::Vec<LayerV1<'a>, MAX_LAYERS>,
+}
+
+impl<'a> ModelV1<'a> {
+    fn into_model(self) -> Model<'a> {
+        let mut layers = heapless::Vec::new();
+        for l in self.layers {
+            // Both vectors have capacity MAX_LAYERS: this push cannot fail.
+            let _ = layers.push(Layer {
+                inputs: l.inputs,
+                outputs: l.outputs,
+                activation: l.activation,
+                weights: Weights::F32(l.weights),
+                bias: l.bias,
+            });
+        }
+        Model {
+            bits: self.bits,
+            eigenpairs: self.eigenpairs,
+            spline: self.spline,
+            wks: None,
+            normalization: self.normalization,
+            layers,
+        }
+    }
+
+    /// The version-1 view of `model`, or `None` when it needs version 2.
+    fn of(model: &Model<'a>) -> Option<Self> {
+        if model.wks.is_some() {
+            return None;
+        }
+        let mut layers = heapless::Vec::new();
+        for l in &model.layers {
+            let Weights::F32(weights) = l.weights else {
+                return None;
+            };
+            layers
+                .push(LayerV1 {
+                    inputs: l.inputs,
+                    outputs: l.outputs,
+                    activation: l.activation,
+                    weights,
+                    bias: l.bias,
+                })
+                .ok()?;
+        }
+        Some(ModelV1 {
+            bits: model.bits,
+            eigenpairs: model.eigenpairs,
+            spline: model.spline,
+            normalization: model.normalization,
+            layers,
+        })
+    }
+}
+
 fn all_finite(a: &F32Le<'_>) -> bool {
     a.iter().all(f32::is_finite)
 }
 
+fn postcard_len<T: Serialize>(value: &T) -> usize {
+    // The size flavour cannot fail for these types (no maps, no unknown-length sequences).
+    postcard::serialize_with_flavor(value, postcard::ser_flavors::Size::default()).unwrap_or(0)
+}
+
 impl<'a> Model<'a> {
-    /// Builds and validates a model from its parts.
-    ///
-    /// - `bits`: descriptor width `r`, one of [`SUPPORTED_BITS`].
-    /// - `eigenpairs`: `s`, the number of eigenpairs per shape the model consumes, 1 ..= [`MAX_EIGENPAIRS`].
-    /// - `layers`: 1 ..= [`MAX_LAYERS`]; the first takes `spline.bases` inputs, each next one takes
-    ///   the previous one's outputs, the last has `bits` outputs; every width ≤ [`MAX_WIDTH`].
+    /// Builds and validates a model without a WKS block from its parts (see [`Model::with_wks`]).
     ///
     /// # Errors
-    /// [`Error::InvalidModel`] naming the first field out of range; [`Error::NonFinite`] when a
-    /// weight, bias, normalisation value or spline parameter is NaN or infinite.
+    /// As [`Model::with_wks`].
     pub fn new(
         bits: u16,
         eigenpairs: u16,
         spline: SplineTable,
+        normalization: Normalization<'a>,
+        layers: &[Layer<'a>],
+    ) -> Result<Self> {
+        Self::with_wks(bits, eigenpairs, spline, None, normalization, layers)
+    }
+
+    /// Builds and validates a model from its parts.
+    ///
+    /// - `bits`: descriptor width `r`, one of [`SUPPORTED_BITS`].
+    /// - `eigenpairs`: `s`, the number of eigenpairs per shape the model consumes, 1 ..= [`MAX_EIGENPAIRS`].
+    /// - `spline`: `m = spline.bases` in 4 ..= [`MAX_WIDTH`].
+    /// - `wks`: the optional WKS block of `E ≥ 1` energies; the input width `m + E` must be
+    ///   ≤ [`MAX_WIDTH`].
+    /// - `normalization`: none, or a z-score of `m + E` values.
+    /// - `layers`: 1 ..= [`MAX_LAYERS`]; the first takes `m + E` inputs, each next one takes
+    ///   the previous one's outputs, the last has `bits` outputs; every width ≤ [`MAX_WIDTH`];
+    ///   int8 layers have `outputs` finite scales `≥ 0` and values in `−127 ..= 127`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidModel`] naming the first field out of range; [`Error::NonFinite`] when a
+    /// weight, scale, bias, normalisation value or spline parameter is NaN or infinite.
+    pub fn with_wks(
+        bits: u16,
+        eigenpairs: u16,
+        spline: SplineTable,
+        wks: Option<WksBlock>,
         normalization: Normalization<'a>,
         layers: &[Layer<'a>],
     ) -> Result<Self> {
@@ -245,6 +497,7 @@ impl<'a> Model<'a> {
             bits,
             eigenpairs,
             spline,
+            wks,
             normalization,
             layers,
         };
@@ -271,10 +524,21 @@ impl<'a> Model<'a> {
         if self.spline.spacing <= 0.0 {
             return Err(Error::InvalidModel("spline spacing must be positive"));
         }
+        if let Some(w) = self.wks {
+            if w.energies == 0 {
+                return Err(Error::InvalidModel("WKS block has no energies"));
+            }
+        }
+        let width = self.input_width();
+        if width > MAX_WIDTH {
+            return Err(Error::InvalidModel(
+                "input width (bases + WKS energies) exceeds MAX_WIDTH",
+            ));
+        }
         if let Normalization::ZScore { mean, inv_std } = &self.normalization {
-            if mean.len() != m || inv_std.len() != m {
+            if mean.len() != width || inv_std.len() != width {
                 return Err(Error::InvalidModel(
-                    "normalisation length differs from spline bases",
+                    "normalisation length differs from the input width",
                 ));
             }
             if !all_finite(mean) || !all_finite(inv_std) {
@@ -285,12 +549,12 @@ impl<'a> Model<'a> {
             .layers
             .first()
             .ok_or(Error::InvalidModel("model has no layers"))?;
-        if usize::from(first.inputs) != m {
+        if usize::from(first.inputs) != width {
             return Err(Error::InvalidModel(
-                "first layer inputs differ from spline bases",
+                "first layer inputs differ from the input width",
             ));
         }
-        let mut width = m;
+        let mut width = width;
         for layer in &self.layers {
             let (i, o) = (usize::from(layer.inputs), usize::from(layer.outputs));
             if i != width {
@@ -307,7 +571,28 @@ impl<'a> Model<'a> {
             if layer.bias.len() != o {
                 return Err(Error::InvalidModel("bias count is not outputs"));
             }
-            if !all_finite(&layer.weights) || !all_finite(&layer.bias) {
+            match &layer.weights {
+                Weights::F32(w) => {
+                    if !all_finite(w) {
+                        return Err(Error::NonFinite);
+                    }
+                }
+                Weights::Int8 { scales, values } => {
+                    if scales.len() != o {
+                        return Err(Error::InvalidModel("int8 scale count is not outputs"));
+                    }
+                    if !all_finite(scales) {
+                        return Err(Error::NonFinite);
+                    }
+                    if scales.iter().any(|v| v < 0.0) {
+                        return Err(Error::InvalidModel("int8 scale is negative"));
+                    }
+                    if values.iter().any(|q| q == i8::MIN) {
+                        return Err(Error::InvalidModel("int8 weight -128 (range is ±127)"));
+                    }
+                }
+            }
+            if !all_finite(&layer.bias) {
                 return Err(Error::NonFinite);
             }
             width = o;
@@ -318,12 +603,13 @@ impl<'a> Model<'a> {
         Ok(())
     }
 
-    /// Decodes and validates a model file, borrowing the weights from `bytes` (zero copy).
+    /// Decodes and validates a model file (format version 1 or 2), borrowing the weights from
+    /// `bytes` (zero copy). Never panics, whatever the bytes.
     ///
     /// # Errors
     /// [`Error::BadMagic`], [`Error::Truncated`], [`Error::UnsupportedVersion`],
     /// [`Error::ChecksumMismatch`], [`Error::Malformed`] (payload does not decode, or bytes follow
-    /// it), and the errors of [`Model::new`] for out-of-range fields.
+    /// it), and the errors of [`Model::with_wks`] for out-of-range fields.
     pub fn from_bytes(bytes: &'a [u8]) -> Result<Self> {
         let magic_len = bytes.len().min(MAGIC.len());
         if bytes.get(..magic_len) != MAGIC.get(..magic_len) {
@@ -336,7 +622,7 @@ impl<'a> Model<'a> {
                 available: bytes.len(),
             })?;
         let version = u16::from_le_bytes([header[8], header[9]]);
-        if version != FORMAT_VERSION {
+        if !(MIN_FORMAT_VERSION..=FORMAT_VERSION).contains(&version) {
             return Err(Error::UnsupportedVersion(version));
         }
         if u16::from_le_bytes([header[10], header[11]]) != 0 {
@@ -359,8 +645,13 @@ impl<'a> Model<'a> {
         if computed != stored {
             return Err(Error::ChecksumMismatch { stored, computed });
         }
-        let (model, rest): (Model<'a>, &[u8]) =
-            postcard::take_from_bytes(payload).map_err(|_| Error::Malformed)?;
+        let (model, rest) = if version == 1 {
+            let (v1, rest): (ModelV1<'a>, &[u8]) =
+                postcard::take_from_bytes(payload).map_err(|_| Error::Malformed)?;
+            (v1.into_model(), rest)
+        } else {
+            postcard::take_from_bytes::<Model<'a>>(payload).map_err(|_| Error::Malformed)?
+        };
         if !rest.is_empty() {
             return Err(Error::Malformed);
         }
@@ -368,15 +659,30 @@ impl<'a> Model<'a> {
         Ok(model)
     }
 
-    /// Size in bytes of the file [`Model::write`] produces.
-    pub fn encoded_len(&self) -> usize {
-        // The size flavour cannot fail for these types (no maps, no unknown-length sequences).
-        HEADER_LEN
-            + postcard::serialize_with_flavor(self, postcard::ser_flavors::Size::default())
-                .unwrap_or(0)
+    /// The format version [`Model::write`] emits: 1 when the model has no WKS block and only
+    /// `f32` weights, else 2.
+    pub fn format_version(&self) -> u16 {
+        if ModelV1::of(self).is_some() {
+            1
+        } else {
+            2
+        }
     }
 
-    /// Writes the model file (header + payload) to the start of `out`; returns the used prefix.
+    fn payload_len(&self) -> usize {
+        match ModelV1::of(self) {
+            Some(v1) => postcard_len(&v1),
+            None => postcard_len(self),
+        }
+    }
+
+    /// Size in bytes of the file [`Model::write`] produces.
+    pub fn encoded_len(&self) -> usize {
+        HEADER_LEN + self.payload_len()
+    }
+
+    /// Writes the model file (header + payload, version [`Model::format_version`]) to the start
+    /// of `out`; returns the used prefix.
     ///
     /// # Errors
     /// [`Error::CapacityExceeded`] when `out` is shorter than [`Model::encoded_len`].
@@ -389,7 +695,13 @@ impl<'a> Model<'a> {
         let (header, body) = file
             .split_first_chunk_mut::<HEADER_LEN>()
             .ok_or(Error::CapacityExceeded { capacity, needed })?;
-        let payload_len = postcard::to_slice(self, body)
+        let v1 = ModelV1::of(self);
+        let version: u16 = if v1.is_some() { 1 } else { 2 };
+        let written = match &v1 {
+            Some(v1) => postcard::to_slice(v1, body),
+            None => postcard::to_slice(self, body),
+        };
+        let payload_len = written
             .map_err(|_| Error::CapacityExceeded { capacity, needed })?
             .len();
         let payload = body.get(..payload_len).ok_or(Error::Malformed)?;
@@ -400,7 +712,7 @@ impl<'a> Model<'a> {
         })?;
         let (m, v, l, c) = (
             MAGIC,
-            FORMAT_VERSION.to_le_bytes(),
+            version.to_le_bytes(),
             len.to_le_bytes(),
             crc.to_le_bytes(),
         );
@@ -423,6 +735,18 @@ impl<'a> Model<'a> {
     pub fn spline(&self) -> SplineTable {
         self.spline
     }
+    /// The WKS input block, if the model has one.
+    pub fn wks(&self) -> Option<WksBlock> {
+        self.wks
+    }
+    /// Number of WKS energies `E` (0 without a WKS block).
+    pub fn wks_energies(&self) -> usize {
+        self.wks.map_or(0, |w| usize::from(w.energies))
+    }
+    /// Width of the input vector, `m + E`: the first layer's input count.
+    pub fn input_width(&self) -> usize {
+        usize::from(self.spline.bases) + self.wks_energies()
+    }
     /// The input normalisation.
     pub fn normalization(&self) -> &Normalization<'a> {
         &self.normalization
@@ -440,7 +764,9 @@ impl<'a> Model<'a> {
             .unwrap_or(0)
     }
     /// A one-line human-readable description, for example
-    /// `lbssd model v1: 64 bits, 300 eigenpairs, 150 bases (origin -72.3, spacing 24.1), z-score, 150-100-80-64 tanh/tanh/tanh`.
+    /// `lbssd model v1: 64 bits, 300 eigenpairs, 150 bases (origin -72.3, spacing 24.1), z-score, 150-100-80-64 tanh/tanh/tanh`
+    /// or, with a WKS block and int8 weights,
+    /// `lbssd model v2: 64 bits, 300 eigenpairs, 150 bases (origin -72.3, spacing 24.1), WKS 100 energies, z-score, 250-100-80-64 tanh/tanh/tanh, int8 weights`.
     pub fn summary(&self) -> Summary<'_, 'a> {
         Summary(self)
     }
@@ -454,18 +780,22 @@ impl core::fmt::Display for Summary<'_, '_> {
         let m = self.0;
         write!(
             f,
-            "lbssd model v{FORMAT_VERSION}: {} bits, {} eigenpairs, {} bases (origin {}, spacing {}), {}, ",
+            "lbssd model v{}: {} bits, {} eigenpairs, {} bases (origin {}, spacing {}), ",
+            m.format_version(),
             m.bits,
             m.eigenpairs,
             m.spline.bases,
             m.spline.origin,
             m.spline.spacing,
-            match m.normalization {
-                Normalization::None => "no normalisation",
-                Normalization::ZScore { .. } => "z-score",
-            }
         )?;
-        write!(f, "{}", m.spline.bases)?;
+        if let Some(w) = m.wks {
+            write!(f, "WKS {} energies, ", w.energies)?;
+        }
+        f.write_str(match m.normalization {
+            Normalization::None => "no normalisation, ",
+            Normalization::ZScore { .. } => "z-score, ",
+        })?;
+        write!(f, "{}", m.input_width())?;
         for l in &m.layers {
             write!(f, "-{}", l.outputs)?;
         }
@@ -478,6 +808,41 @@ impl core::fmt::Display for Summary<'_, '_> {
             };
             write!(f, "{sep}{name}")?;
         }
+        let int8 = m.layers.iter().filter(|l| l.weights.is_int8()).count();
+        if int8 == m.layers.len() {
+            f.write_str(", int8 weights")?;
+        } else if int8 > 0 {
+            write!(f, ", int8 weights in {int8} of {} layers", m.layers.len())?;
+        }
         Ok(())
     }
+}
+
+/// Quantises one weight row for [`Weights::Int8`]: returns `scale = max_i |w_i| / 127` (0 for an
+/// all-zero row) and writes `q_i = round(w_i / scale)` (nearest, halves away from zero, so
+/// `|q_i| ≤ 127`) as two's-complement bytes to the start of `out`.
+///
+/// # Errors
+/// [`Error::NonFinite`] for a NaN or infinite weight; [`Error::CapacityExceeded`] when
+/// `out.len() < row.len()`.
+pub fn quantize_row(row: &[f32], out: &mut [u8]) -> Result<f32> {
+    let capacity = out.len();
+    let out = out.get_mut(..row.len()).ok_or(Error::CapacityExceeded {
+        capacity,
+        needed: row.len(),
+    })?;
+    if !row.iter().all(|v| v.is_finite()) {
+        return Err(Error::NonFinite);
+    }
+    let amax = row.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+    if amax == 0.0 {
+        out.fill(0);
+        return Ok(0.0);
+    }
+    let scale = amax / 127.0;
+    for (q, &w) in out.iter_mut().zip(row) {
+        let v = libm::roundf(w / scale).clamp(-127.0, 127.0);
+        *q = (v as i8).to_le_bytes()[0];
+    }
+    Ok(scale)
 }

@@ -22,6 +22,7 @@ fn reference(owned: &OwnedModel, eigenvalues: &[f32], row: &[f32]) -> Vec<f64> {
     }
     let norm = g.iter().map(|v| v * v).sum::<f64>().sqrt();
     let mut x: Vec<f64> = g.iter().map(|v| v / norm).collect();
+    x.extend(reference_wks(owned.wks, eigenvalues, row));
     if let Some((mean, inv)) = &owned.zscore {
         for ((v, mu), k) in x.iter_mut().zip(mean).zip(inv) {
             *v = (*v - f64::from(*mu)) * f64::from(*k);
@@ -41,6 +42,167 @@ fn reference(owned: &OwnedModel, eigenvalues: &[f32], row: &[f32]) -> Vec<f64> {
         };
     }
     x
+}
+
+/// The WKS (pyFM conventions) written out directly in f64: `E` values.
+fn reference_wks(energies: u16, eigenvalues: &[f32], row: &[f32]) -> Vec<f64> {
+    if energies == 0 {
+        return Vec::new();
+    }
+    let logs: Vec<Option<f64>> = eigenvalues
+        .iter()
+        .map(|&l| (f64::from(l) > 1e-5).then(|| f64::from(l).ln()))
+        .collect();
+    let valid: Vec<f64> = logs.iter().flatten().copied().collect();
+    let e_min = valid.iter().copied().fold(f64::INFINITY, f64::min);
+    let e_max = valid.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let n = f64::from(energies);
+    let sigma = 7.0 * (e_max - e_min) / n;
+    (0..energies)
+        .map(|f| {
+            let a = if energies > 1 {
+                f64::from(f) / (n - 1.0)
+            } else {
+                0.0
+            };
+            let e = e_min + 2.0 * sigma + a * (e_max - e_min - 4.0 * sigma);
+            let (mut num, mut den) = (0.0, 0.0);
+            for (lk, phi) in logs.iter().zip(row) {
+                if let Some(lk) = lk {
+                    let c = (-(e - lk).powi(2) / (2.0 * sigma * sigma)).exp();
+                    num += c * f64::from(*phi).powi(2);
+                    den += c;
+                }
+            }
+            num / den
+        })
+        .collect()
+}
+
+#[test]
+fn wks_inputs_agree_with_the_f64_reference_and_the_encoder_uses_them() {
+    // 150 bases + 100 energies → 250 inputs, as the prototype's recipe.
+    let owned =
+        OwnedModel::random(&[250, 100, 80, 64], 300, 3650.0 / 147.0, true, 43).split_wks(100);
+    let model = owned.model().unwrap();
+    assert_eq!((model.input_width(), model.wks_energies()), (250, 100));
+    assert_eq!(model.wks_weights_len(), 30_000);
+    let mut rng = Rng(2);
+    let eig = spectrum(300, &mut rng);
+    let mut taps = vec![SplineTap::default(); 300];
+    let mut wks = vec![0.0f32; model.wks_weights_len()];
+    let basis = model.shape_basis(&eig, &mut taps, &mut wks).unwrap();
+    let rows = rows(100, 300, &mut rng);
+    let (mut checked, mut worst) = (0usize, 0.0f64);
+    let mut codes = vec![0u64; 100];
+    model.encode_rows(basis, &rows, &mut codes).unwrap();
+    for (v, row) in rows.chunks_exact(300).enumerate() {
+        let mut x = [0.0f32; 250];
+        model.input_vector(basis, row, &mut x).unwrap();
+        let want = reference_wks(100, &eig, row);
+        for (got, want) in x[150..].iter().zip(&want) {
+            let err = (f64::from(*got) - want).abs() / want.abs().max(1.0);
+            worst = worst.max(err);
+        }
+        let pre = reference(&owned, &eig, row);
+        for (bit, p) in pre.iter().enumerate() {
+            if p.abs() > 1e-3 {
+                assert_eq!(codes[v] >> bit & 1 == 1, *p > 0.0, "vertex {v} bit {bit}");
+                checked += 1;
+            }
+        }
+    }
+    eprintln!("worst relative WKS error {worst:e}");
+    assert!(worst < 1e-5, "worst relative WKS error {worst:e}");
+    assert!(checked > 6000, "checked {checked}");
+    // Without the WKS weights the encoder refuses rather than guess.
+    assert!(matches!(
+        model.encode::<u64>(basis.taps, &rows[..300]),
+        Err(Error::DimensionMismatch { .. })
+    ));
+    // A spectrum with a single non-zero eigenvalue cannot define the energies.
+    let flat = [0.0f32; 300];
+    assert_eq!(
+        model.shape_basis(&flat, &mut taps, &mut wks).map(|_| ()),
+        Err(Error::DegenerateSpectrum)
+    );
+    let mut short = vec![0.0f32; 29_999];
+    assert!(matches!(
+        model.shape_basis(&eig, &mut taps, &mut short),
+        Err(Error::CapacityExceeded { .. })
+    ));
+}
+
+/// The documented int8 arithmetic written out one row at a time: the encoder must match it
+/// to the last bit.
+fn int8_reference(owned: &OwnedModel, model: &lbssd_core::Model<'_>, x0: &[f32]) -> Vec<f32> {
+    let mut x = x0.to_vec();
+    if let Some((mean, inv)) = &owned.zscore {
+        for ((v, mu), k) in x.iter_mut().zip(mean).zip(inv) {
+            *v = (*v - mu) * k;
+        }
+    }
+    let n = model.layers().len();
+    for (li, layer) in model.layers().iter().enumerate() {
+        let lbssd_core::Weights::Int8 { scales, values } = layer.weights else {
+            panic!("int8 expected")
+        };
+        let i = usize::from(layer.inputs);
+        let amax = x.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        let sx = amax / 32767.0;
+        let p: Vec<i32> = x
+            .iter()
+            .map(|v| (v * (32767.0 / amax)).round() as i32)
+            .collect();
+        let y: Vec<f32> = (0..usize::from(layer.outputs))
+            .map(|o| {
+                let acc: i32 = (0..i)
+                    .map(|c| i32::from(values.get(o * i + c).unwrap()) * p[c])
+                    .sum();
+                layer.bias.get(o).unwrap() + (scales.get(o).unwrap() * sx) * acc as f32
+            })
+            .collect();
+        x = if li + 1 < n {
+            y.iter().map(|v| libm_tanh(*v)).collect()
+        } else {
+            y
+        };
+    }
+    x
+}
+
+fn libm_tanh(v: f32) -> f32 {
+    lbssd_core::Activation::Tanh.apply(v)
+}
+
+#[test]
+fn int8_encoder_follows_its_definition_and_stays_close_to_f32() {
+    let f32_owned = OwnedModel::random(&[150, 100, 80, 64], 300, 3650.0 / 147.0, true, 44);
+    let owned = OwnedModel::random(&[150, 100, 80, 64], 300, 3650.0 / 147.0, true, 44).quantised();
+    let (fm, qm) = (f32_owned.model().unwrap(), owned.model().unwrap());
+    assert_eq!(qm.format_version(), 2);
+    let mut rng = Rng(3);
+    let eig = spectrum(300, &mut rng);
+    let mut taps = vec![SplineTap::default(); 300];
+    let taps = qm.spectrum_basis(&eig, &mut taps).unwrap();
+    let rows = rows(200, 300, &mut rng);
+    let mut differing = 0u32;
+    for row in rows.chunks_exact(300) {
+        let mut g = [0.0f32; 150];
+        qm.geometry_vector(taps, row, &mut g).unwrap();
+        let want = int8_reference(&owned, &qm, &g);
+        let mut h = [0.0f32; 64];
+        qm.forward(taps, row, &mut h).unwrap();
+        let want_h: Vec<f32> = want.iter().map(|v| libm_tanh(*v)).collect();
+        assert_eq!(h.to_vec(), want_h);
+        let (a, b): (u64, u64) = (qm.encode(taps, row).unwrap(), fm.encode(taps, row).unwrap());
+        differing += (a ^ b).count_ones();
+    }
+    // Random (untrained) weights; a trained model's figure is in firmware-sim/README.md.
+    let frac = f64::from(differing) / (200.0 * 64.0);
+    eprintln!("{:.2}% of bits differ from f32", frac * 100.0);
+    assert!(frac < 0.03, "{:.2}% of bits differ from f32", frac * 100.0);
+    assert!(frac > 0.0, "quantisation changed nothing: suspicious");
 }
 
 #[test]
@@ -168,43 +330,53 @@ fn encoder_errors_are_typed() {
     );
     let taps = model.spectrum_basis(&eig, &mut taps).unwrap().to_vec();
     let row = [0.5f32; 8];
-    assert!(model.encode::<u16>(&taps, &row).is_ok());
+    assert!(model.encode::<u16>(taps.as_slice(), &row).is_ok());
     assert!(matches!(
-        model.encode::<u32>(&taps, &row),
+        model.encode::<u32>(taps.as_slice(), &row),
         Err(Error::DimensionMismatch {
             expected: 16,
             found: 32
         })
     ));
     assert!(matches!(
-        model.encode::<u16>(&taps, &row[..7]),
+        model.encode::<u16>(taps.as_slice(), &row[..7]),
         Err(Error::DimensionMismatch { .. })
     ));
     let mut bad = row;
     bad[2] = f32::INFINITY;
-    assert_eq!(model.encode::<u16>(&taps, &bad), Err(Error::NonFinite));
+    assert_eq!(
+        model.encode::<u16>(taps.as_slice(), &bad),
+        Err(Error::NonFinite)
+    );
     bad[2] = 1e30; // square overflows f32
-    assert_eq!(model.encode::<u16>(&taps, &bad), Err(Error::NonFinite));
+    assert_eq!(
+        model.encode::<u16>(taps.as_slice(), &bad),
+        Err(Error::NonFinite)
+    );
     // A hand-made tap pointing outside the bases.
     let mut wild = taps.clone();
     wild[0].first = 60_000;
     assert!(matches!(
-        model.encode::<u16>(&wild, &row),
+        model.encode::<u16>(wild.as_slice(), &row),
         Err(Error::DimensionMismatch { .. })
     ));
     let mut out = [0u16; 3];
     assert!(matches!(
-        model.encode_rows(&taps, &[0.5; 23], &mut out),
+        model.encode_rows(taps.as_slice(), &[0.5; 23], &mut out),
         Err(Error::DimensionMismatch {
             expected: 24,
             found: 23
         })
     ));
     let mut small = [0.0f32; 15];
-    assert!(model.forward(&taps, &row, &mut small).is_err());
-    assert!(model.geometry_vector(&taps, &row, &mut small).is_err());
+    assert!(model.forward(taps.as_slice(), &row, &mut small).is_err());
+    assert!(model
+        .geometry_vector(taps.as_slice(), &row, &mut small)
+        .is_err());
     // An all-zero row gives a zero geometry vector, not a NaN.
     let mut g = [1.0f32; 16];
-    model.geometry_vector(&taps, &[0.0; 8], &mut g).unwrap();
+    model
+        .geometry_vector(taps.as_slice(), &[0.0; 8], &mut g)
+        .unwrap();
     assert!(g.iter().all(|v| *v == 0.0));
 }

@@ -23,6 +23,34 @@ fn tiny() -> OwnedModel {
     )
 }
 
+/// The smallest model with both version-2 features: 4 bases + a 3-energy WKS block (7 inputs,
+/// z-scored), a 7 → 4 `f32` tanh layer and a 4 → 16 int8 identity layer.
+fn tiny_v2() -> OwnedModel {
+    let w0: Vec<f32> = (0..28).map(|k| (k as f32 - 14.0) * 0.125).collect();
+    let b0: Vec<f32> = vec![0.5, -0.5, 0.25, 0.0];
+    let w1: Vec<f32> = (0..64).map(|k| ((k * 37) % 19) as f32 - 9.0).collect();
+    let b1: Vec<f32> = (0..16).map(|k| k as f32 * 0.25 - 2.0).collect();
+    OwnedModel::new(
+        16,
+        2,
+        SplineTable {
+            bases: 4,
+            origin: -3.0,
+            spacing: 1.0,
+        },
+        Some((
+            vec![0.5, 0.25, 0.0, -1.0, 1.0, 2.0, 3.0],
+            vec![1.0, 2.0, 4.0, 8.0, 0.5, 0.5, 0.5],
+        )),
+        vec![
+            (7, 4, Activation::Tanh, w0, b0),
+            (4, 16, Activation::Identity, w1, b1),
+        ],
+    )
+    .with_wks(3)
+    .quantise_layer(1)
+}
+
 fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
@@ -69,7 +97,10 @@ fn round_trip_is_exact_and_zero_copy() {
     // 20-byte header + 28,664 f32 + varint lengths and dimensions (the README quotes this size).
     assert_eq!(file.len(), 114_720);
     // The weights are borrowed from the file buffer, not copied.
-    let w = decoded.layers()[0].weights.bytes();
+    let lbssd_core::Weights::F32(w) = decoded.layers()[0].weights else {
+        panic!("f32 weights expected")
+    };
+    let w = w.bytes();
     let range = file.as_ptr_range();
     assert!(range.contains(&w.as_ptr()));
     assert_eq!(
@@ -96,22 +127,30 @@ fn write_into_a_short_buffer_is_an_error() {
 
 #[test]
 fn every_truncation_is_a_typed_error() {
-    let file = tiny().file();
+    every_truncation(&tiny().file());
+    every_truncation(&tiny_v2().file());
+}
+
+#[test]
+fn every_single_byte_corruption_is_a_typed_error() {
+    every_corruption(&tiny().file());
+    every_corruption(&tiny_v2().file());
+}
+
+fn every_truncation(file: &[u8]) {
     for n in 0..file.len() {
         match Model::from_bytes(&file[..n]) {
             Err(Error::Truncated { available, .. }) => assert_eq!(available, n),
             other => panic!("prefix of {n} bytes gave {other:?}"),
         }
     }
-    assert!(Model::from_bytes(&file).is_ok());
+    assert!(Model::from_bytes(file).is_ok());
 }
 
-#[test]
-fn every_single_byte_corruption_is_a_typed_error() {
-    let file = tiny().file();
+fn every_corruption(file: &[u8]) {
     for i in 0..file.len() {
         for x in [0x01u8, 0x80, 0xff] {
-            let mut bad = file.clone();
+            let mut bad = file.to_vec();
             bad[i] ^= x;
             let err = Model::from_bytes(&bad).expect_err("corruption accepted");
             let expected_kind = match i {
@@ -174,10 +213,17 @@ fn semantic_checks_run_on_decoded_files() {
         Model::from_bytes(&resign(&payload[..payload.len() - 3])),
         Err(Error::Malformed)
     );
-    // A version-2 file.
-    let mut v2 = file.clone();
-    v2[8] = 2;
-    assert_eq!(Model::from_bytes(&v2), Err(Error::UnsupportedVersion(2)));
+    // A version-3 file.
+    let mut v3 = file.clone();
+    v3[8] = 3;
+    assert_eq!(Model::from_bytes(&v3), Err(Error::UnsupportedVersion(3)));
+    let mut v0 = file.clone();
+    v0[8] = 0;
+    assert_eq!(Model::from_bytes(&v0), Err(Error::UnsupportedVersion(0)));
+    // A version-1 payload labelled version 2 does not decode (the layouts differ).
+    let mut relabelled = file.clone();
+    relabelled[8] = 2;
+    assert!(Model::from_bytes(&relabelled).is_err());
 }
 
 #[test]
@@ -235,4 +281,130 @@ fn constructor_rejects_inconsistent_parts() {
     let z = Some((vec![0.0; 3], vec![1.0; 3]));
     assert!(OwnedModel::new(16, 2, spline, z, l).model().is_err());
     let _ = Normalization::None;
+}
+
+#[test]
+fn golden_bytes_of_a_tiny_v2_model() {
+    let owned = tiny_v2();
+    let file = owned.file();
+    assert_eq!(&file[..8], b"LBSSDMDL");
+    // Version 2, flags 0.
+    assert_eq!(&file[8..12], &[2, 0, 0, 0]);
+    let payload_len = u32::from_le_bytes(file[12..16].try_into().unwrap()) as usize;
+    assert_eq!(file.len(), HEADER_LEN + payload_len);
+    let p = &file[HEADER_LEN..];
+    // bits 16, eigenpairs 2, bases 4, origin -3.0, spacing 1.0 (as in version 1), then the WKS
+    // block: Some (tag 1), 3 energies.
+    assert_eq!(hex(&p[..13]), "100204000040c00000803f0103");
+    // Z-score tag 1, mean as a 28-byte string (7 inputs), inv_std likewise.
+    assert_eq!(hex(&p[13..15]), "011c");
+    assert_eq!(hex(&p[43..44]), "1c");
+    // Two layers. Layer 0: 7 inputs, 4 outputs, tanh (1), weights tag 0 (f32), 112-byte string.
+    let l0 = 44 + 28;
+    assert_eq!(hex(&p[l0..l0 + 6]), "0207040100 70".replace(' ', ""));
+    // Then the 16-byte bias string; layer 1: 4 → 16, identity, weights tag 1 (int8): the
+    // 64-byte scale string, then the 64-byte value string.
+    let l1 = l0 + 6 + 112 + 1 + 16;
+    assert_eq!(hex(&p[l1..l1 + 5]), "0410000140");
+    let q = l1 + 5 + 64;
+    assert_eq!(p[q], 0x40);
+    // Row 0 of layer 1 is (-9, 9, 8, 7) (k·37 mod 19 − 9): scale 9/127, values -127 127 113 99.
+    assert_eq!(
+        hex(&p[l1 + 5..l1 + 9]),
+        hex(&(9.0f32 / 127.0).to_le_bytes())
+    );
+    assert_eq!(hex(&p[q + 1..q + 5]), "817f7163");
+    assert_eq!(payload_len, q + 1 + 64 + 1 + 64);
+    let model = Model::from_bytes(&file).unwrap();
+    assert_eq!(model.format_version(), 2);
+    assert_eq!(model.input_width(), 7);
+    assert_eq!(model.wks_energies(), 3);
+    assert_eq!(
+        model.summary().to_string(),
+        "lbssd model v2: 16 bits, 2 eigenpairs, 4 bases (origin -3, spacing 1), WKS 3 energies, \
+         z-score, 7-4-16 tanh/identity, int8 weights in 1 of 2 layers"
+    );
+    // Pinned: a change here is a format change.
+    let crc = u32::from_le_bytes(file[16..20].try_into().unwrap());
+    assert_eq!(
+        crc, 0xb744_7dde,
+        "payload CRC changed: format change? ({crc:#010x})"
+    );
+    assert_eq!(file.len(), 426);
+}
+
+#[test]
+fn version_1_models_are_written_as_version_1_and_others_as_version_2() {
+    let v1 = tiny();
+    assert_eq!(v1.model().unwrap().format_version(), 1);
+    assert_eq!(v1.file()[8], 1);
+    // WKS alone or int8 alone needs version 2.
+    let owned = OwnedModel::random(&[20, 16], 10, 5.0, true, 3).quantised();
+    assert_eq!(owned.file()[8], 2);
+    let bytes = owned.file();
+    let again = Model::from_bytes(&bytes).unwrap();
+    assert_eq!(again, owned.model().unwrap());
+    let wks = OwnedModel::random(&[20, 16], 10, 5.0, true, 3);
+    let mut wks = OwnedModel::new(
+        wks.bits,
+        wks.eigenpairs,
+        SplineTable {
+            bases: 8,
+            ..wks.spline
+        },
+        wks.zscore.clone(),
+        wks.layers.clone(),
+    )
+    .with_wks(12);
+    assert_eq!(wks.file()[8], 2);
+    wks.wks = 13;
+    assert!(
+        matches!(wks.model(), Err(Error::InvalidModel(_))),
+        "width mismatch"
+    );
+}
+
+#[test]
+fn version_2_semantic_checks() {
+    let file = tiny_v2().file();
+    let payload = &file[HEADER_LEN..];
+    let resign2 = |p: &[u8]| {
+        let mut f = resign(p);
+        f[8] = 2;
+        f
+    };
+    assert!(Model::from_bytes(&resign2(payload)).is_ok());
+    // WKS with 0 energies.
+    let mut p = payload.to_vec();
+    p[12] = 0;
+    assert!(matches!(
+        Model::from_bytes(&resign2(&p)),
+        Err(Error::InvalidModel(_))
+    ));
+    // WKS option tag 2: not an Option.
+    let mut p = payload.to_vec();
+    p[11] = 2;
+    assert_eq!(Model::from_bytes(&resign2(&p)), Err(Error::Malformed));
+    // An int8 value of -128.
+    let q = 44 + 28 + 6 + 112 + 1 + 16 + 5 + 64 + 1;
+    let mut p = payload.to_vec();
+    p[q] = 0x80;
+    assert!(matches!(
+        Model::from_bytes(&resign2(&p)),
+        Err(Error::InvalidModel(_))
+    ));
+    // A negative and a NaN scale.
+    let s0 = 44 + 28 + 6 + 112 + 1 + 16 + 5;
+    let mut p = payload.to_vec();
+    p[s0..s0 + 4].copy_from_slice(&(-1.0f32).to_le_bytes());
+    assert!(matches!(
+        Model::from_bytes(&resign2(&p)),
+        Err(Error::InvalidModel(_))
+    ));
+    p[s0..s0 + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    assert_eq!(Model::from_bytes(&resign2(&p)), Err(Error::NonFinite));
+    // Weights tag 2: not a variant.
+    let mut p = payload.to_vec();
+    p[s0 - 2] = 2;
+    assert_eq!(Model::from_bytes(&resign2(&p)), Err(Error::Malformed));
 }

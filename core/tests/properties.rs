@@ -106,6 +106,47 @@ proptest! {
     }
 
     #[test]
+    fn v2_format_round_trips_for_arbitrary_dimensions(
+        m in 4u16..40, energies in 1u16..30, hidden in 1u16..40, bits_sel in 0usize..4,
+        s in 1u16..50, spacing in 0.01f32..100.0, zscore: bool, int8: bool, seed: u64,
+    ) {
+        let bits = [16u16, 32, 64, 128][bits_sel];
+        let mut owned = OwnedModel::random(&[m + energies, hidden, bits], s, spacing, zscore, seed)
+            .split_wks(energies);
+        if int8 {
+            owned = owned.quantised();
+        }
+        let file = owned.file();
+        prop_assert_eq!(file[8], 2);
+        let model = Model::from_bytes(&file).unwrap();
+        prop_assert_eq!(&model, &owned.model().unwrap());
+        prop_assert_eq!(model.encoded_len(), file.len());
+        prop_assert_eq!(model.input_width(), usize::from(m + energies));
+        let mut again = vec![0u8; model.encoded_len()];
+        model.write(&mut again).unwrap();
+        prop_assert_eq!(&again, &file);
+    }
+
+    #[test]
+    fn decoder_never_panics_on_mutated_v2_models(pos in 20usize..2000, val: u8) {
+        let mut rng = common::Rng(9);
+        let owned = OwnedModel::random(&[9, 5, 16], 6, 3.0, true, 4).split_wks(3).quantised();
+        let mut file = owned.file();
+        let pos = pos % file.len();
+        file[pos] = val;
+        let payload = file[20..].to_vec();
+        file[16..20].copy_from_slice(&lbssd_core::crc32(&payload).to_le_bytes());
+        if let Ok(model) = Model::from_bytes(&file) {
+            let eig = common::spectrum(6, &mut rng);
+            let mut taps = [SplineTap::default(); 6];
+            let mut wks = vec![0.0f32; model.wks_weights_len()];
+            if let Ok(basis) = model.shape_basis(&eig, &mut taps, &mut wks) {
+                let _ = model.encode::<u16>(basis, &common::rows(1, 6, &mut rng));
+            }
+        };
+    }
+
+    #[test]
     fn encode_is_deterministic(seed: u64, rowseed: u64) {
         let owned = OwnedModel::random(&[8, 12, 16], 10, 4.0, true, seed);
         let model = owned.model().unwrap();

@@ -176,7 +176,7 @@ fn model_file(layers: &[LayerBytes], zscore: Option<(&[f32], &[f32])>) -> Vec<u8
             inputs: *i,
             outputs: *o,
             activation: Activation::Tanh,
-            weights: F32Le::new(w).expect("whole f32 values"),
+            weights: F32Le::new(w).expect("whole f32 values").into(),
             bias: F32Le::new(b).expect("whole f32 values"),
         })
         .collect();

@@ -86,7 +86,7 @@ macro_rules! with_codes {
 
 fn encode_typed<C: Code + Send>(
     model: &Model<'_>,
-    taps: &[lbssd_core::SplineTap],
+    taps: lbssd_core::ShapeBasis<'_>,
     rows: &[f32],
     s: usize,
 ) -> Result<Vec<C>, lbssd_core::Error> {
@@ -122,7 +122,8 @@ impl Codes {
         }
         let eig: Vec<f32> = values[..s].iter().map(|v| *v as f32).collect();
         let mut taps = vec![lbssd_core::SplineTap::default(); s];
-        let taps = model.spectrum_basis(&eig, &mut taps)?;
+        let mut wks = vec![0.0f32; model.wks_weights_len()];
+        let taps = model.shape_basis(&eig, &mut taps, &mut wks)?;
         let n = vectors.nrows();
         let mut rows = vec![0.0f32; n * s];
         for (x, row) in rows.chunks_exact_mut(s).enumerate() {
@@ -356,6 +357,7 @@ mod tests {
                 origin: -15.0,
                 spacing: 5.0,
             },
+            wks_energies: None,
             zscore: None,
             mlp: Mlp::new(&[10, 16, bits], Act::Tanh, bits as u64),
         };

@@ -450,6 +450,7 @@ fn fit_model(
     let mut model = TrainedModel {
         eigenpairs: data.eigenpairs,
         spline: data.spline,
+        wks_energies: None,
         zscore,
         mlp: mlp.clone(),
     };

@@ -1,8 +1,10 @@
 //! A trained descriptor model on the host, its fast batched encoder, and its export to (and import
 //! from) the `.lbssd` file format that `lbssd-core` reads.
 
+use crate::features::InputSpec;
 use crate::nn::{Act, Dense, Mlp};
-use lbssd_core::{F32Le, Layer, Model, Normalization, SplineTable};
+use faer::MatRef;
+use lbssd_core::{F32Le, Layer, Model, Normalization, SplineTable, WksBlock};
 use nalgebra::{DMatrix, DVector};
 use std::path::Path;
 
@@ -33,17 +35,21 @@ pub enum ExportError {
     },
 }
 
-/// A descriptor model on the host: the spline table, optional z-score statistics, and the
-/// network. Its bits are those `lbssd_core::Model::encode` produces from the exported file.
+/// A descriptor model on the host: the input block (spline table, optional WKS), optional
+/// z-score statistics, and the network. Its bits are those `lbssd_core::Model::encode` produces
+/// from the exported file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrainedModel {
     /// Eigenpairs `s` per shape the model consumes.
     pub eigenpairs: usize,
     /// The spline table of Eq. 5 (fitted on training eigenvalues).
     pub spline: SplineTable,
-    /// `(mean, inv_std)` per geometry-vector dimension, when inputs are z-scored.
+    /// Number of WKS energies `E` appended to the geometry vector (format version 2), or `None`.
+    /// See [`crate::features`]; the network's input width is `m + E`.
+    pub wks_energies: Option<u16>,
+    /// `(mean, inv_std)` per input dimension (`m + E` each), when inputs are z-scored.
     pub zscore: Option<(Vec<f32>, Vec<f32>)>,
-    /// The network, `m → … → r`.
+    /// The network, `m + E → … → r`.
     pub mlp: Mlp<f32>,
 }
 
@@ -61,7 +67,40 @@ impl TrainedModel {
         self.mlp.outputs()
     }
 
-    /// Applies the z-score (if any) to geometry vectors `g` (`m × n`) in place.
+    /// A model for the input block `spec` (its eigenpairs, spline and WKS energies).
+    pub fn new(spec: InputSpec, zscore: Option<(Vec<f32>, Vec<f32>)>, mlp: Mlp<f32>) -> Self {
+        TrainedModel {
+            eigenpairs: spec.eigenpairs,
+            spline: spec.spline,
+            wks_energies: spec.wks_energies,
+            zscore,
+            mlp,
+        }
+    }
+
+    /// The model's input block.
+    pub fn input_spec(&self) -> InputSpec {
+        InputSpec {
+            eigenpairs: self.eigenpairs,
+            spline: self.spline,
+            wks_energies: self.wks_energies,
+        }
+    }
+
+    /// The input vectors (`(m + E) × #V`, not z-scored) of a shape for this model:
+    /// [`crate::features::input_vectors`] with [`TrainedModel::input_spec`].
+    ///
+    /// # Errors
+    /// As [`crate::features::input_vectors`].
+    pub fn input_vectors(
+        &self,
+        values: &[f64],
+        vectors: MatRef<'_, f64>,
+    ) -> Result<DMatrix<f32>, lbssd_core::Error> {
+        crate::features::input_vectors(&self.input_spec(), values, vectors)
+    }
+
+    /// Applies the z-score (if any) to input vectors `g` (`(m + E) × n`) in place.
     pub fn normalise(&self, g: &mut DMatrix<f32>) {
         if let Some((mean, inv)) = &self.zscore {
             for mut col in g.column_iter_mut() {
@@ -72,15 +111,15 @@ impl TrainedModel {
         }
     }
 
-    /// The last layer's pre-activations (`r × n`) for geometry vectors `g` (`m × n`, not yet
-    /// normalised); bits are the positive entries.
+    /// The last layer's pre-activations (`r × n`) for input vectors `g` (`(m + E) × n` from
+    /// [`TrainedModel::input_vectors`], not yet normalised); bits are the positive entries.
     pub fn pre_activation(&self, g: &DMatrix<f32>) -> DMatrix<f32> {
         let mut x = g.clone();
         self.normalise(&mut x);
         self.mlp.pre_activation(x)
     }
 
-    /// The model file bytes (`lbssd-core` format, current version).
+    /// The model file bytes (`lbssd-core` format: version 1 without a WKS block, else 2).
     ///
     /// # Errors
     /// [`ExportError::Format`] when the core rejects the model (for example a width above 256,
@@ -106,7 +145,7 @@ impl TrainedModel {
                     inputs: u16_of(l.w.ncols())?,
                     outputs: u16_of(l.w.nrows())?,
                     activation: l.act.to_core(),
-                    weights: F32Le::new(w)?,
+                    weights: F32Le::new(w)?.into(),
                     bias: F32Le::new(b)?,
                 })
             })
@@ -119,10 +158,11 @@ impl TrainedModel {
                 inv_std: F32Le::new(s)?,
             },
         };
-        let model = Model::new(
+        let model = Model::with_wks(
             u16_of(self.bits())?,
             u16_of(self.eigenpairs)?,
             self.spline,
+            self.wks_energies.map(|energies| WksBlock { energies }),
             normalization,
             &layers,
         )?;
@@ -172,6 +212,7 @@ impl TrainedModel {
         TrainedModel {
             eigenpairs: model.eigenpairs(),
             spline: model.spline(),
+            wks_energies: model.wks().map(|w| w.energies),
             zscore,
             mlp: Mlp { layers },
         }
@@ -214,6 +255,7 @@ mod tests {
                 origin: -30.0,
                 spacing: 10.0,
             },
+            wks_energies: None,
             zscore: Some((
                 (0..12).map(|i| 0.01 * i as f32).collect(),
                 (0..12).map(|i| 1.0 + i as f32).collect(),
@@ -256,6 +298,58 @@ mod tests {
         }
         // Different summation order can flip a bit whose pre-activation is within rounding of 0.
         assert!(same >= 199, "{same}/200 identical");
+    }
+
+    /// A test shape's real spectrum (the demo worm, 1,682 vertices, 80 eigenpairs), a spline
+    /// fitted on it, WKS on, the z-score fitted on its own inputs, and a random network.
+    #[test]
+    fn host_bits_equal_core_bits_with_wks_on_a_real_spectrum() {
+        use crate::codes::Codes;
+        use crate::demo_shapes::{worm, WormParams};
+        let shape = crate::experiment::prepare(
+            "worm",
+            "worm",
+            worm(&WormParams::default(), 1, 7),
+            80,
+            None,
+            1,
+        )
+        .unwrap();
+        let spline = crate::descriptors::fit_spline(&shape.values, 40, 99.0);
+        let spec = InputSpec::new(spline, 80).with_wks(100);
+        let x =
+            crate::features::input_vectors(&spec, &shape.values, shape.vectors.as_ref()).unwrap();
+        assert_eq!(x.nrows(), 140);
+        let n = x.ncols() as f32;
+        let mean: Vec<f32> = x.row_iter().map(|r| r.sum() / n).collect();
+        let inv: Vec<f32> = x
+            .row_iter()
+            .zip(&mean)
+            .map(|(r, mu)| {
+                let var = r.iter().map(|v| (v - mu) * (v - mu)).sum::<f32>() / n;
+                1.0 / var.sqrt().max(1e-6)
+            })
+            .collect();
+        let m = TrainedModel::new(
+            spec,
+            Some((mean, inv)),
+            Mlp::<f32>::new(&[140, 100, 80, 64], Act::Tanh, 11),
+        );
+        let bytes = m.to_bytes().unwrap();
+        assert_eq!(bytes[8], 2, "a WKS model is format version 2");
+        let core = Model::from_bytes(&bytes).unwrap();
+        assert_eq!(TrainedModel::from_core(&core), m);
+        let host = crate::descriptors::pack_u64(&m.pre_activation(&x));
+        let Codes::B64(dev) = Codes::encode(&bytes, &shape.values, shape.vectors.as_ref()).unwrap()
+        else {
+            panic!("64-bit codes expected")
+        };
+        let same = host.iter().zip(&dev).filter(|(a, b)| a == b).count();
+        assert!(
+            same as f64 >= 0.999 * host.len() as f64,
+            "{same}/{} vertices with identical bits",
+            host.len()
+        );
     }
 
     #[test]

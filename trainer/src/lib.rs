@@ -21,6 +21,7 @@ pub mod eval;
 pub mod experiment;
 pub mod export;
 pub mod fastmatch;
+pub mod features;
 pub mod geodesic;
 pub mod interrupt;
 pub mod jobs;

@@ -559,7 +559,7 @@ pub fn demo(params: &DemoParams) -> Result<Demo, DemoError> {
                 inputs: *i,
                 outputs: *o,
                 activation: *act,
-                weights: F32Le::new(w)?,
+                weights: F32Le::new(w)?.into(),
                 bias: F32Le::new(bias)?,
             })
         })

@@ -35,6 +35,7 @@ fn encode_and_match_write_their_outputs() {
             origin: -30.0,
             spacing: 10.0,
         },
+        wks_energies: None,
         zscore: None,
         mlp: Mlp::new(&[12, 16, 32], Act::Tanh, 4),
     };

@@ -1,7 +1,10 @@
 //! Test helpers: owned model parts (the core only borrows), a seeded RNG, and plausible spectra.
 #![allow(dead_code)]
 
-use lbssd_core::{Activation, F32Le, Layer, Model, Normalization, SplineTable};
+use lbssd_core::{
+    quantize_row, Activation, F32Le, I8s, Layer, Model, Normalization, SplineTable, Weights,
+    WksBlock,
+};
 
 /// Little-endian bytes of `values`.
 pub fn le(values: &[f32]) -> Vec<u8> {
@@ -22,6 +25,10 @@ pub struct OwnedModel {
     pub zscore: Option<(Vec<f32>, Vec<f32>)>,
     /// `(inputs, outputs, activation, weights row-major, bias)`.
     pub layers: Vec<OwnedLayer>,
+    /// Number of WKS energies (0: no WKS block).
+    pub wks: u16,
+    /// Per layer: `Some((scale bytes, int8 bytes))` when the layer is stored as int8.
+    int8: Vec<Option<(Vec<u8>, Vec<u8>)>>,
     bytes: Vec<(Vec<u8>, Vec<u8>)>,
     norm_bytes: Option<(Vec<u8>, Vec<u8>)>,
 }
@@ -70,15 +77,54 @@ impl OwnedModel {
     ) -> Self {
         let bytes = layers.iter().map(|l| (le(&l.3), le(&l.4))).collect();
         let norm_bytes = zscore.as_ref().map(|(m, s)| (le(m), le(s)));
+        let int8 = vec![None; layers.len()];
         OwnedModel {
             bits,
             eigenpairs,
             spline,
             zscore,
             layers,
+            wks: 0,
+            int8,
             bytes,
             norm_bytes,
         }
+    }
+
+    /// Declares a WKS block of `energies` (the caller sizes the first layer and z-score).
+    pub fn with_wks(mut self, energies: u16) -> Self {
+        self.wks = energies;
+        self
+    }
+
+    /// Turns the last `energies` of the `m` geometry inputs into a WKS block: the spline keeps
+    /// `m − energies` bases and the first layer (and z-score) stay as they are.
+    pub fn split_wks(mut self, energies: u16) -> Self {
+        self.spline.bases -= energies;
+        self.wks = energies;
+        self
+    }
+
+    /// Stores every layer as int8 (core's `quantize_row` per output row).
+    pub fn quantised(mut self) -> Self {
+        for k in 0..self.layers.len() {
+            self = self.quantise_layer(k);
+        }
+        self
+    }
+
+    /// Stores layer `k` as int8 (core's `quantize_row` per output row).
+    pub fn quantise_layer(mut self, k: usize) -> Self {
+        let l = &self.layers[k];
+        let i = usize::from(l.0);
+        let mut q = vec![0u8; l.3.len()];
+        let scales: Vec<f32> =
+            l.3.chunks(i.max(1))
+                .zip(q.chunks_mut(i.max(1)))
+                .map(|(row, out)| quantize_row(row, out).unwrap())
+                .collect();
+        self.int8[k] = Some((le(&scales), q));
+        self
     }
 
     /// The borrowed, validated core model.
@@ -87,11 +133,18 @@ impl OwnedModel {
             .layers
             .iter()
             .zip(&self.bytes)
-            .map(|(l, (w, b))| Layer {
+            .zip(&self.int8)
+            .map(|((l, (w, b)), q)| Layer {
                 inputs: l.0,
                 outputs: l.1,
                 activation: l.2,
-                weights: F32Le::new(w).unwrap(),
+                weights: match q {
+                    None => Weights::F32(F32Le::new(w).unwrap()),
+                    Some((scales, values)) => Weights::Int8 {
+                        scales: F32Le::new(scales).unwrap(),
+                        values: I8s::new(values),
+                    },
+                },
                 bias: F32Le::new(b).unwrap(),
             })
             .collect();
@@ -102,10 +155,11 @@ impl OwnedModel {
                 inv_std: F32Le::new(s).unwrap(),
             },
         };
-        Model::new(
+        Model::with_wks(
             self.bits,
             self.eigenpairs,
             self.spline,
+            (self.wks > 0).then_some(WksBlock { energies: self.wks }),
             normalization,
             &layers,
         )
