@@ -267,6 +267,7 @@ fn model_bytes(
             origin: -3.0,
             spacing: 1.5,
         },
+        wks_energies: None,
         zscore: zscore.then(|| {
             (
                 (0..m).map(|_| rng.uniform() as f32).collect(),

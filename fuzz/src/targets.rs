@@ -400,7 +400,7 @@ pub fn encode(data: &[u8]) {
                 inputs: u16::try_from(w[0]).ok()?,
                 outputs: u16::try_from(w[1]).ok()?,
                 activation: *act,
-                weights: lbssd_core::F32Le::new(ws).ok()?,
+                weights: lbssd_core::F32Le::new(ws).ok()?.into(),
                 bias: lbssd_core::F32Le::new(bs).ok()?,
             })
         })
@@ -449,7 +449,7 @@ pub fn encode(data: &[u8]) {
             );
         }
         let mut h = vec![0.0f32; usize::from(bits)];
-        let _ = model.forward(&taps, row, &mut h);
+        let _ = model.forward(taps.as_slice(), row, &mut h);
     }
     let batch = encode_any(&model, &taps, &rows, n);
     if let Ok(bytes) = &batch {

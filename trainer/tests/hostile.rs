@@ -51,6 +51,7 @@ fn model(s: usize) -> Vec<u8> {
             origin: -3.0,
             spacing: 1.0,
         },
+        wks_energies: None,
         zscore: None,
         mlp: Mlp::new(&[6, 8, 16], Act::Tanh, 7),
     }
@@ -222,7 +223,7 @@ const CASES: &[Case] = &[
     // Models: for another s (4 > the spectrum's 3), inconsistent m, empty, random, corrupted.
     Case { args: "encode --model {d}/s4.lbssd {d}/tetra.spec -o {d}/out.codes", code: 1, stderr: &["tetra.spec: the model needs 4 eigenpairs, the spectrum has 3"], output: "out.codes" },
     Case { args: "encode --model {d}/s4.lbssd {d}/tetra.off -o {d}/out.codes", code: 3, stderr: &["tetra.off: eigensolver: asked for 4 eigenpairs of a problem of order 4"], output: "out.codes" },
-    Case { args: "encode --model {d}/m7.lbssd {d}/tetra.spec -o {d}/out.codes", code: 1, stderr: &["m7.lbssd: invalid model: first layer inputs differ from spline bases"], output: "out.codes" },
+    Case { args: "encode --model {d}/m7.lbssd {d}/tetra.spec -o {d}/out.codes", code: 1, stderr: &["m7.lbssd: invalid model: first layer inputs differ from the input width"], output: "out.codes" },
     Case { args: "encode --model {d}/empty.lbssd {d}/tetra.spec -o {d}/out.codes", code: 1, stderr: &["empty.lbssd: model file truncated: needed 20 bytes, only 0 present"], output: "out.codes" },
     Case { args: "encode --model {d}/random.lbssd {d}/tetra.spec -o {d}/out.codes", code: 1, stderr: &["random.lbssd: not an lbssd model file (bad magic)"], output: "out.codes" },
     Case { args: "encode --model {d}/corrupt.lbssd {d}/tetra.spec -o {d}/out.codes", code: 1, stderr: &["corrupt.lbssd: model file corrupted: CRC-32 stored"], output: "out.codes" },
