@@ -123,8 +123,34 @@ pub struct HeatGeodesics {
     heat: SpdFactor,
     poisson: SpdFactor,
     isolated: Vec<u32>,
+    /// Connected component of each vertex through the non-degenerate faces (isolated vertices
+    /// are their own): heat never crosses between components, so distances across are `+∞`.
+    component: Vec<u32>,
     mean_edge: f64,
     time: f64,
+}
+
+/// Labels each vertex with the smallest vertex id of its connected component over `faces`.
+fn components(n: usize, faces: &[FaceGeom]) -> Vec<u32> {
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            let up = p[p[x as usize] as usize];
+            p[x as usize] = up;
+            x = up;
+        }
+        x
+    }
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    for f in faces {
+        for c in 1..3 {
+            let (a, b) = (
+                find(&mut parent, f.v[0] as u32),
+                find(&mut parent, f.v[c] as u32),
+            );
+            parent[a.max(b) as usize] = a.min(b);
+        }
+    }
+    (0..n as u32).map(|v| find(&mut parent, v)).collect()
 }
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -226,8 +252,10 @@ impl HeatGeodesics {
         let eps = 1e-8 / ops.original_area;
         let shifted: Vec<f64> = ops.mass.iter().map(|m| eps * m).collect();
         let poisson = SpdFactor::new(&ops.stiffness, 1.0, &shifted)?;
+        let component = components(n, &faces);
         Ok(Self {
             n,
+            component,
             faces,
             mass: ops.mass,
             heat,
@@ -332,6 +360,13 @@ impl HeatGeodesics {
             }
             for &v in &self.isolated {
                 phi[(v as usize, j)] = f64::INFINITY;
+            }
+            // Other components: unreachable (the Poisson solution there is an arbitrary shift).
+            let own = self.component[src];
+            for (i, &c) in self.component.iter().enumerate() {
+                if c != own {
+                    phi[(i, j)] = f64::INFINITY;
+                }
             }
         }
         phi

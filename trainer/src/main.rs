@@ -598,8 +598,9 @@ fn geodesics(
 ) -> anyhow::Result<()> {
     let mesh = lbssd_trainer::mesh::read(mesh_path)?.mesh;
     let t = std::time::Instant::now();
-    let solver = lbssd_trainer::geodesic::HeatGeodesics::new(&mesh)?;
-    let d = solver.distances(sources)?;
+    let name = || mesh_path.display().to_string();
+    let solver = lbssd_trainer::geodesic::HeatGeodesics::new(&mesh).with_context(name)?;
+    let d = solver.distances(sources).with_context(name)?;
     println!(
         "geodesics: {} sources on {} vertices in {:.3} s",
         sources.len(),

@@ -143,3 +143,28 @@ fn scape_distances_lie_between_euclidean_and_edge_path_bounds() {
         assert!(median > 0.85 && median < 1.0);
     }
 }
+
+/// Regression (hostile inputs, disconnected components): distances to another component used to
+/// be finite numbers (the Poisson solution's arbitrary shift there); they are `+∞`, and each
+/// component's own distances are those of the component alone.
+#[test]
+fn regression_disconnected_components_are_unreachable() {
+    let a = shapes::icosphere(2, 1.0);
+    let mut two = a.clone();
+    let n = a.vertices.len();
+    two.vertices
+        .extend(a.vertices.iter().map(|p| [p[0] + 5.0, p[1], p[2]]));
+    two.faces
+        .extend(a.faces.iter().map(|f| f.map(|i| i + n as u32)));
+    let alone = HeatGeodesics::new(&a).unwrap().distances(&[0]).unwrap();
+    let d = HeatGeodesics::new(&two)
+        .unwrap()
+        .distances(&[0, n])
+        .unwrap();
+    for i in 0..n {
+        assert!((d[(i, 0)] - alone[(i, 0)]).abs() < 1e-6 * PI, "vertex {i}");
+        assert_eq!(d[(n + i, 0)], f64::INFINITY);
+        assert_eq!(d[(i, 1)], f64::INFINITY);
+        assert!((d[(n + i, 1)] - alone[(i, 0)]).abs() < 1e-6 * PI);
+    }
+}

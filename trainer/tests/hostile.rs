@@ -230,6 +230,8 @@ const CASES: &[Case] = &[
     Case { args: "inspect {d}/empty.lbssd", code: 1, stderr: &["empty.lbssd: model file truncated"], output: "" },
     Case { args: "inspect {d}/random.lbssd", code: 1, stderr: &["random.lbssd: not an lbssd model file (bad magic)"], output: "" },
     Case { args: "inspect {d}/missing.lbssd", code: 1, stderr: &["missing.lbssd"], output: "" },
+    // Geodesics: a source that is not a vertex.
+    Case { args: "geodesics {d}/triangle.off -s 7 -o {d}/out.npy", code: 1, stderr: &["triangle.off: vertex 7 is out of range (the mesh has 3 vertices)"], output: "out.npy" },
     // Usage errors (exit 2), checked before anything is written.
     Case { args: "spectrum {d}/tetra.off -k 2", code: 2, stderr: &["nothing to write"], output: "" },
     Case { args: "spectrum", code: 2, stderr: &["Usage"], output: "" },
@@ -243,6 +245,7 @@ const CASES: &[Case] = &[
     Case { args: "spectrum {d}/zero_area_faces.off -k 2 -o {d}/ok.spec", code: 0, stderr: &["2 zero-area faces (skipped by the operator builder)"], output: "" },
     Case { args: "spectrum {d}/isolated_vertex.off -k 2 -o {d}/ok.spec", code: 0, stderr: &["1 unreferenced vertices, kept to preserve vertex ids: 4"], output: "" },
     Case { args: "spectrum {d}/disconnected.off -k 3 -o {d}/ok.spec", code: 0, stderr: &[], output: "" },
+    Case { args: "geodesics {d}/disconnected.off -s 0 -o {d}/ok.npy", code: 0, stderr: &[], output: "" },
     Case { args: "spectrum {d}/triangle.off -k 2 -o {d}/ok.spec", code: 0, stderr: &[], output: "" },
     Case { args: "encode --model {d}/s2.lbssd {d}/tetra.off --spectrum {d}/tetra.spec -o {d}/ok.codes", code: 0, stderr: &[], output: "" },
 ];
