@@ -65,6 +65,10 @@ enum Command {
         /// Krylov subspace dimension before a restart (default: chosen from k).
         #[arg(long)]
         subspace: Option<usize>,
+        /// Spectrum slices run in parallel (0 = automatic: 1 on one thread, about k/75 on
+        /// more; 1 = the plain single-shift solve).
+        #[arg(long, default_value_t = 0)]
+        slices: usize,
     },
     /// The main job on an embedded default: generate near-isometric shapes (or, with --data, run
     /// the SCAPE and TOSCA protocols), train LBSSD, fit the baselines, evaluate, and write the report, plots,
@@ -422,6 +426,7 @@ fn main() -> ExitCode {
             threads,
             block,
             subspace,
+            slices,
         } => {
             let params = EigenParams {
                 k,
@@ -429,6 +434,7 @@ fn main() -> ExitCode {
                 threads,
                 block_size: block,
                 subspace_dim: subspace,
+                slices,
                 ..Default::default()
             };
             spectrum(&mesh, &params, output, npz, f32)
@@ -564,13 +570,14 @@ fn spectrum(
     })?;
     println!("operators: {:.3} s", c.operator_seconds);
     println!(
-        "eigenpairs: {} in {:.3} s (max residual {:.2e}, orthogonality error {:.2e}, restarts {}, factor nnz {})",
+        "eigenpairs: {} in {:.3} s (max residual {:.2e}, orthogonality error {:.2e}, restarts {}, factor nnz {}, slices {})",
         c.record.k(),
         c.eigen_seconds,
         c.record.max_residual,
         c.record.orthogonality_error,
         c.stats.restarts,
-        c.stats.factor_nnz
+        c.stats.factor_nnz,
+        c.stats.slices
     );
     if let Some(out) = output {
         let precision = if f32 { Precision::F32 } else { Precision::F64 };

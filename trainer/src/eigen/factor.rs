@@ -3,10 +3,12 @@
 //! (`M + tL`, `L + εM`).
 
 use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::supernodal::SupernodalLdltRef;
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
-    SymmetricOrdering,
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, LltRef, SymbolicCholesky,
+    SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
@@ -85,46 +87,15 @@ impl SpdFactor {
         if !scale.is_finite() || diag.iter().any(|d| !d.is_finite()) {
             return Err(FactorError::NonFinite);
         }
-        // Lower triangle in CSC: column c holds rows r ≥ c. Every column gets its diagonal.
-        let mut cols: Vec<Vec<(usize, f64)>> = (0..n).map(|c| vec![(c, diag[c])]).collect();
-        for (&v, (r, c)) in a.iter() {
-            if !v.is_finite() {
-                return Err(FactorError::NonFinite);
-            }
-            if r >= c {
-                cols[c].push((r, scale * v));
-            }
-        }
-        let mut col_ptr = Vec::with_capacity(n + 1);
-        let mut row_idx = Vec::new();
-        let mut values = Vec::new();
-        col_ptr.push(0usize);
-        for col in &mut cols {
-            col.sort_by_key(|e| e.0);
-            let mut last = usize::MAX;
-            for &(r, v) in col.iter() {
-                if r == last {
-                    if let Some(x) = values.last_mut() {
-                        *x += v;
-                    }
-                } else {
-                    row_idx.push(r);
-                    values.push(v);
-                    last = r;
-                }
-            }
-            col_ptr.push(row_idx.len());
-        }
-        drop(cols);
+        let LowerCsc {
+            col_ptr,
+            row_idx,
+            values,
+            ..
+        } = LowerCsc::new(a, scale, diag)?;
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
         let mat = SparseColMatRef::new(sym, &values);
-        let params = CholeskySymbolicParams {
-            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
-            ..Default::default()
-        };
-        let symbolic =
-            factorize_symbolic_cholesky(sym, Side::Lower, SymmetricOrdering::Amd, params)
-                .map_err(|_| FactorError::OutOfMemory { n })?;
+        let symbolic = symbolic_supernodal(sym)?;
         let mut l_values = Vec::new();
         l_values
             .try_reserve_exact(symbolic.len_val())
@@ -193,5 +164,265 @@ impl SpdFactor {
             par,
             MemStack::new(&mut mem),
         );
+    }
+}
+
+/// The lower triangle (row ≥ column) of `scale·a + diag(d)` in CSC form with sorted rows and
+/// every diagonal entry present; `diag_pos[c]` is the position of entry `(c, c)` in `values`.
+struct LowerCsc {
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    values: Vec<f64>,
+    diag_pos: Vec<usize>,
+}
+
+impl LowerCsc {
+    fn new(a: &CsMat<f64>, scale: f64, diag: &[f64]) -> Result<Self, FactorError> {
+        let n = a.rows();
+        // Column c holds rows r ≥ c. Every column gets its diagonal (first after sorting).
+        let mut cols: Vec<Vec<(usize, f64)>> = (0..n).map(|c| vec![(c, diag[c])]).collect();
+        for (&v, (r, c)) in a.iter() {
+            if !v.is_finite() {
+                return Err(FactorError::NonFinite);
+            }
+            if r >= c {
+                cols[c].push((r, scale * v));
+            }
+        }
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::new();
+        let mut values = Vec::new();
+        let mut diag_pos = Vec::with_capacity(n);
+        col_ptr.push(0usize);
+        for (c, col) in cols.iter_mut().enumerate() {
+            // Stable: the diagonal seed (c, d_c) stays before any stored (c, c) entry of `a`.
+            col.sort_by_key(|e| e.0);
+            let mut last = usize::MAX;
+            for &(r, v) in col.iter() {
+                if r == last {
+                    if let Some(x) = values.last_mut() {
+                        *x += v;
+                    }
+                } else {
+                    if r == c {
+                        diag_pos.push(values.len());
+                    }
+                    row_idx.push(r);
+                    values.push(v);
+                    last = r;
+                }
+            }
+            col_ptr.push(row_idx.len());
+        }
+        Ok(Self {
+            col_ptr,
+            row_idx,
+            values,
+            diag_pos,
+        })
+    }
+}
+
+/// AMD-ordered supernodal symbolic Cholesky of a lower-triangle pattern.
+fn symbolic_supernodal(
+    sym: SymbolicSparseColMatRef<'_, usize>,
+) -> Result<SymbolicCholesky<usize>, FactorError> {
+    let params = CholeskySymbolicParams {
+        supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+        ..Default::default()
+    };
+    factorize_symbolic_cholesky(sym, Side::Lower, SymmetricOrdering::Amd, params)
+        .map_err(|_| FactorError::OutOfMemory { n: sym.nrows() })
+}
+
+/// The pencil `A − σ·diag(m)` for many shifts σ: the pattern and the symbolic analysis (AMD
+/// ordering, supernodes) are done once in [`ShiftedPencil::new`], each shift only pays the
+/// numeric `LDLᵀ` factorisation ([`ShiftedPencil::factor`]). Used by spectrum slicing, where
+/// `σ` lies inside the spectrum and `A − σM` is indefinite.
+pub(crate) struct ShiftedPencil {
+    lower: LowerCsc,
+    mass: Vec<f64>,
+    symbolic: SymbolicCholesky<usize>,
+}
+
+/// A numeric `LDLᵀ` factorisation (no pivoting across supernodes) of `A − σM` from
+/// [`ShiftedPencil::factor`], with its inertia.
+pub(crate) struct LdltFactor<'a> {
+    symbolic: &'a SymbolicCholesky<usize>,
+    values: Vec<f64>,
+    negative: usize,
+    shift: f64,
+}
+
+impl ShiftedPencil {
+    /// Pattern and symbolic factorisation of `a − σ·diag(mass)` (only the lower triangle of `a`
+    /// is read).
+    pub(crate) fn new(a: &CsMat<f64>, mass: &[f64]) -> Result<Self, FactorError> {
+        let n = a.rows();
+        if a.cols() != n || mass.len() != n {
+            return Err(FactorError::ShapeMismatch {
+                rows: a.rows(),
+                cols: a.cols(),
+                diag: mass.len(),
+            });
+        }
+        if mass.iter().any(|d| !d.is_finite()) {
+            return Err(FactorError::NonFinite);
+        }
+        let lower = LowerCsc::new(a, 1.0, &vec![0.0; n])?;
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &lower.col_ptr, None, &lower.row_idx);
+        let symbolic = symbolic_supernodal(sym)?;
+        Ok(Self {
+            lower,
+            mass: mass.to_vec(),
+            symbolic,
+        })
+    }
+
+    /// `LDLᵀ` of `A − σM`. Returns `None` when a pivot is exactly zero (σ is numerically an
+    /// eigenvalue); the caller then moves the shift.
+    pub(crate) fn factor(&self, sigma: f64) -> Result<Option<LdltFactor<'_>>, FactorError> {
+        let n = self.mass.len();
+        let mut values = self.lower.values.clone();
+        for (c, &p) in self.lower.diag_pos.iter().enumerate() {
+            values[p] -= sigma * self.mass[c];
+        }
+        let sym = SymbolicSparseColMatRef::new_checked(
+            n,
+            n,
+            &self.lower.col_ptr,
+            None,
+            &self.lower.row_idx,
+        );
+        let mat = SparseColMatRef::new(sym, &values);
+        let mut l_values = Vec::new();
+        l_values
+            .try_reserve_exact(self.symbolic.len_val())
+            .map_err(|_| FactorError::OutOfMemory { n })?;
+        l_values.resize(self.symbolic.len_val(), 0.0);
+        let par = Par::Seq;
+        let req = self
+            .symbolic
+            .factorize_numeric_ldlt_scratch::<f64>(par, Default::default());
+        let mut mem = MemBuffer::try_new(req).map_err(|_| FactorError::OutOfMemory { n })?;
+        let ok = self.symbolic.factorize_numeric_ldlt::<f64>(
+            &mut l_values,
+            mat,
+            Side::Lower,
+            LdltRegularization::default(),
+            par,
+            MemStack::new(&mut mem),
+            Default::default(),
+        );
+        if ok.is_err() {
+            return Ok(None);
+        }
+        let SymbolicCholeskyRaw::Supernodal(sn) = self.symbolic.raw() else {
+            unreachable!("supernodal factorisation is forced")
+        };
+        let lref = SupernodalLdltRef::new(sn, &l_values);
+        let mut negative = 0usize;
+        for s in 0..sn.n_supernodes() {
+            let block = lref.supernode(s).val();
+            for j in 0..block.ncols() {
+                let d = block[(j, j)];
+                if !d.is_finite() {
+                    return Ok(None);
+                }
+                if d < 0.0 {
+                    negative += 1;
+                }
+            }
+        }
+        Ok(Some(LdltFactor {
+            symbolic: &self.symbolic,
+            values: l_values,
+            negative,
+            shift: sigma,
+        }))
+    }
+}
+
+impl LdltFactor<'_> {
+    /// Number of negative pivots: by Sylvester's law of inertia, the number of eigenvalues of
+    /// the pencil `(A, M)` below σ.
+    pub(crate) fn negative_pivots(&self) -> usize {
+        self.negative
+    }
+
+    /// The shift σ that was factored.
+    pub(crate) fn shift(&self) -> f64 {
+        self.shift
+    }
+
+    /// Stored entries of the factor.
+    pub(crate) fn factor_nnz(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Overwrites each column of `rhs` (`n × r`) with `(A − σM)⁻¹` applied to it.
+    pub(crate) fn solve_unchecked(&self, rhs: MatMut<'_, f64>, par: Par) {
+        let req = self
+            .symbolic
+            .solve_in_place_scratch::<f64>(rhs.ncols(), par);
+        let mut mem = MemBuffer::new(req);
+        LdltRef::new(self.symbolic, &self.values).solve_in_place_with_conj(
+            Conj::No,
+            rhs,
+            par,
+            MemStack::new(&mut mem),
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Path graph with `n` vertices and unit masses: λ_j = 2 − 2cos(πj/n), j = 0..n.
+    fn path(n: usize) -> CsMat<f64> {
+        let mut t = sprs::TriMat::new((n, n));
+        for i in 0..n - 1 {
+            t.add_triplet(i, i + 1, -1.0);
+            t.add_triplet(i + 1, i, -1.0);
+            t.add_triplet(i, i, 1.0);
+            t.add_triplet(i + 1, i + 1, 1.0);
+        }
+        t.to_csc()
+    }
+
+    #[test]
+    fn ldlt_inertia_counts_eigenvalues_below_the_shift() {
+        let n = 300;
+        let pencil = ShiftedPencil::new(&path(n), &vec![0.5; n]).unwrap();
+        // (L, 0.5·I) has eigenvalues 2·(2 − 2cos(πj/n)).
+        let lam = |j: usize| 2.0 * (2.0 - 2.0 * (std::f64::consts::PI * j as f64 / n as f64).cos());
+        for sigma in [-0.01, 0.001, 0.37, 1.0, 3.3, 7.99] {
+            let f = pencil.factor(sigma).unwrap().expect("no zero pivot");
+            let exact = (0..n).filter(|&j| lam(j) < sigma).count();
+            assert_eq!(f.negative_pivots(), exact, "σ = {sigma}");
+            assert_eq!(f.shift(), sigma);
+        }
+        // A solve with the indefinite factor inverts L − σM.
+        let f = pencil.factor(1.0).unwrap().unwrap();
+        let x = faer::Mat::<f64>::from_fn(n, 2, |i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0);
+        let mut y = x.clone();
+        f.solve_unchecked(y.as_mut(), Par::Seq);
+        let l = path(n);
+        for j in 0..2 {
+            for i in 0..n {
+                let mut s = -1.0 * 0.5 * y[(i, j)];
+                for (&v, (r, c)) in l.iter() {
+                    if r == i {
+                        s += v * y[(c, j)];
+                    }
+                }
+                assert!(
+                    (s - x[(i, j)]).abs() < 1e-9,
+                    "row {i}: {s} vs {}",
+                    x[(i, j)]
+                );
+            }
+        }
     }
 }

@@ -1,12 +1,18 @@
 //! Thick-restarted block Lanczos on the shift-inverted operator `T = D (L − σM)⁻¹ D`, `D = M^½`,
 //! followed by one refinement step and a Rayleigh–Ritz projection with `(L, M)`.
 //!
+//! One run ([`run`]) converges the Ritz values of largest `|θ|` (the eigenvalues `λ = σ + 1/θ`
+//! nearest σ) that a [`Target`] asks for: a count of them above σ (the plain solve: σ below the
+//! spectrum, the `k` smallest λ) and/or all of them within a distance of σ (a slice of
+//! [`super::slicing`], σ inside the spectrum, `T` indefinite).
+//!
 //! Invariant of the basis `Q` (`n × (m + b)`, orthonormal): `T Q[:, ..m] = Q[:, ..m+b] H[..m+b, ..m]`,
 //! where column block `j` of `H` holds the Gram–Schmidt coefficients of `T Q_j` against all of
 //! `Q` (the upper part, block tridiagonal in exact arithmetic or "arrowhead" right after a
 //! restart) and the `b × b` triangle `R` of the new block just below the diagonal. The last `b`
 //! columns of `Q` form the pending block whose image has not been computed yet.
 
+use super::factor::LdltFactor;
 use super::sparse_ops::{col_slice, scale_rows, spmm, SplitMix64};
 use super::{EigenError, EigenParams, SolveStats, SpdFactor};
 use faer::linalg::matmul::matmul;
@@ -21,8 +27,76 @@ use sprs::CsMat;
 /// sweep that graph Laplacians with clustered eigenvalues fail the final residual check.
 const REORTH_DROP: f64 = 1.0;
 
+/// `(L − σM)⁻¹` applied in place to a block of columns.
+pub(super) trait Inverse {
+    /// `x ← (L − σM)⁻¹ x`.
+    fn solve(&self, x: MatMut<'_, f64>, par: Par);
+}
+
+impl Inverse for SpdFactor {
+    fn solve(&self, x: MatMut<'_, f64>, par: Par) {
+        self.solve_unchecked(x, par);
+    }
+}
+
+impl Inverse for LdltFactor<'_> {
+    fn solve(&self, x: MatMut<'_, f64>, par: Par) {
+        self.solve_unchecked(x, par);
+    }
+}
+
+/// Which Ritz pairs a [`run`] must converge. Ritz pairs are ranked by `|θ|` descending (nearest
+/// to σ first); the wanted ones are
+/// - the first `above` pairs with `θ > 0` (the nearest eigenvalues above σ), and
+/// - every pair with `λ − σ = 1/θ` in `[−1/cut_below, 1/cut_above]` (a window around σ).
+///
+/// All of them must be converged; the refinement then uses the shortest prefix of the ranking
+/// that holds them (plus guards).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Target {
+    /// Pairs wanted above σ.
+    pub above: usize,
+    /// `1/distance` of the window below σ (`θ ≤ −cut_below` is wanted); `f64::INFINITY` for
+    /// none.
+    pub cut_below: f64,
+    /// `1/distance` of the window above σ (`θ ≥ cut_above` is wanted); `f64::INFINITY` for
+    /// none.
+    pub cut_above: f64,
+    /// Convergence is not tested before the basis has this many columns (guards a window
+    /// against stopping before its eigenvalues have shown up as Ritz values).
+    pub min_dim: usize,
+}
+
+impl Target {
+    /// Whether ranked pair `j` (of `theta`, ranked by `|θ|` descending) is wanted, given that
+    /// `positive_before` pairs with `θ > 0` come before it.
+    fn wants(&self, t: f64, positive_before: usize) -> bool {
+        if t > 0.0 {
+            positive_before < self.above || t >= self.cut_above
+        } else {
+            -t >= self.cut_below
+        }
+    }
+
+    /// Indices of the wanted pairs of `theta` (ranked by `|θ|` descending), or `None` when the
+    /// current Ritz values cannot satisfy `above` yet.
+    fn wanted(&self, theta: &[f64]) -> Option<Vec<usize>> {
+        let mut positive = 0;
+        let mut out = Vec::new();
+        for (j, &t) in theta.iter().enumerate() {
+            if self.wants(t, positive) {
+                out.push(j);
+            }
+            if t > 0.0 {
+                positive += 1;
+            }
+        }
+        (positive >= self.above).then_some(out)
+    }
+}
+
 struct ShiftInvert<'a> {
-    factor: SpdFactor,
+    factor: &'a dyn Inverse,
     sqrt_mass: &'a [f64],
     par: Par,
     columns: usize,
@@ -32,12 +106,13 @@ impl ShiftInvert<'_> {
     /// `x ← T x`.
     fn apply(&mut self, mut x: MatMut<'_, f64>) {
         scale_rows(x.rb_mut(), self.sqrt_mass);
-        self.factor.solve_unchecked(x.rb_mut(), self.par);
+        self.factor.solve(x.rb_mut(), self.par);
         scale_rows(x.rb_mut(), self.sqrt_mass);
         self.columns += x.ncols();
     }
 }
 
+/// The plain solve: σ = `params.shift` below the spectrum, Cholesky, the `k` smallest pairs.
 /// Returns `(values ascending, M-orthonormal vectors, stats)` before the sign rule and checks.
 pub(super) fn solve(
     l: &CsMat<f64>,
@@ -46,17 +121,55 @@ pub(super) fn solve(
     subspace: usize,
     par: Par,
 ) -> Result<(Vec<f64>, Mat<f64>, SolveStats), EigenError> {
-    let n = mass.len();
     let k = params.k;
-    let b = params.block_size;
-    let sigma = params.shift;
-    let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
-    let shifted: Vec<f64> = mass.iter().map(|m| -sigma * m).collect();
+    let shifted: Vec<f64> = mass.iter().map(|m| -params.shift * m).collect();
     let factor = SpdFactor::new(l, 1.0, &shifted)?;
     drop(shifted);
-    let factor_nnz = factor.factor_nnz();
+    let target = Target {
+        above: k,
+        cut_below: f64::INFINITY,
+        cut_above: f64::INFINITY,
+        // One sweep of the default subspace converges k = 300 on real meshes: test only when
+        // it is full (each test is a dense eigensolve of the projection).
+        min_dim: subspace,
+    };
+    let out = run(l, mass, &factor, target, subspace, params, params.seed, par)?;
+    let mut stats = out.stats;
+    stats.factor_nnz = factor.factor_nnz();
+    let values = out.values[..k].to_vec();
+    let vectors = out.vectors.subcols(0, k).to_owned();
+    Ok((values, vectors, stats))
+}
+
+/// Result of one [`run`]: refined pairs of the wanted prefix plus guards, λ ascending.
+pub(super) struct RunOutput {
+    /// Eigenvalues λ from the final Rayleigh–Ritz with `(L, M)`, ascending.
+    pub values: Vec<f64>,
+    /// M-orthonormal eigenvectors, one column per value.
+    pub vectors: Mat<f64>,
+    /// `subspace_dim`, `restarts` and `operator_columns` of this run.
+    pub stats: SolveStats,
+}
+
+/// Block Lanczos on `T = D (L − σM)⁻¹ D` (`inverse` applies `(L − σM)⁻¹`) until `target` is
+/// converged, then refinement and Rayleigh–Ritz with `(L, M)` on the wanted Ritz vectors plus
+/// `max(block, 16)` guards.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn run(
+    l: &CsMat<f64>,
+    mass: &[f64],
+    inverse: &dyn Inverse,
+    target: Target,
+    subspace: usize,
+    params: &EigenParams,
+    seed: u64,
+    par: Par,
+) -> Result<RunOutput, EigenError> {
+    let n = mass.len();
+    let b = params.block_size;
+    let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
     let mut op = ShiftInvert {
-        factor,
+        factor: inverse,
         sqrt_mass: &sqrt_mass,
         par,
         columns: 0,
@@ -64,7 +177,8 @@ pub(super) fn solve(
     let mmax = subspace.div_ceil(b) * b;
     let mut q = Mat::<f64>::zeros(n, mmax + b);
     let mut h = Mat::<f64>::zeros(mmax + b, mmax + b);
-    let mut rng = SplitMix64::new(params.seed);
+    let mut work = Workspace::new(n, mmax, b);
+    let mut rng = SplitMix64::new(seed);
 
     // Starting block: random, orthonormalised.
     for j in 0..b {
@@ -88,14 +202,28 @@ pub(super) fn solve(
     // True before the first expansion and right after a restart, when the pending block couples
     // to every kept vector.
     let mut fresh = true;
+    // Convergence is tested from `min_dim` on, then every quarter of the current dimension (at
+    // least 4 blocks), and whenever the subspace is full: the dense eigensolves stay a small
+    // part of the run while the run stops soon after the target has converged.
+    let check_step = |m: usize| (m / 4).max(4 * b).div_ceil(b) * b;
+    let mut next_check = target.min_dim.max(b).min(mmax);
     loop {
-        // Expand until the subspace is full.
-        while m + b <= mmax {
+        while m + b <= mmax && m < next_check {
             if crate::interrupt::requested() {
                 return Err(EigenError::Interrupted);
             }
             let lo = if fresh { 0 } else { m - b };
-            expand(&mut op, q.as_mut(), h.as_mut(), m, lo, b, &mut rng, par);
+            expand(
+                &mut op,
+                q.as_mut(),
+                h.as_mut(),
+                m,
+                lo,
+                b,
+                &mut work,
+                &mut rng,
+                par,
+            );
             fresh = false;
             m += b;
         }
@@ -105,31 +233,45 @@ pub(super) fn solve(
         let evd = hs
             .self_adjoint_eigen(Side::Upper)
             .map_err(|_| EigenError::DenseEigen)?;
-        // Descending θ.
-        let theta: Vec<f64> = (0..m).rev().map(|i| evd.S()[i]).collect();
+        // Ranked by |θ| descending (ties: larger θ first, then lower index; deterministic).
+        let s = evd.S();
+        let mut order: Vec<usize> = (0..m).collect();
+        order.sort_by(|&a, &c| {
+            s[c].abs()
+                .total_cmp(&s[a].abs())
+                .then(s[c].total_cmp(&s[a]))
+                .then(a.cmp(&c))
+        });
+        let theta: Vec<f64> = order.iter().map(|&i| s[i]).collect();
         let u = evd.U();
-        let y = Mat::from_fn(m, m, |i, j| u[(i, m - 1 - j)]);
+        let y = Mat::from_fn(m, m, |i, j| u[(i, order[j])]);
         // Residual coupling: rows m..m+b of H, columns m-b..m (the last R).
         let r_last = h.as_ref().submatrix(m, m - b, b, b);
         let y_tail = y.as_ref().submatrix(m - b, 0, b, m);
         let mut coupling = Mat::<f64>::zeros(b, m);
         matmul(coupling.as_mut(), Accum::Replace, r_last, y_tail, 1.0, par);
-        let mut converged = 0;
-        for (j, t) in theta.iter().enumerate().take(k) {
-            if coupling.col(j).norm_l2() <= params.tolerance * t.abs() {
-                converged += 1;
-            } else {
-                break;
-            }
-        }
-        if converged == k {
+        let conv: Vec<bool> = theta
+            .iter()
+            .enumerate()
+            .map(|(j, t)| col_norm(coupling.as_ref(), j) <= params.tolerance * t.abs())
+            .collect();
+        let converged = conv.iter().take_while(|&&c| c).count();
+        // Wanted pairs and the prefix holding them; the prefix must leave room for a block.
+        let wanted = target.wanted(&theta).and_then(|w| {
+            let p = w.last().map_or(0, |&j| j + 1);
+            (p + b <= m).then_some((w, p))
+        });
+        let full = m + b > mmax;
+        let done = (m >= target.min_dim || full)
+            && wanted
+                .as_ref()
+                .is_some_and(|(w, _)| w.iter().all(|&j| conv[j]));
+        if done {
+            let p = wanted.as_ref().map_or(0, |(_, p)| *p);
             let stats = SolveStats {
                 subspace_dim: mmax,
                 restarts,
-                operator_columns: 0,
-                factor_nnz,
-                dense: false,
-                tightenings: 0,
+                ..Default::default()
             };
             return refine(
                 l,
@@ -140,22 +282,31 @@ pub(super) fn solve(
                 y.as_ref(),
                 &theta,
                 m,
+                p,
                 params,
                 par,
                 stats,
             );
         }
+        if !full {
+            // Not full yet: expand further before testing again.
+            next_check = m + check_step(m);
+            continue;
+        }
         if restarts >= params.max_restarts {
             return Err(EigenError::NotConverged {
                 converged,
-                wanted: k,
+                wanted: wanted.map_or(m, |(w, _)| w.len()),
                 restarts,
             });
         }
         restarts += 1;
-        // Thick restart: keep the p = (k + m_max)/2 leading Ritz vectors (at most m_max − b, so
-        // that at least one block is expanded before the next check).
-        let p = ((k + mmax) / 2).clamp(k.min(mmax - b), mmax - b);
+        // Thick restart: keep the p = (wanted + m_max)/2 leading Ritz vectors (at most
+        // m_max − b, so that at least one block is expanded before the next check).
+        let want = wanted
+            .map_or(target.above.max(converged), |(_, p)| p)
+            .min(mmax - b);
+        let p = ((want + mmax) / 2).clamp(want, mmax - b);
         let mut kept = Mat::<f64>::zeros(n, p);
         matmul(
             kept.as_mut(),
@@ -181,7 +332,41 @@ pub(super) fn solve(
         }
         m = p;
         fresh = true;
+        next_check = mmax;
     }
+}
+
+/// Buffers reused by every [`expand`] of a run (no per-block allocation).
+struct Workspace {
+    w: Mat<f64>,
+    c: Mat<f64>,
+    c2: Mat<f64>,
+    c3: Mat<f64>,
+    r: Mat<f64>,
+}
+
+impl Workspace {
+    fn new(n: usize, mmax: usize, b: usize) -> Self {
+        Self {
+            w: Mat::zeros(n, b),
+            c: Mat::zeros(mmax + b, b),
+            c2: Mat::zeros(mmax + b, b),
+            c3: Mat::zeros(mmax + b, b),
+            r: Mat::zeros(b, b),
+        }
+    }
+}
+
+/// Euclidean norm of column `j` as a plain sum of squares (the vectors here are of order one, so
+/// faer's overflow-safe scaled norm is not needed and is several times slower).
+fn col_norm(a: MatRef<'_, f64>, j: usize) -> f64 {
+    let c = a.col(j);
+    let mut s = 0.0;
+    for i in 0..c.nrows() {
+        let x = c[i];
+        s += x * x;
+    }
+    s.sqrt()
 }
 
 fn q_empty(n: usize) -> MatRef<'static, f64> {
@@ -198,21 +383,24 @@ fn expand(
     m: usize,
     lo: usize,
     b: usize,
+    work: &mut Workspace,
     rng: &mut SplitMix64,
     par: Par,
 ) {
-    let mut w = q.rb().subcols(m, b).to_owned();
+    let Workspace { w, c, c2, c3, r } = work;
+    w.as_mut().copy_from(q.rb().subcols(m, b));
     op.apply(w.as_mut());
-    let norms: Vec<f64> = (0..b).map(|j| w.col(j).norm_l2()).collect();
+    let norms: Vec<f64> = (0..b).map(|j| col_norm(w.as_ref(), j)).collect();
     let basis = q.rb().subcols(0, m + b);
-    let mut c = Mat::<f64>::zeros(m + b, b);
-    let mut c2 = Mat::<f64>::zeros(m + b, b);
+    let mut c = c.as_mut().subrows_mut(0, m + b);
+    let mut c2 = c2.as_mut().subrows_mut(0, m + b);
+    c.fill(0.0);
     // Pass 1, local: in exact arithmetic `T Q_j` only has components along `Q[:, lo..m+b]` (the
     // previous and the current block, or everything kept right after a restart), so this pass
     // removes all of its large components with a product of size `n × 2b`.
     let local = basis.subcols(lo, m + b - lo);
     matmul(
-        c.as_mut().subrows_mut(lo, m + b - lo),
+        c.rb_mut().subrows_mut(lo, m + b - lo),
         Accum::Replace,
         local.transpose(),
         w.as_ref(),
@@ -223,37 +411,37 @@ fn expand(
         w.as_mut(),
         Accum::Add,
         local,
-        c.as_ref().subrows(lo, m + b - lo),
+        c.rb().subrows(lo, m + b - lo),
         -1.0,
         par,
     );
     // Pass 2, full: against the whole basis. What is left is small along every basis vector, so
     // one classical pass restores orthogonality to rounding level (full re-orthogonalisation).
     matmul(
-        c2.as_mut(),
+        c2.rb_mut(),
         Accum::Replace,
         basis.transpose(),
         w.as_ref(),
         1.0,
         par,
     );
-    matmul(w.as_mut(), Accum::Add, basis, c2.as_ref(), -1.0, par);
+    matmul(w.as_mut(), Accum::Add, basis, c2.rb(), -1.0, par);
     // Pass 3, DGKS: only if the full pass still removed a sizeable part of some column.
-    let after: Vec<f64> = (0..b).map(|j| w.col(j).norm_l2()).collect();
+    let after: Vec<f64> = (0..b).map(|j| col_norm(w.as_ref(), j)).collect();
     let removed = (0..b)
-        .map(|j| c2.col(j).norm_l2() / after[j].max(f64::MIN_POSITIVE))
+        .map(|j| col_norm(c2.rb(), j) / after[j].max(f64::MIN_POSITIVE))
         .fold(0.0f64, f64::max);
     if removed > REORTH_DROP {
-        let mut c3 = Mat::<f64>::zeros(m + b, b);
+        let mut c3 = c3.as_mut().subrows_mut(0, m + b);
         matmul(
-            c3.as_mut(),
+            c3.rb_mut(),
             Accum::Replace,
             basis.transpose(),
             w.as_ref(),
             1.0,
             par,
         );
-        matmul(w.as_mut(), Accum::Add, basis, c3.as_ref(), -1.0, par);
+        matmul(w.as_mut(), Accum::Add, basis, c3.rb(), -1.0, par);
         for j in 0..b {
             for i in 0..m + b {
                 c2[(i, j)] += c3[(i, j)];
@@ -265,9 +453,8 @@ fn expand(
             h[(i, m + j)] = c[(i, j)] + c2[(i, j)];
         }
     }
-    let mut r = Mat::<f64>::zeros(b, b);
     orthonormalize_block(basis, w.as_mut(), r.as_mut(), &norms, rng, par);
-    q.rb_mut().subcols_mut(m + b, b).copy_from(&w);
+    q.rb_mut().subcols_mut(m + b, b).copy_from(&*w);
     for j in 0..b {
         for i in 0..b {
             h[(m + b + i, m + j)] = r[(i, j)];
@@ -294,7 +481,7 @@ fn orthonormalize_block(
             .get(j)
             .copied()
             .unwrap_or(0.0)
-            .max(w.rb().col(j).norm_l2());
+            .max(col_norm(w.rb(), j));
         for _ in 0..2 {
             for i in 0..j {
                 let dot = w.rb().col(i).transpose() * w.rb().col(j);
@@ -305,7 +492,7 @@ fn orthonormalize_block(
                 }
             }
         }
-        let nrm = w.rb().col(j).norm_l2();
+        let nrm = col_norm(w.rb(), j);
         if nrm > 1e-10 * before && nrm > 0.0 {
             r[(j, j)] = nrm;
             for x in col_slice(w.rb_mut(), j) {
@@ -345,7 +532,7 @@ fn orthonormalize_block(
                 }
             }
         }
-        let nrm = w.rb().col(j).norm_l2();
+        let nrm = col_norm(w.rb(), j);
         for x in col_slice(w.rb_mut(), j) {
             *x /= nrm;
         }
@@ -376,14 +563,15 @@ fn refine(
     y: MatRef<'_, f64>,
     theta: &[f64],
     m: usize,
+    wanted: usize,
     params: &EigenParams,
     par: Par,
     mut stats: SolveStats,
-) -> Result<(Vec<f64>, Mat<f64>, SolveStats), EigenError> {
+) -> Result<RunOutput, EigenError> {
     let n = mass.len();
-    let k = params.k;
-    // Guard vectors beyond k: the refinement step damps the error of pair i by θ_kk/θ_i.
-    let kk = (k + params.block_size.max(16)).min(m);
+    // Guard vectors beyond the wanted ones: the refinement step damps the error of pair i by
+    // |θ_kk/θ_i|.
+    let kk = (wanted + params.block_size.max(16)).min(m);
     // X = Q Y[:, ..kk], then Z = T X / θ (one inverse-iteration step, columns stay ≈ unit).
     let mut z = Mat::<f64>::zeros(n, kk);
     matmul(
@@ -440,14 +628,14 @@ fn refine(
     let evd = gsym
         .self_adjoint_eigen(Side::Lower)
         .map_err(|_| EigenError::DenseEigen)?;
-    let values: Vec<f64> = (0..k).map(|j| evd.S()[j]).collect();
-    let mut wcoef = evd.U().subcols(0, k).to_owned();
+    let values: Vec<f64> = (0..kk).map(|j| evd.S()[j]).collect();
+    let mut wcoef = evd.U().to_owned();
     faer::linalg::triangular_solve::solve_upper_triangular_in_place(
         lo.transpose(),
         wcoef.as_mut(),
         par,
     );
-    let mut phi = Mat::<f64>::zeros(n, k);
+    let mut phi = Mat::<f64>::zeros(n, kk);
     matmul(
         phi.as_mut(),
         Accum::Replace,
@@ -458,5 +646,9 @@ fn refine(
     );
     scale_rows(phi.as_mut(), &inv_sqrt);
     stats.operator_columns = op.columns;
-    Ok((values, phi, stats))
+    Ok(RunOutput {
+        values,
+        vectors: phi,
+        stats,
+    })
 }

@@ -27,6 +27,7 @@
 
 mod factor;
 mod lanczos;
+mod slicing;
 pub(crate) mod sparse_ops;
 
 pub use factor::{FactorError, SpdFactor};
@@ -64,9 +65,19 @@ pub struct EigenParams {
     /// Seed of the random starting block (SplitMix64). Default 0x5EED. Same seed, same input ⇒
     /// bit-identical output on the same machine and thread count.
     pub seed: u64,
-    /// Threads for dense products and solves (1 = sequential). Default 1: on a small shared
-    /// machine faer's multi-threading degrades badly when the cores are busy.
+    /// Threads (1 = sequential). Default 1. With spectrum slicing the slices run in parallel,
+    /// one per thread, each sequential inside; the plain solve uses them for faer's dense
+    /// products and solves instead.
     pub threads: usize,
+    /// Spectrum slicing: the number of independent shift-invert runs the `k` pairs are split
+    /// into (see the module docs). `0` (the default) chooses automatically: 1 below `k = 120`,
+    /// else about one per 75 pairs (4 for `k = 300`), at most 8. `1` forces the plain
+    /// single-shift solve. When slicing cannot be completed and verified (shift placement or a
+    /// count check fails) the plain solve runs instead and [`SolveStats::slices`] is 1.
+    pub slices: usize,
+    /// Acceptance tolerance on [`Spectrum::orthogonality_error`]; a larger error returns
+    /// [`EigenError::NotOrthogonal`]. Default 1e-8.
+    pub orthogonality_tolerance: f64,
 }
 
 impl Default for EigenParams {
@@ -81,6 +92,8 @@ impl Default for EigenParams {
             max_restarts: 50,
             seed: 0x5EED,
             threads: 1,
+            slices: 0,
+            orthogonality_tolerance: 1e-8,
         }
     }
 }
@@ -101,6 +114,10 @@ pub struct SolveStats {
     /// True when the problem was small enough (`n` at most the subspace size) to be solved as a
     /// dense eigenproblem instead.
     pub dense: bool,
+    /// Spectrum slices the pairs came from (1 = the plain single-shift solve, 0 = dense). With
+    /// slices, `subspace_dim` is the largest of the runs', `restarts` and `operator_columns`
+    /// are summed and `factor_nnz` is the largest factor.
+    pub slices: usize,
 }
 
 /// The `k` smallest eigenpairs of `L φ = λ M φ`.
@@ -199,6 +216,15 @@ pub enum EigenError {
         /// The tolerance it was checked against.
         tolerance: f64,
     },
+    /// The returned eigenvectors are not M-orthonormal to
+    /// [`EigenParams::orthogonality_tolerance`].
+    #[error("orthogonality error {error:.3e} exceeds the tolerance {tolerance:.1e}")]
+    NotOrthogonal {
+        /// `max |ΦᵀMΦ − I|` measured.
+        error: f64,
+        /// The tolerance it was checked against.
+        tolerance: f64,
+    },
     /// A dense problem larger than [`DENSE_LIMIT`] would be needed (k too close to n).
     #[error("k = {k} is too close to n = {n} for Lanczos and n exceeds the dense limit")]
     TooDenseForLanczos {
@@ -287,6 +313,11 @@ pub fn solve(
     if params.threads == 0 {
         return Err(EigenError::BadParams("threads must be at least 1"));
     }
+    if params.orthogonality_tolerance.is_nan() || params.orthogonality_tolerance <= 0.0 {
+        return Err(EigenError::BadParams(
+            "orthogonality_tolerance must be positive",
+        ));
+    }
     let b = params.block_size;
     let subspace = match params.subspace_dim {
         Some(m) => {
@@ -321,12 +352,28 @@ pub fn solve(
             },
         )
     } else {
+        let slices = if params.slices == 0 {
+            slicing::auto_slices(k, params.threads)
+        } else {
+            params.slices
+        };
+        if slices >= 2 {
+            if let Some((values, vectors, stats)) = slicing::solve(stiffness, mass, params, slices)?
+            {
+                match finish(stiffness, mass, values, vectors, stats, params) {
+                    Err(EigenError::ResidualTooLarge { .. } | EigenError::NotOrthogonal { .. }) => {
+                    }
+                    other => return other,
+                }
+            }
+        }
         // Hard pencils (tiny, tightly clustered eigenvalues) can fail the final check at the
         // default Lanczos tolerance; retry with a 100× tighter one, down to 1e-12, before
         // giving up. Real meshes pass on the first try.
         let mut p = params.clone();
         loop {
             let (values, vectors, mut stats) = lanczos::solve(stiffness, mass, &p, subspace, par)?;
+            stats.slices = 1;
             stats.tightenings = ((params.tolerance / p.tolerance).log10() / 2.0).round() as usize;
             match finish(stiffness, mass, values, vectors, stats, params) {
                 Err(EigenError::ResidualTooLarge { .. }) if p.tolerance > 1.5e-12 => {
@@ -400,13 +447,16 @@ fn finish(
     }
     let max_residual = residuals.iter().fold(0.0f64, |a, &r| a.max(r));
     let orthogonality_error = m_orthogonality_error(vectors.as_ref(), mass, params.threads);
-    if max_residual.is_nan()
-        || max_residual > params.residual_tolerance
-        || !orthogonality_error.is_finite()
-    {
+    if max_residual.is_nan() || max_residual > params.residual_tolerance {
         return Err(EigenError::ResidualTooLarge {
             max_residual,
             tolerance: params.residual_tolerance,
+        });
+    }
+    if orthogonality_error.is_nan() || orthogonality_error > params.orthogonality_tolerance {
+        return Err(EigenError::NotOrthogonal {
+            error: orthogonality_error,
+            tolerance: params.orthogonality_tolerance,
         });
     }
     Ok(Spectrum {

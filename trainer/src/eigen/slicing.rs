@@ -1,0 +1,361 @@
+//! Spectrum slicing: the `k` smallest eigenpairs as the union of `S` independent shift-invert
+//! Lanczos runs, each converging only the eigenvalues near its own shift.
+//!
+//! The cost of a Lanczos run with full re-orthogonalisation grows with the square of its basis
+//! size, and the basis needed grows with the number of wanted pairs, so `S` runs of `k/S` pairs
+//! each cost about `1/S` of one run of `k` (the triangular solves, linear in the basis size, stay
+//! the same). The runs are independent and run in parallel on `params.threads` threads.
+//!
+//! # Shifts and counts
+//! Shifts `σ₀ = params.shift < σ₁ < … < σ_{S−1}` are placed so that about `(i + ½)·k/S`
+//! eigenvalues lie below `σ_i`: first from Weyl's law for surfaces (`λ_j ≈ 4π j / area`, area =
+//! `Σ M`), then corrected with the exact counts. The count `ν(σ)` of eigenvalues below σ comes
+//! for free from the `LDLᵀ` factorisation of `L − σM` that the run at σ needs anyway: by
+//! Sylvester's law of inertia it is the number of negative pivots.
+//!
+//! # Windows and the merge
+//! Between two shifts a split point `s_i` divides the eigenvalues between the two runs. Each run
+//! converges every Ritz value within a distance of its shift that reaches `ov_i` beyond each of
+//! its split points, so around every split both neighbours hold converged pairs. The merge cuts
+//! each overlap zone at its widest gap between computed eigenvalues (so a cluster is never torn
+//! apart and no eigenvalue is taken twice), then checks the count of every interval
+//! `(σ_{i−1}, σ_i)` against `ν(σ_i) − ν(σ_{i−1})` and, above the last shift, factors once more at
+//! a point `τ` in a gap just past the `k`-th eigenvalue and checks `ν(τ)`. Any mismatch (a
+//! missing or a duplicated eigenvalue), a failed factorisation or a run that does not converge
+//! makes [`solve`] return `Ok(None)`, and the caller falls back to the single-shift solve.
+
+use super::factor::{LdltFactor, ShiftedPencil};
+use super::lanczos::{self, RunOutput, Target};
+use super::{EigenError, EigenParams, SolveStats};
+use faer::{Mat, Par};
+use rayon::prelude::*;
+use sprs::CsMat;
+
+/// Relative overlap of neighbouring windows: each run converges this fraction of the distance
+/// between two shifts beyond the split point.
+const OVERLAP: f64 = 0.1;
+
+/// Pairs converged beyond the `k`-th above the last shift, to place the final count check in a
+/// gap (`τ` between two of them).
+const TOP_GUARDS: usize = 4;
+
+/// Attempts at placing the shifts before giving up.
+const PLACEMENT_ATTEMPTS: usize = 5;
+
+/// Number of slices chosen automatically for `k` pairs on `threads` threads
+/// (`EigenParams::slices == 0`): 1 (the plain solve) on one thread or below `k = 120`, else one
+/// per about 75 pairs, between 2 and 8. On one thread slicing saves no time (measured: 4 slices
+/// of SCAPE mesh018 take the same CPU time as the plain solve, the smaller bases being offset by
+/// the overlaps, the extra factorisations and the per-slice refinements), so it only pays when
+/// the slices run in parallel.
+pub(super) fn auto_slices(k: usize, threads: usize) -> usize {
+    if k < 120 || threads < 2 {
+        1
+    } else {
+        ((k as f64 / 75.0).round() as usize).clamp(2, 8)
+    }
+}
+
+/// Eigenvalues (ascending), eigenvectors (one column each) and the counters of a solve.
+type Pairs = (Vec<f64>, Mat<f64>, SolveStats);
+
+/// One slice: its shift, factorisation and what its run must converge.
+struct Slice<'a> {
+    factor: LdltFactor<'a>,
+    target: Target,
+    subspace: usize,
+}
+
+/// The `k = params.k` smallest eigenpairs from `slices ≥ 2` runs (see the module docs), values
+/// ascending, vectors M-orthonormal up to the cross-slice orthogonality; `Ok(None)` when slicing
+/// could not be completed and verified, so the caller must use the plain solve.
+///
+/// # Errors
+/// [`EigenError::Factor`] when `L` or `M` hold non-finite values or memory runs out.
+pub(super) fn solve(
+    l: &CsMat<f64>,
+    mass: &[f64],
+    params: &EigenParams,
+    slices: usize,
+) -> Result<Option<Pairs>, EigenError> {
+    let n = mass.len();
+    let k = params.k;
+    let b = params.block_size;
+    let s_count = slices;
+    debug_assert!(s_count >= 2);
+    let pencil = ShiftedPencil::new(l, mass)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(params.threads)
+        .build()
+        .map_err(|_| EigenError::BadParams("could not start the worker threads"))?;
+
+    // Bottom shift: L − σ₀M must be positive definite (no eigenvalue below σ₀).
+    let Some(bottom) = pencil.factor(params.shift)? else {
+        return Ok(None);
+    };
+    if bottom.negative_pivots() != 0 {
+        return Ok(None);
+    }
+    let per = k as f64 / s_count as f64;
+    let targets: Vec<f64> = (1..s_count).map(|i| per * (i as f64 + 0.5)).collect();
+    let area: f64 = mass.iter().sum();
+    let mut sigmas: Vec<f64> = targets
+        .iter()
+        .map(|t| 4.0 * std::f64::consts::PI * t / area)
+        .collect();
+    let mut placed: Option<Vec<LdltFactor<'_>>> = None;
+    for _ in 0..PLACEMENT_ATTEMPTS {
+        let factors: Vec<Option<LdltFactor<'_>>> = pool.install(|| {
+            sigmas
+                .par_iter()
+                .map(|&s| factor_near(&pencil, s))
+                .collect::<Result<Vec<_>, _>>()
+        })?;
+        let Some(factors) = factors.into_iter().collect::<Option<Vec<_>>>() else {
+            return Ok(None);
+        };
+        let counts: Vec<usize> = factors.iter().map(|f| f.negative_pivots()).collect();
+        let good = counts.iter().zip(&targets).all(|(&c, &t)| {
+            let c = c as f64;
+            c >= 0.7 * t && c <= 1.3 * t
+        }) && counts.windows(2).all(|w| w[1] > w[0])
+            && counts.last().is_some_and(|&c| c < k);
+        if good {
+            placed = Some(factors);
+            break;
+        }
+        // Counts grow about linearly with λ on a surface: rescale each shift by target/count.
+        for ((s, &c), &t) in sigmas.iter_mut().zip(&counts).zip(&targets) {
+            let ratio = if c == 0 {
+                4.0
+            } else {
+                (t / c as f64).clamp(0.25, 4.0)
+            };
+            *s *= ratio;
+        }
+        let sorted = sigmas.windows(2).all(|w| w[1] > w[0]);
+        if !sorted || sigmas.iter().any(|s| !(s.is_finite() && *s > params.shift)) {
+            return Ok(None);
+        }
+    }
+    let Some(upper) = placed else {
+        return Ok(None);
+    };
+    // All shifts with their counts, bottom first.
+    let mut shift: Vec<f64> = vec![params.shift];
+    shift.extend(upper.iter().map(|f| f.shift()));
+    let mut count: Vec<usize> = vec![0];
+    count.extend(upper.iter().map(|f| f.negative_pivots()));
+    let mut factors = vec![bottom];
+    factors.extend(upper);
+
+    // Split points s_i (i = 1..S−1) between run i−1 and run i, at the interpolated index i·k/S,
+    // and the half-widths ov_i of the overlap zones around them.
+    let mut split = vec![f64::NEG_INFINITY; s_count];
+    let mut ov = vec![0.0; s_count];
+    for i in 1..s_count {
+        let (a, c) = (shift[i - 1], shift[i]);
+        let (na, nc) = (count[i - 1] as f64, count[i] as f64);
+        let frac = ((per * i as f64 - na) / (nc - na).max(1.0)).clamp(0.3, 0.7);
+        split[i] = a + frac * (c - a);
+        ov[i] = OVERLAP * (c - a);
+    }
+    // Expected number of eigenvalues below x (piecewise linear through the counts).
+    let density_top = (count[s_count - 1] as f64 - count[s_count - 2] as f64)
+        / (shift[s_count - 1] - shift[s_count - 2]);
+    let est_below = |x: f64| -> f64 {
+        if x <= shift[0] {
+            return 0.0;
+        }
+        for i in 1..s_count {
+            if x <= shift[i] {
+                let t = (x - shift[i - 1]) / (shift[i] - shift[i - 1]);
+                return count[i - 1] as f64 + t * (count[i] as f64 - count[i - 1] as f64);
+            }
+        }
+        count[s_count - 1] as f64 + (x - shift[s_count - 1]) * density_top
+    };
+    let top_need = k - count[s_count - 1] + TOP_GUARDS;
+    let mut runs: Vec<Slice<'_>> = Vec::with_capacity(s_count);
+    for (i, factor) in factors.into_iter().enumerate() {
+        let sigma = shift[i];
+        let left = if i == 0 {
+            0.0
+        } else {
+            sigma - (split[i] - ov[i])
+        };
+        let (right, above) = if i + 1 < s_count {
+            ((split[i + 1] + ov[i + 1]) - sigma, 0)
+        } else {
+            (0.0, top_need)
+        };
+        // Expected pairs within the window, and above σ for the top run.
+        let mut expected = est_below(sigma + right) - est_below(sigma - left);
+        if above > 0 {
+            expected += above as f64;
+        }
+        let expected = expected.ceil() as usize;
+        // Measured on real meshes, converging j pairs nearest a shift takes a basis of about
+        // 2.6 j + 180 columns; leave room beyond that (the run stops as soon as it has
+        // converged) so that a slice does not restart.
+        let subspace = ((13 * expected).div_ceil(5) + 256).div_ceil(b) * b;
+        if subspace + 2 * b >= n {
+            return Ok(None);
+        }
+        runs.push(Slice {
+            factor,
+            target: Target {
+                above,
+                cut_below: if left > 0.0 {
+                    1.0 / left
+                } else {
+                    f64::INFINITY
+                },
+                cut_above: if right > 0.0 {
+                    1.0 / right
+                } else {
+                    f64::INFINITY
+                },
+                min_dim: expected + b,
+            },
+            subspace,
+        });
+    }
+
+    let outputs: Vec<Result<RunOutput, EigenError>> = pool.install(|| {
+        runs.par_iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let seed = params
+                    .seed
+                    .wrapping_add((i as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+                lanczos::run(
+                    l,
+                    mass,
+                    &r.factor,
+                    r.target,
+                    r.subspace,
+                    params,
+                    seed,
+                    Par::Seq,
+                )
+            })
+            .collect()
+    });
+    let mut outs = Vec::with_capacity(s_count);
+    for o in outputs {
+        match o {
+            Ok(o) => outs.push(o),
+            Err(EigenError::NotConverged { .. } | EigenError::DenseEigen) => return Ok(None),
+            Err(e) => return Err(e),
+        }
+    }
+
+    // Cuts: cut[i] separates run i−1 (below) from run i (at or above).
+    let mut cut = vec![f64::NEG_INFINITY; s_count + 1];
+    cut[s_count] = f64::INFINITY;
+    for i in 1..s_count {
+        let (zl, zh) = (split[i] - ov[i], split[i] + ov[i]);
+        let mut pts: Vec<f64> = outs[i - 1]
+            .values
+            .iter()
+            .chain(outs[i].values.iter())
+            .copied()
+            .filter(|v| *v > zl && *v < zh)
+            .collect();
+        pts.push(zl);
+        pts.push(zh);
+        pts.sort_by(f64::total_cmp);
+        let (mut best, mut at) = (-1.0, split[i]);
+        for w in pts.windows(2) {
+            if w[1] - w[0] > best {
+                best = w[1] - w[0];
+                at = 0.5 * (w[0] + w[1]);
+            }
+        }
+        cut[i] = at;
+    }
+    // Selected (value, run, column), ascending.
+    let mut picked: Vec<(f64, usize, usize)> = Vec::new();
+    for (i, o) in outs.iter().enumerate() {
+        for (j, &v) in o.values.iter().enumerate() {
+            if v >= cut[i] && v < cut[i + 1] {
+                picked.push((v, i, j));
+            }
+        }
+    }
+    picked.sort_by(|a, c| a.0.total_cmp(&c.0));
+    // Interval counts against the inertia.
+    for i in 1..s_count {
+        let got = picked
+            .iter()
+            .filter(|p| p.0 > shift[i - 1] && p.0 < shift[i])
+            .count();
+        if got != count[i] - count[i - 1] || picked.iter().any(|p| p.0 <= shift[0]) {
+            return Ok(None);
+        }
+    }
+    // Above the last shift only the top run's converged pairs count (its guards are beyond).
+    let top_sigma = shift[s_count - 1];
+    let top_converged: Vec<f64> = {
+        let mut above: Vec<f64> = outs[s_count - 1]
+            .values
+            .iter()
+            .copied()
+            .filter(|&v| v > top_sigma)
+            .collect();
+        above.sort_by(f64::total_cmp);
+        above.truncate(top_need);
+        above
+    };
+    if top_converged.len() < top_need {
+        return Ok(None);
+    }
+    let below_top = count[s_count - 1];
+    // λ_j for j ≥ below_top is top_converged[j − below_top]; choose the widest gap after λ_{k−1}.
+    let lam = |j: usize| top_converged[j - below_top];
+    let (mut best, mut jbest) = (-1.0, k - 1);
+    for j in k - 1..k - 1 + TOP_GUARDS - 1 {
+        let g = lam(j + 1) - lam(j);
+        if g > best {
+            best = g;
+            jbest = j;
+        }
+    }
+    let tau = 0.5 * (lam(jbest) + lam(jbest + 1));
+    let Some(check) = pencil.factor(tau)? else {
+        return Ok(None);
+    };
+    if check.negative_pivots() != jbest + 1 || picked.len() < k {
+        return Ok(None);
+    }
+    drop(check);
+
+    let mut values = Vec::with_capacity(k);
+    let mut vectors = Mat::<f64>::zeros(n, k);
+    for (c, &(v, i, j)) in picked.iter().take(k).enumerate() {
+        values.push(v);
+        vectors.col_mut(c).copy_from(outs[i].vectors.col(j));
+    }
+    let mut stats = SolveStats {
+        slices: s_count,
+        ..Default::default()
+    };
+    for (o, r) in outs.iter().zip(&runs) {
+        stats.subspace_dim = stats.subspace_dim.max(o.stats.subspace_dim);
+        stats.restarts += o.stats.restarts;
+        stats.operator_columns += o.stats.operator_columns;
+        stats.factor_nnz = stats.factor_nnz.max(r.factor.factor_nnz());
+    }
+    Ok(Some((values, vectors, stats)))
+}
+
+/// `LDLᵀ` at σ, or at σ nudged by up to 1e-6 relative when σ hits an eigenvalue (zero pivot).
+fn factor_near(pencil: &ShiftedPencil, sigma: f64) -> Result<Option<LdltFactor<'_>>, EigenError> {
+    for nudge in [0.0, 1e-9, -1e-8, 1e-6] {
+        if let Some(f) = pencil.factor(sigma * (1.0 + nudge))? {
+            return Ok(Some(f));
+        }
+    }
+    Ok(None)
+}
