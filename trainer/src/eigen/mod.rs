@@ -24,6 +24,21 @@
 //! `k` wanted Ritz pairs have relative residual `‖T y − θ y‖ ≤ tol·θ`; then the Ritz vectors are
 //! refined by one more application of `T` and a final Rayleigh–Ritz step with `(L, M)` itself,
 //! and every returned pair is checked against `L` and `M` directly.
+//!
+//! With [`EigenParams::slices`] `≥ 2` (the default on two or more threads for `k ≥ 120`) the `k`
+//! pairs come instead from several independent runs at shifts spread over the wanted part of
+//! the spectrum (spectrum slicing), run in parallel, each converging only the eigenvalues near its
+//! shift. Every shift is factored as `LDLᵀ`, whose negative pivots count the eigenvalues below it
+//! (Sylvester's law of inertia); the merged result is accepted only if every interval between two
+//! shifts holds exactly that many eigenvalues and one more factorisation just past `λ_{k−1}`
+//! counts `k` below it, else the plain solve runs. See `slicing.rs` for the details.
+//!
+//! # Tolerances
+//! A solve fails with [`EigenError::ResidualTooLarge`] when its max relative residual exceeds
+//! [`EigenParams::residual_tolerance`] (1e-8) and with [`EigenError::NotOrthogonal`] when
+//! `max |ΦᵀMΦ − I|` exceeds [`EigenParams::orthogonality_tolerance`] (1e-8). The plain solve
+//! reaches about 1e-10 and 1e-14 on real meshes; sliced eigenvectors from different slices are
+//! orthogonal to about 1e-11 (they are only as orthogonal as their residuals allow).
 
 mod factor;
 mod lanczos;
