@@ -411,7 +411,8 @@ mod tests {
         let l = path(n);
         for j in 0..2 {
             for i in 0..n {
-                let mut s = -1.0 * 0.5 * y[(i, j)];
+                // −σ·m·y with σ = 1, m = 0.5.
+                let mut s = -0.5 * y[(i, j)];
                 for (&v, (r, c)) in l.iter() {
                     if r == i {
                         s += v * y[(c, j)];
