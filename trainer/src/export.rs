@@ -236,6 +236,74 @@ impl TrainedModel {
     }
 }
 
+/// Quantises every `f32` layer of a model file to int8 (format version 2, [`lbssd_core::Weights::Int8`]):
+/// per output row `scale = max |w| / 127` and `q = round(w / scale)` (nearest, halves away
+/// from zero; `lbssd_core::quantize_row`, the one quantiser). Biases, spline, WKS block and
+/// z-score stay as they are; layers already in int8 are kept. Returns the new file's bytes.
+///
+/// # Errors
+/// [`ExportError::Format`] when `bytes` is not a valid model (the core's reason).
+pub fn quantize_bytes(bytes: &[u8]) -> Result<Vec<u8>, ExportError> {
+    let model = Model::from_bytes(bytes)?;
+    let parts: Vec<Option<(Vec<u8>, Vec<u8>)>> = model
+        .layers()
+        .iter()
+        .map(|l| match l.weights {
+            lbssd_core::Weights::F32(w) => {
+                let inputs = usize::from(l.inputs).max(1);
+                let w: Vec<f32> = w.iter().collect();
+                let mut q = vec![0u8; w.len()];
+                let scales = w
+                    .chunks(inputs)
+                    .zip(q.chunks_mut(inputs))
+                    .map(|(row, out)| lbssd_core::quantize_row(row, out))
+                    .collect::<Result<Vec<f32>, _>>()?;
+                Ok(Some((le(&scales), q)))
+            }
+            lbssd_core::Weights::Int8 { .. } => Ok(None),
+        })
+        .collect::<Result<_, ExportError>>()?;
+    let layers = model
+        .layers()
+        .iter()
+        .zip(&parts)
+        .map(|(l, p)| {
+            Ok(Layer {
+                weights: match p {
+                    Some((scales, values)) => lbssd_core::Weights::Int8 {
+                        scales: F32Le::new(scales)?,
+                        values: lbssd_core::I8s::new(values),
+                    },
+                    None => l.weights,
+                },
+                ..*l
+            })
+        })
+        .collect::<Result<Vec<_>, ExportError>>()?;
+    let q = Model::with_wks(
+        u16_of(model.bits())?,
+        u16_of(model.eigenpairs())?,
+        model.spline(),
+        model.wks(),
+        *model.normalization(),
+        &layers,
+    )?;
+    let mut out = vec![0u8; q.encoded_len()];
+    let n = q.write(&mut out)?.len();
+    out.truncate(n);
+    Ok(out)
+}
+
+impl TrainedModel {
+    /// The model file with int8 weights: [`quantize_bytes`] of [`TrainedModel::to_bytes`].
+    ///
+    /// # Errors
+    /// As [`TrainedModel::to_bytes`].
+    pub fn to_bytes_int8(&self) -> Result<Vec<u8>, ExportError> {
+        quantize_bytes(&self.to_bytes()?)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -350,6 +418,37 @@ mod tests {
             "{same}/{} vertices with identical bits",
             host.len()
         );
+    }
+
+    #[test]
+    fn quantized_export_is_v2_int8_and_stays_close_to_f32() {
+        let m = model(6);
+        let f = m.to_bytes().unwrap();
+        let q = m.to_bytes_int8().unwrap();
+        assert_eq!((f[8], q[8]), (1, 2));
+        assert!(q.len() * 2 < f.len(), "{} vs {} bytes", q.len(), f.len());
+        let (fm, qm) = (
+            Model::from_bytes(&f).unwrap(),
+            Model::from_bytes(&q).unwrap(),
+        );
+        assert!(qm.layers().iter().all(|l| l.weights.is_int8()));
+        // Quantising twice changes nothing.
+        assert_eq!(quantize_bytes(&q).unwrap(), q);
+        // Dequantised weights are within half a step of the originals.
+        for (a, b) in fm.layers().iter().zip(qm.layers()) {
+            let lbssd_core::Weights::Int8 { scales, .. } = b.weights else {
+                unreachable!()
+            };
+            let inputs = usize::from(a.inputs);
+            for (k, (x, y)) in a.weights.iter().zip(b.weights.iter()).enumerate() {
+                let step = scales.get(k / inputs).unwrap();
+                assert!((x - y).abs() <= 0.5 * step + 1e-7, "{x} vs {y}");
+            }
+        }
+        assert!(matches!(
+            quantize_bytes(&f[..10]),
+            Err(ExportError::Format(lbssd_core::Error::Truncated { .. }))
+        ));
     }
 
     #[test]

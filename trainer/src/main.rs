@@ -36,6 +36,15 @@ enum Command {
         /// Path of a `.lbssd` model file.
         model: PathBuf,
     },
+    /// Write a copy of a model with int8 weights (model format v2: per-row f32 scales,
+    /// symmetric, round to nearest; biases, spline, WKS and z-score unchanged).
+    Quantize {
+        /// The `.lbssd` model to quantise.
+        model: PathBuf,
+        /// Output model file (written atomically).
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Compute the k smallest Laplace–Beltrami eigenpairs of a mesh (unit-area cotangent
     /// Laplacian, lumped barycentric mass, M-orthonormal eigenvectors) and store them.
     Spectrum {
@@ -410,6 +419,7 @@ fn main() -> ExitCode {
         .map(|m| println!("wrote {} ({} matches)", output.display(), m.len()))
         .map_err(Into::into),
         Command::Inspect { model } => inspect(&model),
+        Command::Quantize { model, output } => quantize(&model, &output),
         Command::Bench(args) => lbssd_trainer::bench::cli::run(args).map_err(Into::into),
         Command::Geodesics {
             mesh,
@@ -529,6 +539,18 @@ fn export_web(dir: &std::path::Path, subdivisions: u32, k: usize) -> anyhow::Res
         d.codes_a.len(),
         d.mutual
     );
+    Ok(())
+}
+
+fn quantize(input: &std::path::Path, output: &std::path::Path) -> anyhow::Result<()> {
+    let bytes = std::fs::read(input).with_context(|| format!("reading {}", input.display()))?;
+    let q = lbssd_trainer::export::quantize_bytes(&bytes)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", input.display()))?;
+    lbssd_trainer::atomic::write_bytes_atomic(output, &q)
+        .with_context(|| format!("writing {}", output.display()))?;
+    let model = lbssd_core::Model::from_bytes(&q)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", output.display()))?;
+    println!("{} ({} -> {} bytes)", model.summary(), bytes.len(), q.len());
     Ok(())
 }
 
