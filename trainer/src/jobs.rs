@@ -579,11 +579,14 @@ pub fn encode(
     Ok(codes)
 }
 
-/// Encodes one loaded shape; errors name `path` (the spectrum's source).
+/// Encodes one loaded shape with the batched encoder ([`crate::batch_encode`]); errors name
+/// `path` (the spectrum's source).
 fn encode_shape(m: &TrainedModel, s: &LoadedSpectrum, path: &Path) -> Result<Codes, JobError> {
-    Codes::encode_with(m, &s.values, s.vectors.as_ref()).map_err(|source| JobError::Encode {
-        path: path.to_path_buf(),
-        source,
+    crate::batch_encode::encode_with(m, &s.values, s.vectors.as_ref()).map_err(|source| {
+        JobError::Encode {
+            path: path.to_path_buf(),
+            source,
+        }
     })
 }
 

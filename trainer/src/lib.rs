@@ -9,6 +9,7 @@
 #![deny(missing_docs)]
 
 pub mod atomic;
+pub mod batch_encode;
 pub mod bench;
 pub mod codes;
 pub mod correspond;

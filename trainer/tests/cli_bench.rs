@@ -71,3 +71,76 @@ fn bench_match_rejects_unsupported_widths() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--bits 128"));
 }
+
+#[test]
+fn bench_encode_prints_throughput_and_agreement() {
+    let out = lbssd(&[
+        "bench",
+        "encode",
+        "--vertices",
+        "600",
+        "--threads",
+        "1",
+        "--repeat",
+        "1",
+        "--no-shapes",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("| lbssd batched (f32 GEMM) | 1 | 600 |"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("| lbssd_core per vertex | 1 | 60 |"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("% agree"), "{stdout}");
+}
+
+#[test]
+fn bench_train_times_both_recipes_on_the_demo() {
+    let out = lbssd(&[
+        "bench", "train", "--demo", "--pairs", "1000", "--epochs", "1", "--bits", "16",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("| default | 16 | 1000 | 1 |"), "{stdout}");
+    assert!(stdout.contains("| paper | 16 | 1000 | 1 |"), "{stdout}");
+}
+
+#[test]
+fn bench_memory_reports_every_stage_of_a_small_mesh() {
+    let d = dir("memory");
+    let mesh = d.join("sphere.off");
+    lbssd_trainer::mesh::write_off(&mesh, &lbssd_trainer::shapes::icosphere(3, 1.0)).unwrap();
+    let out = lbssd(&[
+        "bench",
+        "memory",
+        "--mesh",
+        mesh.to_str().unwrap(),
+        "-k",
+        "300",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for stage in lbssd_trainer::bench::memory::STAGES {
+        assert!(
+            stdout.contains(&format!("| {stage} |")),
+            "{stage}: {stdout}"
+        );
+    }
+    std::fs::remove_dir_all(&d).ok();
+}

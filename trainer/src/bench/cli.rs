@@ -3,6 +3,7 @@
 
 use super::matching::MatchOptions;
 use super::{BenchError, Record};
+use crate::experiment::Recipe;
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
 
@@ -19,6 +20,81 @@ pub struct BenchArgs {
 pub enum BenchCommand {
     /// All-pairs Hamming matching (top-1 and top-k) against faiss.IndexBinaryFlat.
     Match(MatchArgs),
+    /// Encoding throughput (batched vs core vs numpy) and descriptor formation per shape.
+    Encode(EncodeArgs),
+    /// Training pairs/s and wall time of the default and paper recipes.
+    Train(TrainArgs),
+    /// Peak resident memory of spectrum + encode + match on one mesh (default TOSCA michael0).
+    Memory(MemoryArgs),
+}
+
+/// Options of `lbssd bench train`.
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    /// Time on the procedural worm demo even when SCAPE is there.
+    #[arg(long)]
+    pub demo: bool,
+    /// Recipes to time.
+    #[arg(long, value_delimiter = ',', default_value = "default,paper", value_parser = ["default", "paper"])]
+    pub recipes: Vec<String>,
+    /// Descriptor bits.
+    #[arg(long, default_value_t = 32)]
+    pub bits: usize,
+    /// Override the recipes' pair count.
+    #[arg(long)]
+    pub pairs: Option<usize>,
+    /// Override the recipes' epochs.
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Spectrum cache folder (SCAPE).
+    #[arg(long, default_value = "out/cache")]
+    pub cache: PathBuf,
+    /// Also write the figures to this CSV file.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+}
+
+/// Options of `lbssd bench memory`.
+#[derive(Args, Debug)]
+pub struct MemoryArgs {
+    /// The mesh (default: TOSCA michael0 from the data folder).
+    #[arg(long)]
+    pub mesh: Option<PathBuf>,
+    /// Eigenpairs.
+    #[arg(short, default_value_t = 300)]
+    pub k: usize,
+    /// Internal: run the stages in this process on this mesh and print their peaks.
+    #[arg(long, hide = true)]
+    pub child: Option<PathBuf>,
+    /// Also write the figures to this CSV file.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+}
+
+/// Options of `lbssd bench encode`.
+#[derive(Args, Debug)]
+pub struct EncodeArgs {
+    /// Vertices of the synthetic throughput test.
+    #[arg(long, default_value_t = 100_000)]
+    pub vertices: usize,
+    /// Thread counts (0 = one per core).
+    #[arg(long, value_delimiter = ',', default_value = "1,0")]
+    pub threads: Vec<usize>,
+    /// Timed runs per figure (the best is kept).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
+    /// A Python interpreter with numpy and scipy for the peers.
+    #[arg(long)]
+    pub python: Option<PathBuf>,
+    /// Meshes for descriptor formation (default: SCAPE mesh018 when the data is there).
+    #[arg(long = "mesh")]
+    pub meshes: Vec<PathBuf>,
+    /// Skip descriptor formation per shape.
+    #[arg(long)]
+    pub no_shapes: bool,
+    /// Also write the figures to this CSV file.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
 }
 
 /// Options of `lbssd bench match`.
@@ -75,6 +151,53 @@ pub fn run(args: BenchArgs) -> Result<(), BenchError> {
                 opts.script = s;
             }
             let (md, rec) = super::matching::run(&opts, &mut log)?;
+            (md, rec, a.csv)
+        }
+        BenchCommand::Encode(a) => {
+            let opts = super::encoding::EncodeOptions {
+                vertices: a.vertices,
+                threads: a.threads,
+                repeat: a.repeat.max(1),
+                python: a.python,
+                meshes: a.meshes,
+                shapes: !a.no_shapes,
+            };
+            let (md, rec) = super::encoding::run(&opts, &mut log)?;
+            (md, rec, a.csv)
+        }
+        BenchCommand::Train(a) => {
+            if !lbssd_core::SUPPORTED_BITS.contains(&(a.bits as u16)) {
+                return Err(BenchError::Usage(format!(
+                    "--bits {}: must be 16, 32, 64, 128, 192 or 256",
+                    a.bits
+                )));
+            }
+            let opts = super::training::TrainBenchOptions {
+                demo: a.demo,
+                recipes: a
+                    .recipes
+                    .iter()
+                    .map(|r| {
+                        if r == "paper" {
+                            Recipe::Paper
+                        } else {
+                            Recipe::Default
+                        }
+                    })
+                    .collect(),
+                bits: a.bits,
+                pairs: a.pairs,
+                epochs: a.epochs,
+                cache: a.cache,
+            };
+            let (md, rec) = super::training::run(&opts, &mut log)?;
+            (md, rec, a.csv)
+        }
+        BenchCommand::Memory(a) => {
+            if let Some(mesh) = a.child {
+                return super::memory::child(&mesh, a.k);
+            }
+            let (md, rec) = super::memory::run(a.mesh, a.k)?;
             (md, rec, a.csv)
         }
     };

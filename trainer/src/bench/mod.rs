@@ -9,7 +9,10 @@
 
 pub mod cli;
 pub mod clock;
+pub mod encoding;
 pub mod matching;
+pub mod memory;
+pub mod training;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -230,6 +233,63 @@ pub fn si(x: f64) -> String {
     }
     .trim_end()
     .to_string()
+}
+
+/// Runs a Python peer script with `threads` BLAS/OpenMP threads (and without the
+/// `OPENBLAS_CORETYPE` / `OPENBLAS_L2_SIZE` overrides, which slow a current numpy); returns its
+/// standard output.
+///
+/// # Errors
+/// [`BenchError::Io`] when it cannot start; [`BenchError::Peer`] when it fails.
+pub fn run_python(
+    python: &Path,
+    script: &Path,
+    args: &[String],
+    threads: usize,
+) -> Result<String, BenchError> {
+    let t = threads.to_string();
+    let output = std::process::Command::new(python)
+        .arg(script)
+        .args(args)
+        .env_remove("OPENBLAS_CORETYPE")
+        .env_remove("OPENBLAS_L2_SIZE")
+        .env("OPENBLAS_NUM_THREADS", &t)
+        .env("OMP_NUM_THREADS", &t)
+        .env("MKL_NUM_THREADS", &t)
+        .output()
+        .map_err(io_at(python))?;
+    if !output.status.success() {
+        return Err(BenchError::Peer(format!(
+            "{} {} failed ({}): {}",
+            python.display(),
+            script.display(),
+            output.status,
+            String::from_utf8_lossy(&output.stderr).trim()
+        )));
+    }
+    Ok(String::from_utf8_lossy(&output.stdout).into_owned())
+}
+
+fn io_at(path: &Path) -> impl FnOnce(std::io::Error) -> BenchError + '_ {
+    BenchError::io(path)
+}
+
+/// The value of `name=value` in a peer's output.
+///
+/// # Errors
+/// [`BenchError::Peer`] when it is missing or not a number.
+pub fn peer_number(stdout: &str, name: &str) -> Result<f64, BenchError> {
+    stdout
+        .split_whitespace()
+        .find_map(|w| w.strip_prefix(name)?.strip_prefix('='))
+        .ok_or_else(|| BenchError::Peer(format!("no {name}= in {stdout:?}")))?
+        .parse()
+        .map_err(|e| BenchError::Peer(format!("{name}: {e}")))
+}
+
+/// The `scripts/` folder of the source tree (the peers' scripts).
+pub fn scripts_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts")
 }
 
 #[cfg(test)]
