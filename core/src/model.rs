@@ -581,7 +581,9 @@ impl<'a> Model<'a> {
                     if scales.len() != o {
                         return Err(Error::InvalidModel("int8 scale count is not outputs"));
                     }
-                    if !all_finite(scales) {
+                    // `scale · 127` finite, so every dequantised weight `scale · q` is (a
+                    // finite scale near f32::MAX gave infinite weights; found by fuzzing).
+                    if scales.iter().any(|v| !(v * 127.0).is_finite()) {
                         return Err(Error::NonFinite);
                     }
                     if scales.iter().any(|v| v < 0.0) {

@@ -408,3 +408,34 @@ fn version_2_semantic_checks() {
     p[s0 - 2] = 2;
     assert_eq!(Model::from_bytes(&resign2(&p)), Err(Error::Malformed));
 }
+
+/// Regression (fuzz target `model`, v2): an int8 scale so large that `scale · q` overflows was
+/// accepted, so the dequantised weights (and the trainer's import) were infinite.
+#[test]
+fn regression_fuzz_model_int8_scale_that_overflows_is_non_finite() {
+    use lbssd_core::{model::I8s, Activation, F32Le, Layer, Model, SplineTable, Weights};
+    let build = |scale: f32| {
+        let scales: Vec<u8> = (0..16).flat_map(|_| scale.to_le_bytes()).collect();
+        let values = vec![127u8; 16 * 4];
+        let bias = vec![0u8; 16 * 4];
+        let layer = Layer {
+            inputs: 4,
+            outputs: 16,
+            activation: Activation::Tanh,
+            weights: Weights::Int8 {
+                scales: F32Le::new(&scales).unwrap(),
+                values: I8s::new(&values),
+            },
+            bias: F32Le::new(&bias).unwrap(),
+        };
+        let spline = SplineTable {
+            bases: 4,
+            origin: -3.0,
+            spacing: 1.0,
+        };
+        Model::new(16, 2, spline, lbssd_core::Normalization::None, &[layer]).map(|_| ())
+    };
+    assert_eq!(build(1.0), Ok(()));
+    assert_eq!(build(f32::MAX / 100.0), Err(lbssd_core::Error::NonFinite));
+    assert_eq!(build(f32::INFINITY), Err(lbssd_core::Error::NonFinite));
+}

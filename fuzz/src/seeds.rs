@@ -256,7 +256,21 @@ fn model_bytes(
     zscore: bool,
     seed: u64,
 ) -> Vec<u8> {
-    let mut sizes = vec![m];
+    model_wks(bits, s, m, None, hidden, zscore, seed)
+}
+
+/// As [`model_bytes`], with `wks` WKS energies appended to the `m` spline inputs (format v2).
+fn model_wks(
+    bits: usize,
+    s: usize,
+    m: usize,
+    wks: Option<u16>,
+    hidden: &[usize],
+    zscore: bool,
+    seed: u64,
+) -> Vec<u8> {
+    let inputs = m + usize::from(wks.unwrap_or(0));
+    let mut sizes = vec![inputs];
     sizes.extend_from_slice(hidden);
     sizes.push(bits);
     let mut rng = SplitMix64(seed);
@@ -267,11 +281,11 @@ fn model_bytes(
             origin: -3.0,
             spacing: 1.5,
         },
-        wks_energies: None,
+        wks_energies: wks,
         zscore: zscore.then(|| {
             (
-                (0..m).map(|_| rng.uniform() as f32).collect(),
-                (0..m).map(|_| 1.0 + rng.uniform() as f32).collect(),
+                (0..inputs).map(|_| rng.uniform() as f32).collect(),
+                (0..inputs).map(|_| 1.0 + rng.uniform() as f32).collect(),
             )
         }),
         mlp: Mlp::new(&sizes, Act::Tanh, seed),
@@ -284,8 +298,76 @@ pub fn model_seed(bits: usize, s: usize) -> Vec<u8> {
     model_bytes(bits, s, 6, &[8], true, bits as u64)
 }
 
+/// `f32_model` (a model file) with every layer's weights quantised to int8 (format v2).
+fn int8(f32_model: &[u8]) -> Vec<u8> {
+    let m = lbssd_core::Model::from_bytes(f32_model).expect("a valid seed model");
+    let quantised: Vec<(Vec<u8>, Vec<u8>)> = m
+        .layers()
+        .iter()
+        .map(|l| {
+            let w: Vec<f32> = match &l.weights {
+                lbssd_core::Weights::F32(w) => w.iter().collect(),
+                lbssd_core::Weights::Int8 { .. } => unreachable!("seed models are f32"),
+            };
+            let inputs = usize::from(l.inputs);
+            let mut scales = Vec::new();
+            let mut values = Vec::new();
+            for row in w.chunks(inputs) {
+                let max = row.iter().fold(0.0f32, |a, x| a.max(x.abs()));
+                let scale = max / 127.0;
+                scales.extend_from_slice(&scale.to_le_bytes());
+                values.extend(row.iter().map(|x| {
+                    let q = if scale > 0.0 {
+                        (x / scale).round()
+                    } else {
+                        0.0
+                    };
+                    q.clamp(-127.0, 127.0) as i8 as u8
+                }));
+            }
+            (scales, values)
+        })
+        .collect();
+    let layers: Vec<lbssd_core::Layer<'_>> = m
+        .layers()
+        .iter()
+        .zip(&quantised)
+        .map(|(l, (scales, values))| lbssd_core::Layer {
+            weights: lbssd_core::Weights::Int8 {
+                scales: lbssd_core::F32Le::new(scales).expect("whole f32s"),
+                values: lbssd_core::model::I8s::new(values),
+            },
+            ..*l
+        })
+        .collect();
+    let q = lbssd_core::Model::with_wks(
+        m.bits() as u16,
+        m.eigenpairs() as u16,
+        m.spline(),
+        m.wks(),
+        *m.normalization(),
+        &layers,
+    )
+    .expect("a valid int8 model");
+    let mut out = vec![0u8; q.encoded_len()];
+    q.write(&mut out).expect("room for the model");
+    out
+}
+
 fn models() -> Vec<Seed> {
     vec![
+        s(
+            "v2_b32_s6_wks4.lbssd",
+            model_wks(32, 6, 5, Some(4), &[7], true, 11),
+        ),
+        s(
+            "v2_b64_s8_int8.lbssd",
+            int8(&model_bytes(64, 8, 7, &[9], true, 12)),
+        ),
+        s(
+            "v2_b16_s5_wks3_int8.lbssd",
+            int8(&model_wks(16, 5, 4, Some(3), &[6], false, 13)),
+        ),
         s("b16_s4_m5.lbssd", model_bytes(16, 4, 5, &[], false, 1)),
         s("b32_s6_zscore.lbssd", model_seed(32, 6)),
         s(

@@ -139,49 +139,65 @@ fn check_model(bytes: &[u8]) {
     let host = TrainedModel::from_core(&m);
     let exported = host.to_bytes().expect("exporting an imported model");
     let back = Model::from_bytes(&exported).expect("re-reading an exported model");
-    assert_eq!(
-        back, m,
-        "trainer import/export round trip changed the model"
-    );
+    let int8 = m
+        .layers()
+        .iter()
+        .any(|l| matches!(l.weights, lbssd_core::Weights::Int8 { .. }));
+    if int8 {
+        // The host model holds f32 weights: an int8 file comes back dequantised, same shape.
+        assert_eq!(
+            (back.bits(), back.eigenpairs(), back.layers().len()),
+            (m.bits(), m.eigenpairs(), m.layers().len())
+        );
+    } else {
+        assert_eq!(
+            back, m,
+            "trainer import/export round trip changed the model"
+        );
+    }
     // Finite inputs of the right shapes always encode.
     let s = m.eigenpairs();
     let eig: Vec<f32> = (0..s).map(|k| k as f32 * 0.37).collect();
     let mut taps = vec![SplineTap::default(); s];
-    let taps = m
-        .spectrum_basis(&eig, &mut taps)
-        .expect("taps of finite eigenvalues");
+    let mut wks = vec![0.0f32; m.wks_energies() * s];
+    let basis = match m.shape_basis(&eig, &mut taps, &mut wks) {
+        Ok(b) => b,
+        // A WKS block needs a non-constant spectrum (s = 1 gives only λ = 0): documented.
+        Err(lbssd_core::Error::DegenerateSpectrum) => return,
+        Err(e) => panic!("basis of finite eigenvalues: {e:?}"),
+    };
     let rows: Vec<f32> = (0..2 * s)
         .map(|k| ((k * 7919) % 13) as f32 * 0.1 - 0.6)
         .collect();
-    encode_any(&m, taps, &rows, 2).expect("encoding finite rows");
+    encode_any(&m, basis, &rows, 2).expect("encoding finite rows");
 }
 
 /// Encodes `n` rows in the model's own width; returns the codes' little-endian bytes.
 fn encode_any(
     m: &Model<'_>,
-    taps: &[SplineTap],
+    basis: lbssd_core::ShapeBasis<'_>,
     rows: &[f32],
     n: usize,
 ) -> Result<Vec<u8>, lbssd_core::Error> {
     fn run<C: Code>(
         m: &Model<'_>,
-        taps: &[SplineTap],
+        basis: lbssd_core::ShapeBasis<'_>,
         rows: &[f32],
         n: usize,
     ) -> Result<Vec<u8>, lbssd_core::Error> {
         let mut out = vec![C::ZERO; n];
-        m.encode_rows(taps, rows, &mut out)?;
+        m.encode_rows(basis, rows, &mut out)?;
         let mut bytes = vec![0u8; n * C::BYTES];
         lbssd_core::write_codes(&out, &mut bytes)?;
         Ok(bytes)
     }
     match m.bits() {
-        16 => run::<u16>(m, taps, rows, n),
-        32 => run::<u32>(m, taps, rows, n),
-        64 => run::<u64>(m, taps, rows, n),
-        128 => run::<[u64; 2]>(m, taps, rows, n),
-        192 => run::<[u64; 3]>(m, taps, rows, n),
-        _ => run::<[u64; 4]>(m, taps, rows, n),
+        16 => run::<u16>(m, basis, rows, n),
+        32 => run::<u32>(m, basis, rows, n),
+        64 => run::<u64>(m, basis, rows, n),
+        128 => run::<[u64; 2]>(m, basis, rows, n),
+        192 => run::<[u64; 3]>(m, basis, rows, n),
+        _ => run::<[u64; 4]>(m, basis, rows, n),
     }
 }
 
@@ -451,11 +467,12 @@ pub fn encode(data: &[u8]) {
         let mut h = vec![0.0f32; usize::from(bits)];
         let _ = model.forward(taps.as_slice(), row, &mut h);
     }
-    let batch = encode_any(&model, &taps, &rows, n);
+    let batch = encode_any(&model, taps.as_slice().into(), &rows, n);
     if let Ok(bytes) = &batch {
         // The batch equals one-at-a-time encoding.
         for (v, row) in rows.chunks_exact(s).enumerate() {
-            let one = encode_any(&model, &taps, row, 1).expect("a row of a good batch");
+            let one =
+                encode_any(&model, taps.as_slice().into(), row, 1).expect("a row of a good batch");
             let w = one.len();
             assert!(
                 bytes[v * w..(v + 1) * w] == one[..],
