@@ -182,6 +182,8 @@ pub struct TrainConfig {
     pub lr: f64,
     /// Output decorrelation weight (0 = off).
     pub decorrelation: f64,
+    /// The hinge margin on negatives is `margin_scale · √r` (default recipe only; 1 = m² = r).
+    pub margin_scale: f64,
     /// Seed of initialisation, pair sampling and shuffling.
     pub seed: u64,
 }
@@ -202,6 +204,7 @@ impl TrainConfig {
             batch: 2048,
             lr: 1e-3,
             decorrelation: if bits >= 64 { 0.05 } else { 0.0 },
+            margin_scale: 1.0,
             seed: 1,
         }
     }
@@ -225,7 +228,7 @@ impl TrainConfig {
             gamma: 0.001,
             negative: match self.recipe {
                 Recipe::Default => NegativeLoss::Hinge {
-                    margin: (self.bits as f64).sqrt(),
+                    margin: self.margin_scale * (self.bits as f64).sqrt(),
                 },
                 Recipe::Paper => NegativeLoss::Paper,
             },

@@ -280,6 +280,9 @@ pub enum Protocol {
     Scape,
     /// TOSCA: every class decimated to 10k vertices, 23 within-class test pairs.
     Tosca,
+    /// Generalisation: trained on SCAPE's training poses, tested on TOSCA's humans (david,
+    /// michael0–6; 42 within-class pairs).
+    Humans,
 }
 
 impl Protocol {
@@ -291,8 +294,9 @@ impl Protocol {
         match name {
             "scape" => Ok(Protocol::Scape),
             "tosca" => Ok(Protocol::Tosca),
+            "scape-humans" => Ok(Protocol::Humans),
             other => Err(JobError::Usage(format!(
-                "--dataset {other}: must be scape or tosca"
+                "--dataset {other}: must be scape, tosca or scape-humans"
             ))),
         }
     }
@@ -301,6 +305,7 @@ impl Protocol {
         match self {
             Protocol::Scape => "scape",
             Protocol::Tosca => "tosca",
+            Protocol::Humans => "scape-humans",
         }
     }
     /// Human-readable name.
@@ -308,6 +313,7 @@ impl Protocol {
         match self {
             Protocol::Scape => "SCAPE",
             Protocol::Tosca => "TOSCA",
+            Protocol::Humans => "SCAPE to TOSCA humans",
         }
     }
     /// Loads the split with 300-eigenpair spectra.
@@ -322,6 +328,7 @@ impl Protocol {
         Ok(match self {
             Protocol::Scape => crate::protocol::scape(ds, 300, cache)?,
             Protocol::Tosca => crate::protocol::tosca(ds, 300, cache, None)?,
+            Protocol::Humans => crate::protocol::scape_to_humans(ds, 300, cache)?,
         })
     }
     /// One sentence on the split, for the report.
@@ -337,6 +344,12 @@ impl Protocol {
                 split.train.len(),
                 split.pairs.len()
             ),
+            Protocol::Humans => format!(
+                "trained on SCAPE's 12 training poses, tested on TOSCA's humans (david0, 1, 6, \
+                 10–13 and michael0–6, decimated to about {} vertices): {} within-class pairs",
+                crate::protocol::TOSCA_VERTICES,
+                split.pairs.len()
+            ),
         }
     }
 }
@@ -346,7 +359,7 @@ impl Protocol {
 pub struct EvalOptions {
     /// The data root.
     pub data: PathBuf,
-    /// `scape` or `tosca` ([`crate::protocol`]).
+    /// `scape`, `tosca` or `scape-humans` ([`crate::protocol`]).
     pub dataset: String,
     /// Methods to compare.
     pub methods: Vec<MethodKind>,

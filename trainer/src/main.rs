@@ -97,7 +97,7 @@ enum Command {
         /// Data root holding scape/ and tosca/.
         #[arg(long)]
         data: PathBuf,
-        /// Dataset: `scape` or `tosca` (see `lbssd_trainer::protocol`).
+        /// Dataset: `scape`, `tosca` or `scape-humans` (trained on SCAPE, tested on TOSCA david/michael; see `lbssd_trainer::protocol`).
         #[arg(long, default_value = "scape")]
         dataset: String,
         /// Descriptor bits (16, 32, 64, 128, 192, 256).
@@ -126,7 +126,7 @@ enum Command {
         /// Data root holding scape/ and tosca/.
         #[arg(long)]
         data: PathBuf,
-        /// Dataset: `scape` or `tosca` (see `lbssd_trainer::protocol`).
+        /// Dataset: `scape`, `tosca` or `scape-humans` (trained on SCAPE, tested on TOSCA david/michael; see `lbssd_trainer::protocol`).
         #[arg(long, default_value = "scape")]
         dataset: String,
         /// Comma-separated methods: lbssd, ossd-lsh, hks-lsh, wks-lsh, hks, wks.

@@ -139,20 +139,13 @@ pub fn tosca(
         if wanted.is_empty() {
             continue;
         }
-        // Decimate on the class's first pose whichever poses are wanted, so train and test
-        // shapes of a class always share the same vertex ids.
-        let mut all = shapes.clone();
-        all.sort_by_key(|s| s.index);
-        let meshes = load_class(&all, Some(TOSCA_VERTICES))?;
-        let chosen: Vec<(crate::dataset::Shape, crate::mesh::Mesh)> = all
-            .into_iter()
-            .zip(meshes.meshes)
-            .filter(|(s, _)| wanted.contains(s))
-            .collect();
-        let prepared = chosen
-            .into_par_iter()
-            .map(|(s, m)| prepare(&s.name, class, m, k, cache, 1).map(|p| (s.index, p)))
-            .collect::<Result<Vec<_>, _>>()?;
+        let prepared = tosca_class(
+            shapes,
+            class,
+            |i| wanted.iter().any(|s| s.index == i),
+            k,
+            cache,
+        )?;
         let first_test = test.len();
         for (index, p) in prepared {
             if test_poses(class).contains(&index) {
@@ -166,6 +159,74 @@ pub fn tosca(
             unordered_pairs(n)
                 .into_iter()
                 .map(|(i, j)| (first_test + i, first_test + j)),
+        );
+    }
+    Ok(Split { train, test, pairs })
+}
+
+/// Loads the poses of one TOSCA class that `keep` selects (by pose number), decimated as the
+/// protocol does: on the class's first pose whichever poses are kept, so every selection of a
+/// class shares the same vertex ids (and the same cached spectra). Returns `(pose, shape)` in
+/// pose order.
+fn tosca_class(
+    shapes: &[crate::dataset::Shape],
+    class: &str,
+    keep: impl Fn(u32) -> bool,
+    k: usize,
+    cache: Option<&Path>,
+) -> Result<Vec<(u32, PreparedShape)>, ProtocolError> {
+    let mut all = shapes.to_vec();
+    all.sort_by_key(|s| s.index);
+    let meshes = load_class(&all, Some(TOSCA_VERTICES))?;
+    let chosen: Vec<(crate::dataset::Shape, crate::mesh::Mesh)> = all
+        .into_iter()
+        .zip(meshes.meshes)
+        .filter(|(s, _)| keep(s.index))
+        .collect();
+    Ok(chosen
+        .into_par_iter()
+        .map(|(s, m)| prepare(&s.name, class, m, k, cache, 1).map(|p| (s.index, p)))
+        .collect::<Result<Vec<_>, _>>()?)
+}
+
+/// TOSCA's humans for the generalisation test (trained on SCAPE, [`scape_to_humans`]): all 7
+/// david poses and michael0–6, with their within-class pairs (21 + 21).
+pub const HUMANS_TEST: [(&str, &[u32]); 2] = [
+    ("david", &[0, 1, 6, 10, 11, 12, 13]),
+    ("michael", &[0, 1, 2, 3, 4, 5, 6]),
+];
+
+/// The SCAPE → TOSCA-humans generalisation split: training shapes are SCAPE's 12 training
+/// poses; test shapes are [`HUMANS_TEST`] (other people, other triangulations, decimated to
+/// [`TOSCA_VERTICES`] as in [`tosca`]), test pairs their within-class pairs.
+///
+/// # Errors
+/// [`ProtocolError`] naming the missing pose or the shape that failed.
+pub fn scape_to_humans(
+    ds: &Dataset,
+    k: usize,
+    cache: Option<&Path>,
+) -> Result<Split, ProtocolError> {
+    let train = load_poses(ds, SCAPE_CLASS, &SCAPE_TRAIN, k, cache)?;
+    let mut test = Vec::new();
+    let mut pairs = Vec::new();
+    for (class, poses) in HUMANS_TEST {
+        if let Some(p) = poses
+            .iter()
+            .find(|p| !ds.class(class).iter().any(|s| s.index == **p))
+        {
+            return Err(ProtocolError::MissingPose {
+                class: class.to_string(),
+                pose: *p,
+            });
+        }
+        let shapes = tosca_class(ds.class(class), class, |i| poses.contains(&i), k, cache)?;
+        let first = test.len();
+        test.extend(shapes.into_iter().map(|(_, p)| p));
+        pairs.extend(
+            unordered_pairs(test.len() - first)
+                .into_iter()
+                .map(|(i, j)| (first + i, first + j)),
         );
     }
     Ok(Split { train, test, pairs })
