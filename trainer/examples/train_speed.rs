@@ -1,10 +1,10 @@
 //! Training throughput of the default recipe's network shape on synthetic inputs:
 //!
 //! ```text
-//! cargo run --release -p lbssd-trainer --example train_speed -- [PAIRS] [BITS] [INPUTS]
+//! cargo run --release -p lbssd-trainer --example train_speed -- [PAIRS] [BITS] [INPUTS] [HIDDEN]
 //! ```
 //!
-//! Trains `INPUTS`-100-80-`BITS` (defaults: 150 inputs, 32 bits) with the default recipe's loss,
+//! Trains `INPUTS`-`HIDDEN`-`BITS` (defaults: 150 inputs, hidden `100,80`, 32 bits) with the default recipe's loss,
 //! batch 2048, Adam, for one epoch over `PAIRS` random pairs (default 262144) of 60,000 random
 //! unit-variance feature columns, once on one thread and once on all of rayon's threads, and
 //! prints pairs per second for both, the load average beside them, and whether the two runs
@@ -21,6 +21,7 @@ fn run(
     features: &DMatrix<f32>,
     pairs: &[Pair],
     bits: usize,
+    hidden: &[usize],
 ) -> Result<(f64, Mlp<f32>), Box<dyn std::error::Error>> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -43,7 +44,10 @@ fn run(
         seed: 1,
         chunks: 4,
     };
-    let mut mlp = Mlp::<f32>::new(&[features.nrows(), 100, 80, bits], Act::Tanh, 7);
+    let mut sizes = vec![features.nrows()];
+    sizes.extend(hidden);
+    sizes.push(bits);
+    let mut mlp = Mlp::<f32>::new(&sizes, Act::Tanh, 7);
     let t = Instant::now();
     pool.install(|| fit(&mut mlp, features, pairs, &params, &mut |_| {}));
     Ok((pairs.len() as f64 / t.elapsed().as_secs_f64(), mlp))
@@ -59,6 +63,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let n_pairs = arg(1, 262_144)?;
     let bits = arg(2, 32)?;
     let inputs = arg(3, 150)?;
+    let hidden: Vec<usize> = match std::env::args().nth(4) {
+        Some(h) => h.split(',').map(str::parse).collect::<Result<_, _>>()?,
+        None => vec![100, 80],
+    };
     let columns = 60_000;
     let mut rng = SplitMix(5);
     let features = DMatrix::from_fn(inputs, columns, |_, _| rng.normal() as f32);
@@ -70,13 +78,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         })
         .collect();
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
-    let (one, m1) = run(1, &features, &pairs, bits)?;
+    let (one, m1) = run(1, &features, &pairs, bits, &hidden)?;
     let all = rayon::current_num_threads();
-    let (many, m2) = run(all, &features, &pairs, bits)?;
+    let (many, m2) = run(all, &features, &pairs, bits, &hidden)?;
     println!(
-        "{inputs}-100-80-{bits}, batch 2048, {n_pairs} pairs: 1 thread {one:.0} pairs/s, \
+        "{inputs}-{}-{bits}, batch 2048, {n_pairs} pairs: 1 thread {one:.0} pairs/s, \
          {all} threads {many:.0} pairs/s; default recipe (8 x 1M pairs) ~ {:.0} s; \
          weights identical across thread counts: {}; load {}",
+        hidden
+            .iter()
+            .map(usize::to_string)
+            .collect::<Vec<_>>()
+            .join("-"),
         8.0 * 1_048_576.0 / many,
         m1 == m2,
         load.split_whitespace()

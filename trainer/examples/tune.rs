@@ -9,7 +9,7 @@
 //! evaluates LBSSD at `BITS` bits on the 3 pairs among the held-out poses mesh012, mesh042 and
 //! mesh066, every vertex against every vertex. Each `VARIANT` is a space-separated list of
 //! `key=value` overrides of the default recipe: `pairs`, `epochs`, `lr`, `hidden` (comma
-//! list, e.g. `256,128`), `decorrelation`, `margin`, `references`, `seed`, `batch`; `default`
+//! list, e.g. `256,128`), `decorrelation`, `margin`, `references`, `seed`, `batch`, `wks` (energies, 0 = off); `default`
 //! alone is the recipe as is. Prints hit@1%, hit@5% and the Figure-5 count per variant.
 
 use lbssd_trainer::dataset::{load_class, Dataset, SCAPE_CLASS};
@@ -59,6 +59,7 @@ fn apply(cfg: &mut TrainConfig, spec: &str) -> Result<(), Error> {
             "margin" => cfg.margin_scale = v.parse()?,
             "references" => cfg.references = v.parse()?,
             "seed" => cfg.seed = v.parse()?,
+            "wks" => cfg.wks_energies = v.parse()?,
             "hidden" => cfg.hidden = v.split(',').map(str::parse).collect::<Result<_, _>>()?,
             other => return Err(format!("unknown key {other}").into()),
         }
@@ -78,14 +79,15 @@ fn main() -> Result<(), Error> {
     let val = load(&ds, &[12, 42, 66], cache)?;
     let pairs = [(0, 1), (0, 2), (1, 2)];
     let base = TrainConfig::default_recipe(bits);
-    // References and balls depend only on `references` and the radius; rebuilt when they change.
-    let mut data_for: Option<(usize, lbssd_trainer::experiment::TrainingData)> = None;
+    // Training data depends on `references` and `wks` only here; rebuilt when they change.
+    let mut data_for: Option<((usize, u16), lbssd_trainer::experiment::TrainingData)> = None;
     let geo = eval_geodesics(&val, 1000)?;
     for spec in &args[3..] {
         let mut cfg = base.clone();
         apply(&mut cfg, spec)?;
-        if data_for.as_ref().is_none_or(|(r, _)| *r != cfg.references) {
-            data_for = Some((cfg.references, training_data(&train, &cfg)?));
+        let key = (cfg.references, cfg.wks_energies);
+        if data_for.as_ref().is_none_or(|(k, _)| *k != key) {
+            data_for = Some((key, training_data(&train, &cfg)?));
         }
         let data = &data_for.as_ref().expect("set above").1;
         let t = Instant::now();

@@ -2,10 +2,11 @@
 //! (unit-area spectra, cached), build training data (geometry vectors, geodesic balls, pairs),
 //! fit every method, and evaluate test pairs as the paper does.
 
-use crate::descriptors::{fit_spline, geometry_vectors, Lsh};
+use crate::descriptors::{fit_spline, Lsh};
 use crate::eigen::EigenParams;
 use crate::eval::{error_curve, ranks_real, Ranks};
 use crate::export::TrainedModel;
+use crate::features::InputSpec;
 use crate::geodesic::HeatGeodesics;
 use crate::mesh::Mesh;
 use crate::methods::{spectral_descriptor, Descriptors, Fitted, MethodKind};
@@ -149,7 +150,9 @@ pub fn prepare(
 /// Which loss and optimiser to train with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Recipe {
-    /// What works: hinge on negatives (margin² = r), z-scored inputs, Adam with cosine decay.
+    /// What works: hinge on negatives (margin 1.4·√r), z-scored inputs (geometry vector and
+    /// WKS), Adam with cosine decay from lr 3e-3 (chosen on a validation split of SCAPE
+    /// training poses, `examples/tune`).
     Default,
     /// The paper's Eq. 9 as written (unbounded negative term), raw inputs, plain gradient descent.
     Paper,
@@ -182,8 +185,12 @@ pub struct TrainConfig {
     pub lr: f64,
     /// Output decorrelation weight (0 = off).
     pub decorrelation: f64,
-    /// The hinge margin on negatives is `margin_scale · √r` (default recipe only; 1 = m² = r).
+    /// The hinge margin on negatives is `margin_scale · √r` (default recipe only; 1 gives m² = r,
+    /// the prototype; the default is 1.4).
     pub margin_scale: f64,
+    /// WKS energies `E` appended to the geometry vector as extra inputs (format version 2;
+    /// 0 = geometry vector only, as in the paper).
+    pub wks_energies: u16,
     /// Seed of initialisation, pair sampling and shuffling.
     pub seed: u64,
 }
@@ -202,9 +209,10 @@ impl TrainConfig {
             pairs: 1_000_000,
             epochs: 8,
             batch: 2048,
-            lr: 1e-3,
+            lr: 3e-3,
             decorrelation: if bits >= 64 { 0.05 } else { 0.0 },
-            margin_scale: 1.0,
+            margin_scale: 1.4,
+            wks_energies: crate::features::DEFAULT_WKS_ENERGIES,
             seed: 1,
         }
     }
@@ -217,6 +225,7 @@ impl TrainConfig {
             epochs: 80,
             lr: 0.05,
             decorrelation: 0.0,
+            wks_energies: 0,
             ..TrainConfig::default_recipe(bits)
         }
     }
@@ -242,8 +251,11 @@ impl TrainConfig {
 pub struct TrainingData {
     /// The spline table fitted on the training eigenvalues.
     pub spline: lbssd_core::SplineTable,
-    /// Raw (L2-normalised, not z-scored) geometry vectors of every training vertex, stacked by
-    /// shape: `m × Σ#V`.
+    /// The LBSSD models' input block (spline, eigenpairs, WKS energies from the config).
+    pub spec: InputSpec,
+    /// Raw (not z-scored) input vectors of every training vertex, stacked by shape:
+    /// `(m + E) × Σ#V` ([`crate::features::input_vectors`]; rows `0..m` are the L2-normalised
+    /// geometry vectors, which OSSD uses alone).
     pub features: DMatrix<f32>,
     /// Geodesic balls around the reference vertices.
     pub balls: Balls,
@@ -290,19 +302,20 @@ pub fn training_data(
     }
     let pooled: Vec<f64> = shapes.iter().flat_map(|p| p.values[..s].to_vec()).collect();
     let spline = fit_spline(&pooled, cfg.bases, 99.0);
+    let spec = InputSpec::new(spline, s).with_wks(cfg.wks_energies);
     let feats: Vec<DMatrix<f32>> = shapes
         .par_iter()
         .map(|p| {
-            geometry_vectors(&spline, &p.values[..s], p.vectors.as_ref().subcols(0, s)).map_err(
-                |e| ExperimentError::Codes {
+            crate::features::input_vectors(&spec, &p.values, p.vectors.as_ref()).map_err(|e| {
+                ExperimentError::Codes {
                     shape: p.name.clone(),
                     source: e.into(),
-                },
-            )
+                }
+            })
         })
         .collect::<Result<_, _>>()?;
     let total: usize = feats.iter().map(|f| f.ncols()).sum();
-    let mut features = DMatrix::<f32>::zeros(usize::from(cfg.bases), total);
+    let mut features = DMatrix::<f32>::zeros(spec.width(), total);
     let mut col = 0;
     for f in &feats {
         features.columns_mut(col, f.ncols()).copy_from(f);
@@ -369,6 +382,7 @@ pub fn training_data(
     }
     Ok(TrainingData {
         spline,
+        spec,
         features,
         balls: Balls {
             refs: refs
@@ -396,14 +410,15 @@ pub struct TrainSummary {
     pub seconds: f64,
 }
 
-/// Trains an LBSSD model (`m → hidden… → bits`, tanh) on the training data.
+/// Trains an LBSSD model (`m + E → hidden… → bits`, tanh) on the training data.
 pub fn train_lbssd(
     data: &TrainingData,
     cfg: &TrainConfig,
     report: &mut dyn FnMut(&Progress),
 ) -> (TrainedModel, TrainSummary) {
-    let zscore = (cfg.recipe == Recipe::Default).then(|| zscore_stats(&data.features));
-    let mut sizes = vec![usize::from(cfg.bases)];
+    let x = data.features.clone();
+    let zscore = (cfg.recipe == Recipe::Default).then(|| zscore_stats(&x));
+    let mut sizes = vec![data.spec.width()];
     sizes.extend(&cfg.hidden);
     sizes.push(cfg.bits);
     let mlp = Mlp::<f32>::new(&sizes, Act::Tanh, cfg.seed);
@@ -411,24 +426,28 @@ pub fn train_lbssd(
         Recipe::Default => Optimizer::Adam,
         Recipe::Paper => Optimizer::Sgd,
     };
-    fit_model(data, cfg, zscore, mlp, cfg.loss(), optimizer, report)
+    let model = TrainedModel::new(data.spec, zscore, mlp);
+    fit_model(data, x, cfg, model, cfg.loss(), optimizer, report)
+}
+
+/// The geometry-vector rows (`m × Σ#V`) of the training inputs: OSSD's input.
+fn geometry_rows(data: &TrainingData) -> DMatrix<f32> {
+    data.features.rows(0, data.spec.bases()).into_owned()
 }
 
 /// Trains the OSSD map: geometry vectors (z-scored) through one linear layer to `dims`
 /// outputs, with the metric part of the loss only (positives pulled, negatives hinged, no
-/// quantisation), as Litman & Bronstein's optimal spectral descriptor.
+/// quantisation), as Litman & Bronstein's optimal spectral descriptor. It never sees the WKS
+/// block.
 pub fn train_ossd(
     data: &TrainingData,
     cfg: &TrainConfig,
     dims: usize,
     report: &mut dyn FnMut(&Progress),
 ) -> (TrainedModel, TrainSummary) {
-    let zscore = Some(zscore_stats(&data.features));
-    let mlp = Mlp::<f32>::new(
-        &[usize::from(cfg.bases), dims],
-        Act::Identity,
-        cfg.seed ^ 0x055d,
-    );
+    let x = geometry_rows(data);
+    let zscore = Some(zscore_stats(&x));
+    let mlp = Mlp::<f32>::new(&[data.spec.bases(), dims], Act::Identity, cfg.seed ^ 0x055d);
     let loss = LossParams {
         alpha: 0.25,
         lambda: 0.0,
@@ -438,27 +457,23 @@ pub fn train_ossd(
         },
         decorrelation: 0.0,
     };
-    fit_model(data, cfg, zscore, mlp, loss, Optimizer::Adam, report)
+    let model = TrainedModel::new(InputSpec::new(data.spline, data.eigenpairs), zscore, mlp);
+    fit_model(data, x, cfg, model, loss, Optimizer::Adam, report)
 }
 
+/// Trains `model`'s network on the columns of `x` (raw inputs; normalised here with the
+/// model's z-score).
 fn fit_model(
     data: &TrainingData,
+    mut x: DMatrix<f32>,
     cfg: &TrainConfig,
-    zscore: Option<(Vec<f32>, Vec<f32>)>,
-    mut mlp: Mlp<f32>,
+    mut model: TrainedModel,
     loss: LossParams,
     optimizer: Optimizer,
     report: &mut dyn FnMut(&Progress),
 ) -> (TrainedModel, TrainSummary) {
-    let mut model = TrainedModel {
-        eigenpairs: data.eigenpairs,
-        spline: data.spline,
-        wks_energies: None,
-        zscore,
-        mlp: mlp.clone(),
-    };
-    let mut x = data.features.clone();
     model.normalise(&mut x);
+    let mut mlp = model.mlp.clone();
     let pairs: Vec<Pair> = sample_pairs(&data.balls, cfg.pairs, PairMix::PAPER, cfg.seed);
     let params = TrainParams {
         epochs: cfg.epochs,
@@ -522,7 +537,7 @@ pub fn fit_method(
         MethodKind::OssdLsh => {
             let dims = bits.max(32);
             let (map, _) = train_ossd(data, cfg, dims, report);
-            let mut x = data.features.clone();
+            let mut x = geometry_rows(data);
             map.normalise(&mut x);
             let out = map.mlp.output(x);
             Fitted::OssdLsh(map, fit_lsh(&[out], bits, cfg.seed ^ 0x15))
