@@ -367,6 +367,7 @@ mod tests {
                 spacing,
             },
             zscore: Some((vec![0.08; m], vec![14.0; m])),
+            wks_energies: None,
             mlp: Mlp::new(&[m, 100, 80, 64], Act::Tanh, 11),
         };
         let bytes = model.to_bytes().unwrap();
@@ -414,6 +415,7 @@ mod tests {
                     spacing: 5.0,
                 },
                 zscore: None,
+                wks_energies: None,
                 mlp: Mlp::new(&[10, 16, bits], Act::Tanh, bits as u64),
             };
             let values: Vec<f64> = (0..25).map(|k| 1.5 * k as f64).collect();
