@@ -56,7 +56,6 @@ pub fn paper_model(lambda_max: f64, seed: u64) -> TrainedModel {
             origin: -3.0 * spacing,
             spacing,
         },
-        wks_energies: None,
         zscore: Some((vec![0.08; m], vec![14.0; m])),
         wks_energies: None,
         mlp: Mlp::new(&[m, 100, 80, 64], Act::Tanh, seed),
