@@ -392,7 +392,7 @@ mod tests {
         let mut out = [0.0f32; 64];
         for v in (0..n).step_by(97) {
             let row: Vec<f32> = (0..s).map(|k| vectors[(v, k)] as f32).collect();
-            core.forward(&taps, &row, &mut out).unwrap();
+            core.forward(taps.as_slice(), &row, &mut out).unwrap();
             for i in 0..64 {
                 // forward applies tanh to the last layer; compare through it.
                 assert!(
