@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds what the demo page and the web tests need, installing what is missing:
 #   web/lbssd.wasm          the module (core/wasm, release, wasm32-unknown-unknown), size-checked
-#   web/node_modules/       npm ci (three, playwright-core; versions in package-lock.json)
+#   web/node_modules/       npm ci (three, playwright-core, binaryen for wasm-opt; versions in package-lock.json)
 #   web/vendor/             three.js copied from node_modules, so the page works offline
 #   web/demo/               the demo pack and the native core's expected results
 # Then serve web/ with any static server, e.g. `python3 -m http.server -d web 8000`.
@@ -19,9 +19,21 @@ WASM_BUDGET=65536
 step "rustup target wasm32-unknown-unknown"
 rustup target list --installed | grep -qx wasm32-unknown-unknown || rustup target add wasm32-unknown-unknown
 
+step "npm packages (web/package-lock.json)"
+if [[ ! -f node_modules/.package-lock.json || package-lock.json -nt node_modules/.package-lock.json ]]; then
+    npm ci --no-audit --no-fund
+fi
+
 step "build the WASM module (core/wasm, release profile: opt-level s, fat LTO, panic abort)"
 export_cargo build --locked --release --target wasm32-unknown-unknown -p lbssd-wasm
-cp "$WASM_DIR"/target/wasm32-unknown-unknown/release/lbssd_wasm.wasm lbssd.wasm
+raw="$WASM_DIR"/target/wasm32-unknown-unknown/release/lbssd_wasm.wasm
+# Binaryen's wasm-opt (npm package `binaryen`, pinned in package-lock.json) shrinks rustc's output
+# by about 17 % (69,116 -> 57,159 bytes on format v2). -Oz keeps IEEE float semantics, so the
+# module's results stay bit-identical to the native core (checked by the tests).
+node_modules/.bin/wasm-opt -Oz --enable-bulk-memory --enable-sign-ext --enable-mutable-globals \
+    --enable-nontrapping-float-to-int "$raw" -o lbssd.wasm.tmp
+mv lbssd.wasm.tmp lbssd.wasm
+echo "rustc output: $(stat -c %s "$raw") bytes; after wasm-opt -Oz:"
 size=$(stat -c %s lbssd.wasm)
 echo "lbssd.wasm: $size bytes (budget $WASM_BUDGET)"
 if ((size > WASM_BUDGET)); then
@@ -29,10 +41,6 @@ if ((size > WASM_BUDGET)); then
     exit 1
 fi
 
-step "npm packages (web/package-lock.json)"
-if [[ ! -f node_modules/.package-lock.json || package-lock.json -nt node_modules/.package-lock.json ]]; then
-    npm ci --no-audit --no-fund
-fi
 
 step "vendor three.js into web/vendor"
 mkdir -p vendor/addons/controls

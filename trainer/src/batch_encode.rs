@@ -19,7 +19,7 @@
 use crate::codes::{Codes, CodesError};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatRef, Par};
-use lbssd_core::{Activation, Code, Model, Normalization, SplineTap};
+use lbssd_core::{Activation, Code, Model, Normalization, SplineTap, WksBlock};
 use rayon::prelude::*;
 
 /// Vertices per block: the block's activations (`BLOCK × 150` floats and the layers' outputs) stay
@@ -35,6 +35,14 @@ struct DenseLayer {
     activation: Activation,
 }
 
+/// One shape's precomputation: the spline taps of its `s` eigenvalues and, for a model with a
+/// WKS block, the transposed WKS weights (`s × E`).
+#[derive(Clone, Debug)]
+struct ShapeBasis {
+    taps: Vec<SplineTap>,
+    wks_t: Option<Mat<f32>>,
+}
+
 /// A model unpacked for batched encoding.
 #[derive(Clone, Debug)]
 pub struct BatchEncoder {
@@ -42,6 +50,8 @@ pub struct BatchEncoder {
     eigenpairs: usize,
     bases: usize,
     spline: lbssd_core::SplineTable,
+    /// The model's WKS input block (format v2), if any: `E` more inputs after the `m` bases.
+    wks: Option<WksBlock>,
     /// `(mean, inv_std)` of the z-score, when the model has one.
     zscore: Option<(Vec<f32>, Vec<f32>)>,
     layers: Vec<DenseLayer>,
@@ -74,6 +84,7 @@ impl BatchEncoder {
             eigenpairs: model.eigenpairs(),
             bases: usize::from(model.spline().bases),
             spline: model.spline(),
+            wks: model.wks(),
             zscore,
             layers,
         }
@@ -135,7 +146,7 @@ impl BatchEncoder {
         let n = vectors.nrows();
         fn pack<C: Code + Send>(
             enc: &BatchEncoder,
-            taps: &[SplineTap],
+            taps: &ShapeBasis,
             vectors: MatRef<'_, f64>,
         ) -> Result<Vec<C>, CodesError> {
             let n = vectors.nrows();
@@ -167,7 +178,7 @@ impl BatchEncoder {
         Ok(codes)
     }
 
-    fn taps(&self, values: &[f64], vectors: MatRef<'_, f64>) -> Result<Vec<SplineTap>, CodesError> {
+    fn taps(&self, values: &[f64], vectors: MatRef<'_, f64>) -> Result<ShapeBasis, CodesError> {
         let s = self.eigenpairs;
         if values.len() < s || vectors.ncols() < s {
             return Err(CodesError::TooFewEigenpairs {
@@ -178,26 +189,47 @@ impl BatchEncoder {
         let eig: Vec<f32> = values[..s].iter().map(|v| *v as f32).collect();
         let mut taps = vec![SplineTap::default(); s];
         self.spline.taps(&eig, &mut taps)?;
-        Ok(taps)
+        // The WKS weights (`E × s`, row-major, the core's own computation) transposed to `s × E`,
+        // so a block's WKS values are one GEMM `Φ² · Wᵀ`.
+        let wks_t = match self.wks {
+            Some(block) => {
+                let e = usize::from(block.energies);
+                let mut w = vec![0.0f32; e * s];
+                let w = block.weights(&eig, &mut w)?;
+                Some(Mat::from_fn(s, e, |k, j| w[j * s + k]))
+            }
+            None => None,
+        };
+        Ok(ShapeBasis { taps, wks_t })
     }
 
     /// The pre-activations of rows `start .. start + n` (`n × r`).
     fn block(
         &self,
-        taps: &[SplineTap],
+        basis: &ShapeBasis,
         vectors: MatRef<'_, f64>,
         start: usize,
         n: usize,
     ) -> Result<Mat<f32>, CodesError> {
         let m = self.bases;
-        // 1. G = Φ² B, column by column.
-        let mut g = Mat::<f32>::zeros(n, m);
+        let taps = &basis.taps;
+        let e = basis.wks_t.as_ref().map_or(0, |w| w.ncols());
+        // 1. G = Φ² B, column by column (and Φ² kept for the WKS block when there is one).
+        let mut g = Mat::<f32>::zeros(n, m + e);
         let mut p2 = vec![0.0f32; n];
+        let mut phi2 = Mat::<f32>::zeros(if e > 0 { n } else { 0 }, taps.len());
         for (k, tap) in taps.iter().enumerate() {
             let col = vectors.col(k).subrows(start, n);
             for (p, x) in p2.iter_mut().zip(col.iter()) {
                 let f = *x as f32;
                 *p = f * f;
+            }
+            if e > 0 {
+                phi2.col_mut(k)
+                    .try_as_col_major_mut()
+                    .expect("owned column")
+                    .as_slice_mut()
+                    .copy_from_slice(&p2);
             }
             let first = usize::from(tap.first);
             for (j, w) in tap.weights.iter().enumerate() {
@@ -228,14 +260,38 @@ impl BatchEncoder {
             .iter()
             .map(|&v| if v > 0.0 { 1.0 / v.sqrt() } else { 0.0 })
             .collect();
+        // The WKS block (format v2): `Φ² · Wᵀ` into columns `m .. m + E`, not L2-normalised
+        // (as in the core's `input_vector`).
+        if let Some(wt) = &basis.wks_t {
+            matmul(
+                g.as_mut().submatrix_mut(0, m, n, e),
+                Accum::Replace,
+                phi2.as_ref(),
+                wt.as_ref(),
+                1.0,
+                Par::Seq,
+            );
+            for j in m..m + e {
+                let c = g.col(j).try_as_col_major().expect("owned column");
+                if c.as_slice().iter().any(|v| !v.is_finite()) {
+                    return Err(lbssd_core::Error::NonFinite.into());
+                }
+            }
+        }
         for j in 0..m {
+            let c = g.col_mut(j).try_as_col_major_mut().expect("owned column");
+            for (v, s) in c.as_slice_mut().iter_mut().zip(&inv) {
+                *v *= s;
+            }
+        }
+        for j in 0..m + e {
             let (mu, k) = self
                 .zscore
                 .as_ref()
                 .map_or((0.0, 1.0), |(mean, inv_std)| (mean[j], inv_std[j]));
             let c = g.col_mut(j).try_as_col_major_mut().expect("owned column");
-            for (v, s) in c.as_slice_mut().iter_mut().zip(&inv) {
-                *v = (*v * s - mu) * k;
+            for v in c.as_slice_mut().iter_mut() {
+                *v = (*v - mu) * k;
             }
         }
         // 3. The layers.
@@ -401,6 +457,48 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn batched_bits_agree_with_the_core_on_a_wks_model() {
+        // The default recipe's input block: 150 bases followed by 100 WKS energies (format v2).
+        let mut rng = SplitMix(9);
+        let (n, s, m, e) = (2000, 300, 150, 100);
+        let values: Vec<f64> = (0..s).map(|k| 4.6 + 12.0 * k as f64).collect();
+        let vectors = Mat::from_fn(n, s, |_, _| rng.normal() * 0.02);
+        let spacing = (values[s - 1] as f32) / (m as f32 - 3.0);
+        let mut mean = vec![0.08f32; m];
+        let mut inv_std = vec![14.0f32; m];
+        mean.extend(std::iter::repeat_n(4e-4, e));
+        inv_std.extend(std::iter::repeat_n(2500.0, e));
+        let model = TrainedModel {
+            eigenpairs: s,
+            spline: lbssd_core::SplineTable {
+                bases: m as u16,
+                origin: -3.0 * spacing,
+                spacing,
+            },
+            zscore: Some((mean, inv_std)),
+            wks_energies: Some(e as u16),
+            mlp: Mlp::new(&[m + e, 100, 80, 32], Act::Tanh, 13),
+        };
+        let bytes = model.to_bytes().unwrap();
+        let exact = Codes::encode(&bytes, &values, vectors.as_ref()).unwrap();
+        let fast = BatchEncoder::from_bytes(&bytes)
+            .unwrap()
+            .encode(&values, vectors.as_ref())
+            .unwrap();
+        let (Codes::B32(a), Codes::B32(b)) = (&exact, &fast) else {
+            panic!("32-bit codes")
+        };
+        // Not all codes equal: the WKS inputs must move the bits (a zero WKS would pass trivially).
+        assert!(a.iter().collect::<std::collections::HashSet<_>>().len() > n / 2);
+        let differing: u32 = a.iter().zip(b).map(|(x, y)| (x ^ y).count_ones()).sum();
+        assert!(
+            f64::from(differing) / ((n * 32) as f64) < 1e-3,
+            "{differing} of {} bits differ",
+            n * 32
+        );
     }
 
     #[test]
