@@ -16,7 +16,7 @@
 use crate::error::{code, ExportError, Result};
 use alloc::{string::String, vec, vec::Vec};
 use bytemuck::Pod;
-use lbssd_core::{nearest_all, top_k, Code, Match, Model, SplineTap};
+use lbssd_core::{nearest_all, top_k, Code, Match, Model, ShapeBasis, SplineTap};
 
 #[cfg(not(target_endian = "little"))]
 compile_error!("descriptor buffers are viewed in place as little-endian codes");
@@ -156,14 +156,14 @@ macro_rules! with_code_type {
 #[inline(never)]
 fn encode_typed<C: Code + Pod>(
     model: &Model<'_>,
-    taps: &[SplineTap],
+    basis: ShapeBasis<'_>,
     rows: &[f32],
     out: &mut [u64],
     vertices: usize,
 ) -> Result<()> {
     let codes: &mut [C] = view_mut(out, vertices, "descriptor output")?;
     model
-        .encode_rows(taps, rows, codes)
+        .encode_rows(basis, rows, codes)
         .map_err(|e| ExportError::core("encoding the spectrum's rows", e))
 }
 
@@ -502,12 +502,15 @@ impl State {
                 m.eigenpairs()
             ]));
         }
+        // The per-shape basis: spline taps and, for a model with a WKS input block (format v2),
+        // its E × s weights (4·E·s bytes of heap, e.g. 120 kB for E = 100, s = 300).
         let mut taps = vec![SplineTap::default(); eigenvalues.len()];
-        let taps = m
-            .spectrum_basis(eigenvalues, &mut taps)
-            .map_err(|e| ExportError::core("spline taps of the eigenvalues", e))?;
+        let mut wks = vec![0.0f32; m.wks_weights_len()];
+        let basis = m
+            .shape_basis(eigenvalues, &mut taps, &mut wks)
+            .map_err(|e| ExportError::core("spline taps and WKS weights of the eigenvalues", e))?;
         let rows: &[f32] = view(rows, vertices * eigenvalues.len(), "rows")?;
-        with_code_type!(m.bits(), encode_typed(&m, taps, rows, out, *vertices))?;
+        with_code_type!(m.bits(), encode_typed(&m, basis, rows, out, *vertices))?;
         Ok(*vertices)
     }
 

@@ -11,7 +11,7 @@
 
 use lbssd_core::{
     nearest_all, top_k, write_codes, Activation, Code, F32Le, Layer, Match, Model, Normalization,
-    SplineTable, SplineTap,
+    SplineTable, SplineTap, WksBlock,
 };
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -34,10 +34,13 @@ fn random_model(
     eigenpairs: u16,
     act: Activation,
     zscore: bool,
+    wks: u16,
     seed: u64,
 ) -> Res<Vec<u8>> {
     let mut rng = Rng(seed);
+    // The input width: `bases` spline values followed by `wks` WKS energies (format v2).
     let m = sizes[0];
+    let bases = m.checked_sub(wks).ok_or("fewer inputs than WKS energies")?;
     let mut parts = Vec::new();
     for pair in sizes.windows(2) {
         let (i, o) = (pair[0], pair[1]);
@@ -49,9 +52,24 @@ fn random_model(
         parts.push((i, o, le(&w), le(&b)));
     }
     let norm: Option<(Vec<u8>, Vec<u8>)> = zscore.then(|| {
-        let mean: Vec<f32> = (0..m).map(|_| (rng.uniform() * 0.1) as f32).collect();
+        // Spline inputs are L2-normalised (small entries): a small mean and a large inverse
+        // deviation. WKS inputs are weighted means of φ² (about 1 for these random rows): a mean
+        // near 1 and an inverse deviation near 2, so neither block saturates the first layer.
+        let mean: Vec<f32> = (0..m)
+            .map(|i| {
+                let u = rng.uniform();
+                (if i < bases { u * 0.1 } else { 0.9 + 0.2 * u }) as f32
+            })
+            .collect();
         let inv: Vec<f32> = (0..m)
-            .map(|_| (5.0 + rng.uniform() * 20.0) as f32)
+            .map(|i| {
+                let u = rng.uniform();
+                (if i < bases {
+                    5.0 + u * 20.0
+                } else {
+                    1.0 + 2.0 * u
+                }) as f32
+            })
             .collect();
         (le(&mean), le(&inv))
     });
@@ -62,7 +80,7 @@ fn random_model(
                 inputs: *i,
                 outputs: *o,
                 activation: act,
-                weights: F32Le::new(w)?,
+                weights: F32Le::new(w)?.into(),
                 bias: F32Le::new(b)?,
             })
         })
@@ -75,16 +93,17 @@ fn random_model(
         },
     };
     // Knots spread over a Weyl-law spectrum up to about 12·s (see `spectrum`).
-    let spacing = 12.0 * f32::from(eigenpairs) / f32::from(m - 3);
+    let spacing = 12.0 * f32::from(eigenpairs) / f32::from(bases - 3);
     let spline = SplineTable {
-        bases: m,
+        bases,
         origin: -3.0 * spacing,
         spacing,
     };
-    let model = Model::new(
+    let model = Model::with_wks(
         *sizes.last().ok_or("no sizes")?,
         eigenpairs,
         spline,
+        (wks > 0).then_some(WksBlock { energies: wks }),
         normalization,
         &layers,
     )?;
@@ -115,9 +134,10 @@ fn rows(n: usize, s: usize, rng: &mut Rng) -> Vec<f32> {
 
 fn encode<C: Code>(model: &Model<'_>, eig: &[f32], rows: &[f32]) -> Res<Vec<C>> {
     let mut taps = vec![SplineTap::default(); eig.len()];
-    let taps = model.spectrum_basis(eig, &mut taps)?;
+    let mut wks = vec![0.0f32; model.wks_weights_len()];
+    let basis = model.shape_basis(eig, &mut taps, &mut wks)?;
     let mut codes = vec![C::ZERO; rows.len() / model.eigenpairs()];
-    model.encode_rows(taps, rows, &mut codes)?;
+    model.encode_rows(basis, rows, &mut codes)?;
     Ok(codes)
 }
 
@@ -187,7 +207,8 @@ macro_rules! by_bits {
     };
 }
 
-/// One fixture case: name, layer sizes, eigenpairs s, activation, z-score, vertices of A and B.
+/// One fixture case: name, layer sizes, eigenpairs s, activation, z-score, vertices of A and B,
+/// WKS energies (0 = none; the first layer's inputs then include them).
 type Case = (
     &'static str,
     &'static [u16],
@@ -196,10 +217,11 @@ type Case = (
     bool,
     usize,
     usize,
+    u16,
 );
 
 fn fixture(dir: &Path) -> Res<()> {
-    // (name, layer sizes, eigenpairs s, activation, z-score, vertices of A, of B)
+    // (name, layer sizes, eigenpairs s, activation, z-score, vertices of A, of B, WKS energies)
     let cases: [Case; 6] = [
         (
             "r16-tanh-zscore",
@@ -209,15 +231,17 @@ fn fixture(dir: &Path) -> Res<()> {
             true,
             300,
             240,
+            0,
         ),
         (
-            "r32-tanh-zscore",
-            &[16, 24, 32],
+            "r32-tanh-zscore-wks",
+            &[36, 24, 32],
             50,
             Activation::Tanh,
             true,
             257,
             301,
+            20,
         ),
         (
             "r64-tanh-zscore",
@@ -227,6 +251,7 @@ fn fixture(dir: &Path) -> Res<()> {
             true,
             400,
             400,
+            0,
         ),
         (
             "r128-identity",
@@ -236,6 +261,7 @@ fn fixture(dir: &Path) -> Res<()> {
             false,
             129,
             130,
+            0,
         ),
         (
             "r192-relu",
@@ -245,6 +271,7 @@ fn fixture(dir: &Path) -> Res<()> {
             true,
             64,
             70,
+            0,
         ),
         (
             "r256-tanh-4layers",
@@ -254,17 +281,18 @@ fn fixture(dir: &Path) -> Res<()> {
             true,
             100,
             90,
+            0,
         ),
     ];
     let mut manifest = String::from("{\n  \"k\": ");
     let _ = write!(manifest, "{FIXTURE_K},\n  \"cases\": [\n");
-    for (ci, (name, sizes, s, act, z, na, nb)) in cases.iter().enumerate() {
+    for (ci, (name, sizes, s, act, z, na, nb, wks)) in cases.iter().enumerate() {
         let w = Writer {
             dir: dir.join(name),
         };
         std::fs::create_dir_all(&w.dir)?;
         let seed = 0x1b55_d000 + ci as u64;
-        let model = random_model(sizes, *s, *act, *z, seed)?;
+        let model = random_model(sizes, *s, *act, *z, *wks, seed)?;
         let mut rng = Rng(seed ^ 0xa5a5);
         let s = usize::from(*s);
         let eig_a = spectrum(s, &mut rng);
@@ -359,6 +387,7 @@ fn bench(dir: &Path) -> Res<()> {
         s as u16,
         Activation::Tanh,
         true,
+        0,
         0xbe7c_0002,
     )?;
     let model = Model::from_bytes(&model_bytes)?;
