@@ -14,7 +14,7 @@ use std::sync::Mutex;
 
 static COUNTER: AtomicU64 = AtomicU64::new(0);
 
-/// Temporary files created and not yet renamed or removed.
+/// Temporary files (and [`ScratchDir`]s) created and not yet renamed or removed.
 static PENDING: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
 fn register(tmp: &Path) {
@@ -29,13 +29,51 @@ fn unregister(tmp: &Path) {
     }
 }
 
-/// Removes every temporary file of a write still in progress (best effort); for a process about
-/// to exit without unwinding.
+/// Removes every temporary file of a write still in progress and every live [`ScratchDir`]
+/// (best effort); for a process about to exit without unwinding.
 pub fn remove_pending() {
     if let Ok(p) = PENDING.lock() {
         for tmp in p.iter() {
-            let _ = fs::remove_file(tmp);
+            if tmp.is_dir() {
+                let _ = fs::remove_dir_all(tmp);
+            } else {
+                let _ = fs::remove_file(tmp);
+            }
         }
+    }
+}
+
+/// A scratch directory (e.g. files handed to a benchmark's Python peer) that is removed with its
+/// contents when dropped — on success, on an error and on an interruption — and also by
+/// [`remove_pending`] when the process exits without unwinding (a second Ctrl-C in `lbssd`).
+#[derive(Debug)]
+pub struct ScratchDir {
+    path: PathBuf,
+}
+
+impl ScratchDir {
+    /// Creates `path` (and its parents) and registers it for removal.
+    ///
+    /// # Errors
+    /// The I/O error of creating it.
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        fs::create_dir_all(path)?;
+        register(path);
+        Ok(ScratchDir {
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// The directory.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Drop for ScratchDir {
+    fn drop(&mut self) {
+        let _ = fs::remove_dir_all(&self.path);
+        unregister(&self.path);
     }
 }
 
@@ -159,6 +197,7 @@ mod tests {
 
     #[test]
     fn failed_writes_leave_no_file_and_no_temporary() {
+        let _guard = PENDING_TESTS.lock().unwrap_or_else(|e| e.into_inner());
         let dir = std::env::temp_dir().join(format!("lbssd-atomic-{}", std::process::id()));
         fs::create_dir_all(&dir).unwrap();
         let target = dir.join("out.bin");
@@ -198,5 +237,22 @@ mod tests {
         // A destination in a missing directory is an error, not a panic.
         assert!(write_bytes_atomic(&dir.join("missing/x.bin"), b"x").is_err());
         fs::remove_dir_all(&dir).ok();
+    }
+
+    /// Serialises the tests that look at the process-wide `PENDING` list.
+    static PENDING_TESTS: Mutex<()> = Mutex::new(());
+
+    #[test]
+    fn scratch_dirs_are_registered_while_alive_and_removed_on_drop() {
+        let _guard = PENDING_TESTS.lock().unwrap_or_else(|e| e.into_inner());
+        let base = std::env::temp_dir().join(format!("lbssd-scratch-{}", std::process::id()));
+        let a = ScratchDir::create(&base.join("a")).unwrap();
+        fs::write(a.path().join("x.bin"), b"123").unwrap();
+        let path = a.path().to_path_buf();
+        assert!(PENDING.lock().unwrap().contains(&path));
+        drop(a);
+        assert!(!path.exists());
+        assert!(!PENDING.lock().unwrap().contains(&path));
+        let _ = fs::remove_dir_all(&base);
     }
 }

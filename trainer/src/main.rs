@@ -636,6 +636,9 @@ fn geodesics(
         mesh.vertices.len(),
         t.elapsed().as_secs_f64()
     );
+    // The heat solves do not poll the SIGINT flag (seconds); an interruption during them still
+    // leaves no output.
+    lbssd_trainer::interrupt::check()?;
     spectrum_file::write_npy(output, &d)?;
     println!("wrote {}", output.display());
     Ok(())

@@ -224,6 +224,7 @@ fn per_shape(
     ]);
     let mut records = Vec::new();
     for path in &meshes {
+        crate::interrupt::check()?;
         log(&format!(
             "encode: descriptor formation for {}",
             path.display()
@@ -263,7 +264,7 @@ fn per_shape(
         let mut peer = ["–".to_string(), "–".to_string(), "–".to_string()];
         if let Some(py) = &opts.python {
             let dir = std::env::temp_dir().join(format!("lbssd-bench-enc-{}", std::process::id()));
-            std::fs::create_dir_all(&dir).map_err(BenchError::io(&dir))?;
+            let scratch = crate::atomic::ScratchDir::create(&dir).map_err(BenchError::io(&dir))?;
             let npz = dir.join(format!("{name}.npz"));
             crate::spectrum_file::write_npz(
                 &npz,
@@ -281,7 +282,7 @@ fn per_shape(
                 &[npz.display().to_string(), "300".into()],
                 cores,
             )?;
-            std::fs::remove_dir_all(&dir).ok();
+            drop(scratch);
             let scipy = peer_number(&out, "scipy_seconds")?;
             let out = run_python(
                 py,

@@ -148,9 +148,11 @@ pub fn run(
     };
     let backend = Backend::detect();
     let tmp = std::env::temp_dir().join(format!("lbssd-bench-match-{}", std::process::id()));
-    if opts.python.is_some() {
-        std::fs::create_dir_all(&tmp).map_err(BenchError::io(&tmp))?;
-    }
+    // The codes handed to the Python peer; removed on every exit path (see ScratchDir).
+    let _scratch = match opts.python {
+        Some(_) => Some(crate::atomic::ScratchDir::create(&tmp).map_err(BenchError::io(&tmp))?),
+        None => None,
+    };
     let mut table = Table::new(&[
         "n × n",
         "bits",
@@ -170,6 +172,7 @@ pub fn run(
     let smallest = opts.sizes.iter().copied().min().unwrap_or(0);
     for &n in &opts.sizes {
         for &bits in &opts.bits {
+            crate::interrupt::check()?;
             let ctx = Ctx {
                 opts,
                 n,
@@ -196,9 +199,6 @@ pub fn run(
             core_lines.extend(r.core_lines);
             faiss_version = faiss_version.or(r.faiss_version);
         }
-    }
-    if opts.python.is_some() {
-        std::fs::remove_dir_all(&tmp).ok();
     }
     let mut md = format!(
         "All-pairs Hamming matching of uniform random codes, {} backend; best of {} runs.\n\n",

@@ -44,6 +44,9 @@ pub enum BenchError {
     /// An option is out of range; the text says which.
     #[error("{0}")]
     Usage(String),
+    /// Interrupted by [`crate::interrupt::request`] (SIGINT in `lbssd`) between measurements.
+    #[error(transparent)]
+    Interrupted(#[from] crate::interrupt::Interrupted),
 }
 
 impl BenchError {

@@ -109,6 +109,7 @@ pub fn run(
     ]);
     let mut records = Vec::new();
     for &recipe in &opts.recipes {
+        crate::interrupt::check()?;
         let mut cfg = match recipe {
             Recipe::Default => base.clone(),
             Recipe::Paper => TrainConfig {
