@@ -230,40 +230,23 @@ pub fn demo(
             )
         }
         Some(root) => {
-            let scape = eval(
-                &EvalOptions {
-                    data: root.to_path_buf(),
-                    dataset: "scape".into(),
-                    methods: MethodKind::ALL.to_vec(),
-                    bits: vec![16, 32, 64],
-                    out: out.to_path_buf(),
-                    recipe: Recipe::Default,
-                    pairs: None,
-                    epochs: None,
-                    command: "lbssd demo --data DIR".into(),
-                },
-                log,
-                progress,
-            )?;
+            let options = |dataset: &str| EvalOptions {
+                data: root.to_path_buf(),
+                dataset: dataset.into(),
+                methods: MethodKind::ALL.to_vec(),
+                bits: vec![16, 32, 64],
+                out: out.to_path_buf(),
+                recipe: Recipe::Default,
+                pairs: None,
+                epochs: None,
+                command: "lbssd demo --data DIR".into(),
+            };
+            let scape = eval(&options("scape"), log, progress)?;
             if !root.join("tosca").is_dir() {
                 log("no tosca/ under the data root: TOSCA protocol skipped");
                 return Ok(scape);
             }
-            let tosca = eval(
-                &EvalOptions {
-                    data: root.to_path_buf(),
-                    dataset: "tosca".into(),
-                    methods: MethodKind::ALL.to_vec(),
-                    bits: vec![16, 32, 64],
-                    out: out.to_path_buf(),
-                    recipe: Recipe::Default,
-                    pairs: None,
-                    epochs: None,
-                    command: "lbssd demo --data DIR".into(),
-                },
-                log,
-                progress,
-            )?;
+            let tosca = eval(&options("tosca"), log, progress)?;
             Ok(DemoOutputs {
                 report: [scape.report, tosca.report].concat(),
                 models: [scape.models, tosca.models].concat(),

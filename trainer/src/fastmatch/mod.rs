@@ -147,24 +147,12 @@ lane_code!(u64, 8);
 
 impl<const N: usize> FastCode for [u64; N] {
     fn top1_task(_: Backend, queries: &[Self], db: &[Self], out: &mut [Match]) {
+        // Wide codes have no SIMD kernel: the core's scalar scan (same ties, same early exit).
         for (q, o) in queries.iter().zip(out.iter_mut()) {
-            let mut best = Match {
+            *o = lbssd_core::nearest(q, db).unwrap_or(Match {
                 distance: u32::MAX,
                 index: 0,
-            };
-            for (i, c) in db.iter().enumerate() {
-                let d = q.distance(c);
-                if d < best.distance {
-                    best = Match {
-                        distance: d,
-                        index: i as u32,
-                    };
-                    if d == 0 {
-                        break;
-                    }
-                }
-            }
-            *o = best;
+            });
         }
     }
     fn topk_task(_: Backend, queries: &[Self], db: &[Self], k: usize, out: &mut [Match]) {
