@@ -178,7 +178,7 @@ pub fn seeds(target: &str) -> Vec<Seed> {
         "model" => models(),
         "spectrum" => spectra(),
         "codes" => codes(),
-        "encode" => random("encode", 12, 600),
+        "encode" => [random("encode", 12, 600), encode_structured()].concat(),
         "matching" => random("matching", 12, 400),
         _ => Vec::new(),
     }
@@ -463,4 +463,78 @@ fn random(target: &str, count: usize, max: usize) -> Vec<Seed> {
             s(&format!("random{i:02}.bin"), b)
         })
         .collect()
+}
+
+/// Inputs of the `encode` target that build an accepted model and encode rows with it, two of
+/// each kind: int8 weights, int8 and f32 layers mixed, a WKS block with f32 weights, and a WKS
+/// block with int8 weights (the first found by a fixed-seed search over random inputs with the
+/// `kind` byte set, so regenerating gives the same files).
+pub fn encode_structured() -> Vec<Seed> {
+    use crate::targets::{encode_depth, EncodeDepth};
+    // (name, kind byte, wanted: int8 layers (0 none, 1 all, 2 some but not all), WKS block)
+    let kinds: [(&str, u8, u8, bool); 4] = [
+        ("int8", 0b0000_0001, 1, false),
+        ("mixed", 0b0000_0010, 2, false),
+        ("wks_f32", 0b0000_0100, 0, true),
+        ("wks_int8", 0b0000_0101, 1, true),
+    ];
+    let mut rng = SplitMix64(0x1b55d_e4c0de);
+    let mut out = Vec::new();
+    for (name, kind, int8, wks) in kinds {
+        let mut found = 0;
+        for _ in 0..200_000 {
+            let len = 24 + rng.below(400);
+            let mut b: Vec<u8> = (0..len).map(|_| rng.next_u64() as u8).collect();
+            // Supported width, small s, m, E; a z-score half the time; right lengths.
+            b[0] = if found == 0 { 0 } else { 16 };
+            b[1] = kind;
+            let (depth, what) = encode_depth(&b);
+            let has_int8 = match what.int8_layers {
+                0 => 0,
+                n if n == what.layers => 1,
+                _ => 2,
+            };
+            if depth == EncodeDepth::Encoded
+                && what.rows > 0
+                && has_int8 == int8
+                && (what.wks_energies > 0) == wks
+            {
+                out.push(s(&format!("{name}{found}.bin"), b));
+                found += 1;
+                if found == 2 {
+                    break;
+                }
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::targets::{encode_depth, EncodeDepth};
+
+    /// The `encode` corpus reaches the encoder with int8 layers (all and some), with a WKS block
+    /// on f32 and on int8 weights, and with vertex rows.
+    #[test]
+    fn encode_seeds_cover_int8_and_wks_models() {
+        let seeds = encode_structured();
+        assert_eq!(seeds.len(), 8, "two seeds of each kind");
+        let mut int8_all = false;
+        let mut mixed = false;
+        let mut wks_f32 = false;
+        let mut wks_int8 = false;
+        for (name, bytes) in &seeds {
+            let (depth, what) = encode_depth(bytes);
+            assert_eq!(depth, EncodeDepth::Encoded, "{name}");
+            assert!(what.rows > 0, "{name}");
+            let all = what.int8_layers == what.layers;
+            int8_all |= all && what.wks_energies == 0;
+            mixed |= what.int8_layers > 0 && !all;
+            wks_f32 |= what.wks_energies > 0 && what.int8_layers == 0;
+            wks_int8 |= what.wks_energies > 0 && all;
+        }
+        assert!(int8_all && mixed && wks_f32 && wks_int8);
+    }
 }

@@ -351,11 +351,55 @@ impl Bytes<'_> {
     }
 }
 
-/// The core's model constructor, encoder and the trainer's batch encoder with dimensions,
-/// weights and inputs taken from the fuzz input (mismatched lengths, NaN, huge values).
+/// How far [`encode_depth`] got with an input.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum EncodeDepth {
+    /// `Model::new` / `Model::with_wks` refused the parts (an error, as it must be).
+    Rejected,
+    /// A model was built and round-tripped, but the shape basis was refused.
+    Model,
+    /// Rows went through the geometry vector, `forward` and the batch encoders.
+    Encoded,
+}
+
+/// What the model of an [`encode_depth`] input held (for the seed corpus and its test).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct EncodeKind {
+    /// Layers with int8 weights.
+    pub int8_layers: usize,
+    /// Layers in the model.
+    pub layers: usize,
+    /// WKS energies (0 without a WKS block).
+    pub wks_energies: usize,
+    /// Vertex rows encoded (0 unless the depth is [`EncodeDepth::Encoded`]).
+    pub rows: usize,
+}
+
+/// The core's model constructor, encoder and the trainer's encoders with dimensions, weights and
+/// inputs taken from the fuzz input: f32 and int8 (format v2) weights, per layer, with or without
+/// a WKS input block, mismatched lengths, NaN, huge and negative scales, −128.
 pub fn encode(data: &[u8]) {
+    let _ = encode_depth(data);
+}
+
+/// Input layout (each value read in turn; zeros once the input is exhausted):
+/// - `mode`: bit 0 any `bits` (u16) instead of a supported one, bit 1 any `s` (u16), bit 2 any
+///   `m` (u16), bit 3 one width of the layer chain off by one, bit 4 a z-score, bit 5 a z-score
+///   and geometry buffer off by one, bits 6–7 a length skew in the inputs (1: one eigenvalue too
+///   many, 2: one tap or WKS weight too few, 3: one row value too many);
+/// - `kind`: bits 0–1 the weights (0 f32, 1 int8, 2–3 a byte per layer chooses), bit 2 a WKS
+///   block, bit 3 its energy count any u16 (else 0–11, 0 being invalid), bit 4 keep int8 −128
+///   (else it becomes −127), bit 5 scales from the float table (NaN, negative, huge; else
+///   `byte / 1024`), bit 6 the skew-2 buffer is the WKS one;
+/// - then `bits`, `s`, `m`, the WKS energies, the hidden widths, the spline, each layer's weights
+///   (f32 or int8 values then scales), bias and activation, the z-score, the eigenvalues and the
+///   rows.
+///
+/// Returns how far the input got and what its model held.
+pub fn encode_depth(data: &[u8]) -> (EncodeDepth, EncodeKind) {
     let mut d = Bytes(data);
     let mode = d.u8();
+    let kind = d.u8();
     let bits = if mode & 1 == 0 {
         lbssd_core::SUPPORTED_BITS[usize::from(d.u8()) % 6]
     } else {
@@ -371,8 +415,19 @@ pub fn encode(data: &[u8]) {
     } else {
         d.u16()
     };
+    let wks = if kind & 4 != 0 {
+        let energies = if kind & 8 != 0 {
+            d.u16()
+        } else {
+            u16::from(d.u8() % 12)
+        };
+        Some(lbssd_core::WksBlock { energies })
+    } else {
+        None
+    };
+    let energies = wks.map_or(0, |w| usize::from(w.energies));
     let hidden = usize::from(d.u8() % 4);
-    let mut widths = vec![usize::from(m)];
+    let mut widths = vec![usize::from(m) + energies];
     for _ in 0..hidden {
         widths.push(usize::from(d.u8() % 40) + 1);
     }
@@ -382,30 +437,56 @@ pub fn encode(data: &[u8]) {
         let i = usize::from(d.u8()) % widths.len();
         widths[i] = widths[i].wrapping_add(1);
     }
+    let rejected = (EncodeDepth::Rejected, EncodeKind::default());
     // Keep the weight buffers small: a chain this wide cannot be valid anyway.
     if widths.iter().any(|&w| w > 300) {
-        let _ = lbssd_core::Model::new(
-            bits,
-            s,
-            spline(&mut d, m),
-            lbssd_core::Normalization::None,
-            &[],
-        );
-        return;
+        let spline = spline(&mut d, m);
+        let made =
+            lbssd_core::Model::with_wks(bits, s, spline, wks, lbssd_core::Normalization::None, &[]);
+        assert!(made.is_err(), "a model without layers was accepted");
+        return rejected;
     }
     let spline = spline(&mut d, m);
     let le = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
-    let weights: Vec<(Vec<u8>, Vec<u8>, lbssd_core::Activation)> = widths
+    let weights: Vec<(LayerWeights, Vec<u8>, lbssd_core::Activation)> = widths
         .windows(2)
         .map(|w| {
-            let ws: Vec<f32> = (0..w[0] * w[1]).map(|_| d.f32()).collect();
+            let int8 = match kind & 3 {
+                0 => false,
+                1 => true,
+                _ => d.u8() & 1 == 1,
+            };
+            let ws = if int8 {
+                let values: Vec<u8> = (0..w[0] * w[1])
+                    .map(|_| match d.u8() {
+                        0x80 if kind & 16 == 0 => 0x81, // −128 → −127
+                        b => b,
+                    })
+                    .collect();
+                let scales: Vec<f32> = (0..w[1])
+                    .map(|_| {
+                        if kind & 32 != 0 {
+                            d.f32()
+                        } else {
+                            f32::from(d.u8()) / 1024.0
+                        }
+                    })
+                    .collect();
+                LayerWeights::Int8 {
+                    scales: le(&scales),
+                    values,
+                }
+            } else {
+                let ws: Vec<f32> = (0..w[0] * w[1]).map(|_| d.f32()).collect();
+                LayerWeights::F32(le(&ws))
+            };
             let bs: Vec<f32> = (0..w[1]).map(|_| d.f32()).collect();
             let act = match d.u8() % 3 {
                 0 => lbssd_core::Activation::Identity,
                 1 => lbssd_core::Activation::Tanh,
                 _ => lbssd_core::Activation::Relu,
             };
-            (le(&ws), le(&bs), act)
+            (ws, le(&bs), act)
         })
         .collect();
     let layers: Vec<lbssd_core::Layer<'_>> = widths
@@ -416,13 +497,19 @@ pub fn encode(data: &[u8]) {
                 inputs: u16::try_from(w[0]).ok()?,
                 outputs: u16::try_from(w[1]).ok()?,
                 activation: *act,
-                weights: lbssd_core::F32Le::new(ws).ok()?.into(),
+                weights: match ws {
+                    LayerWeights::F32(ws) => lbssd_core::F32Le::new(ws).ok()?.into(),
+                    LayerWeights::Int8 { scales, values } => lbssd_core::Weights::Int8 {
+                        scales: lbssd_core::F32Le::new(scales).ok()?,
+                        values: lbssd_core::model::I8s::new(values),
+                    },
+                },
                 bias: lbssd_core::F32Le::new(bs).ok()?,
             })
         })
         .collect();
     let zscore = if mode & 16 != 0 {
-        let n = usize::from(m) + usize::from(mode & 32 != 0);
+        let n = widths[0] + usize::from(mode & 32 != 0);
         let mean: Vec<f32> = (0..n).map(|_| d.f32()).collect();
         let inv: Vec<f32> = (0..n).map(|_| d.f32()).collect();
         Some((le(&mean), le(&inv)))
@@ -433,46 +520,83 @@ pub fn encode(data: &[u8]) {
         None => lbssd_core::Normalization::None,
         Some((mean, inv)) => match (lbssd_core::F32Le::new(mean), lbssd_core::F32Le::new(inv)) {
             (Ok(mean), Ok(inv_std)) => lbssd_core::Normalization::ZScore { mean, inv_std },
-            _ => return,
+            _ => return rejected,
         },
     };
-    let Ok(model) = lbssd_core::Model::new(bits, s, spline, normalization, &layers) else {
-        return;
+    let Ok(model) = lbssd_core::Model::with_wks(bits, s, spline, wks, normalization, &layers)
+    else {
+        return rejected;
     };
-    // A model that `Model::new` accepts can be written and read back unchanged.
+    let mut what = EncodeKind {
+        int8_layers: model
+            .layers()
+            .iter()
+            .filter(|l| l.weights.is_int8())
+            .count(),
+        layers: model.layers().len(),
+        wks_energies: model.wks_energies(),
+        rows: 0,
+    };
+    // What `Model::with_wks` accepted is what was asked for, and what its validation promises.
+    assert_eq!(model.wks(), wks);
+    for l in model.layers() {
+        if let lbssd_core::Weights::Int8 { scales, values } = l.weights {
+            assert!(scales.iter().all(|x| x >= 0.0 && (x * 127.0).is_finite()));
+            assert!(values.iter().all(|q| q != i8::MIN));
+        }
+        assert!(l.weights.iter().all(f32::is_finite), "a non-finite weight");
+    }
+    // A model that `Model::with_wks` accepts can be written and read back unchanged.
     let mut file = vec![0u8; model.encoded_len()];
     model.write(&mut file).expect("writing a constructed model");
     assert_eq!(Model::from_bytes(&file).expect("reading it back"), model);
 
     let s = usize::from(s);
     let skew = usize::from(mode >> 6); // 0: right lengths, else off by one somewhere
+    let short_wks = skew == 2 && kind & 64 != 0 && wks.is_some();
     let eig: Vec<f32> = (0..s + usize::from(skew == 1)).map(|_| d.f32()).collect();
-    let mut taps = vec![SplineTap::default(); s.saturating_sub(usize::from(skew == 2))];
-    let taps = match model.spectrum_basis(&eig, &mut taps) {
-        Ok(t) => t.to_vec(),
-        Err(_) => return,
+    let mut taps =
+        vec![SplineTap::default(); s.saturating_sub(usize::from(skew == 2 && !short_wks))];
+    let mut wks_buf = vec![
+        0.0f32;
+        model
+            .wks_weights_len()
+            .saturating_sub(usize::from(short_wks))
+    ];
+    let basis = match model.shape_basis(&eig, &mut taps, &mut wks_buf) {
+        Ok(b) => b,
+        Err(_) => return (EncodeDepth::Model, what),
     };
+    assert_eq!(basis.taps.len(), s);
+    assert_eq!(basis.wks.len(), model.wks_weights_len());
+    if wks.is_some() {
+        // Each energy's weights are a partition of unity over the eigenvalues it uses.
+        for w in basis.wks.chunks_exact(s) {
+            assert!(w.iter().all(|x| x.is_finite() && *x >= 0.0), "WKS weight");
+            let sum: f32 = w.iter().sum();
+            assert!((sum - 1.0).abs() < 1e-3, "WKS weights sum to {sum}");
+        }
+    }
     let n = usize::from(d.u8() % 6);
     let rows: Vec<f32> = (0..n * s + usize::from(skew == 3))
         .map(|_| d.f32())
         .collect();
     let mut g = vec![0.0f32; usize::from(m).saturating_sub(usize::from(mode & 32 != 0))];
     for row in rows.chunks(s.max(1)) {
-        if let Ok(g) = model.geometry_vector(&taps, row, &mut g) {
+        if let Ok(g) = model.geometry_vector(basis.taps, row, &mut g) {
             assert!(
                 g.iter().all(|x| x.is_finite()),
                 "non-finite geometry vector"
             );
         }
         let mut h = vec![0.0f32; usize::from(bits)];
-        let _ = model.forward(taps.as_slice(), row, &mut h);
+        let _ = model.forward(basis, row, &mut h);
     }
-    let batch = encode_any(&model, taps.as_slice().into(), &rows, n);
+    let batch = encode_any(&model, basis, &rows, n);
     if let Ok(bytes) = &batch {
         // The batch equals one-at-a-time encoding.
         for (v, row) in rows.chunks_exact(s).enumerate() {
-            let one =
-                encode_any(&model, taps.as_slice().into(), row, 1).expect("a row of a good batch");
+            let one = encode_any(&model, basis, row, 1).expect("a row of a good batch");
             let w = one.len();
             assert!(
                 bytes[v * w..(v + 1) * w] == one[..],
@@ -480,7 +604,9 @@ pub fn encode(data: &[u8]) {
             );
         }
     }
-    // The trainer's encoder (eigenvalues as f64, an n × k eigenvector matrix) agrees.
+    // The trainer's encoders (eigenvalues as f64, an n × k eigenvector matrix): the per-vertex
+    // one agrees bit for bit; the batched one (f32 GEMMs, int8 weights dequantised, so not
+    // bit-exact) gives a code per vertex of the model's width.
     let k = s + usize::from(skew == 1);
     let values: Vec<f64> = eig.iter().map(|&x| f64::from(x)).collect();
     let vectors = faer::Mat::from_fn(n, k, |i, j| {
@@ -493,6 +619,24 @@ pub fn encode(data: &[u8]) {
             "trainer and core encodings differ"
         );
     }
+    let batched = lbssd_trainer::batch_encode::BatchEncoder::from_bytes(&file)
+        .expect("a written model decodes")
+        .encode(&values, vectors.as_ref());
+    if let Ok(c) = batched {
+        assert_eq!((c.len(), c.bits()), (n, usize::from(bits)));
+    }
+    if batch.is_ok() {
+        what.rows = n;
+        (EncodeDepth::Encoded, what)
+    } else {
+        (EncodeDepth::Model, what)
+    }
+}
+
+/// One layer's weight bytes as the fuzz input chose them.
+enum LayerWeights {
+    F32(Vec<u8>),
+    Int8 { scales: Vec<u8>, values: Vec<u8> },
 }
 
 /// The spline table: `bases` is `m` (the first layer's inputs), knots from the input.
