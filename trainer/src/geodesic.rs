@@ -68,6 +68,10 @@ pub enum GeodesicError {
     /// `time_factor` is not positive and finite.
     #[error("heat time factor must be positive and finite, got {0}")]
     BadTimeFactor(f64),
+    /// [`crate::interrupt::request`] was called (SIGINT in `lbssd`): the factorisations and the
+    /// many-source solves poll it between steps and between batches of [`BATCH`] sources.
+    #[error(transparent)]
+    Interrupted(#[from] crate::interrupt::Interrupted),
 }
 
 /// Options of [`HeatGeodesics::with_params`].
@@ -186,7 +190,8 @@ impl HeatGeodesics {
     ///
     /// # Errors
     /// [`GeodesicError::Operators`] (empty mesh, bad indices, NaN coordinates, zero area),
-    /// [`GeodesicError::Factor`], [`GeodesicError::BadTimeFactor`].
+    /// [`GeodesicError::Factor`], [`GeodesicError::BadTimeFactor`];
+    /// [`GeodesicError::Interrupted`] (polled before and after each factorisation).
     pub fn with_params(mesh: &Mesh, params: &HeatParams) -> Result<Self, GeodesicError> {
         if !(params.time_factor.is_finite() && params.time_factor > 0.0) {
             return Err(GeodesicError::BadTimeFactor(params.time_factor));
@@ -248,10 +253,13 @@ impl HeatGeodesics {
         // boundary edges are few.
         let mean_edge = edge_sum / edge_count.max(1) as f64;
         let time = params.time_factor * mean_edge * mean_edge;
+        crate::interrupt::check()?;
         let heat = SpdFactor::new(&ops.stiffness, time, &ops.mass)?;
+        crate::interrupt::check()?;
         let eps = 1e-8 / ops.original_area;
         let shifted: Vec<f64> = ops.mass.iter().map(|m| eps * m).collect();
         let poisson = SpdFactor::new(&ops.stiffness, 1.0, &shifted)?;
+        crate::interrupt::check()?;
         let component = components(n, &faces);
         Ok(Self {
             n,
@@ -287,18 +295,36 @@ impl HeatGeodesics {
     /// slightly negative next to the source).
     ///
     /// # Errors
-    /// [`GeodesicError::VertexOutOfRange`].
+    /// [`GeodesicError::VertexOutOfRange`]; [`GeodesicError::Interrupted`] when
+    /// [`crate::interrupt::request`] was called (checked before every batch of [`BATCH`]
+    /// sources and after the last, so a Ctrl-C stops a long query within one batch).
     pub fn distances(&self, sources: &[usize]) -> Result<Mat<f64>, GeodesicError> {
+        self.distances_with_progress(sources, &mut |_, _| {})
+    }
+
+    /// [`distances`](Self::distances), calling `progress(done, total)` after every batch of
+    /// [`BATCH`] sources (`done` sources of `total` solved so far).
+    ///
+    /// # Errors
+    /// As [`distances`](Self::distances).
+    pub fn distances_with_progress(
+        &self,
+        sources: &[usize],
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<Mat<f64>, GeodesicError> {
         if let Some(&vertex) = sources.iter().find(|&&s| s >= self.n) {
             return Err(GeodesicError::VertexOutOfRange { vertex, n: self.n });
         }
         let mut out = Mat::<f64>::zeros(self.n, sources.len());
         for (bi, chunk) in sources.chunks(BATCH).enumerate() {
+            crate::interrupt::check()?;
             let block = self.solve_batch(chunk);
             out.as_mut()
                 .subcols_mut(bi * BATCH, chunk.len())
                 .copy_from(&block);
+            progress(bi * BATCH + chunk.len(), sources.len());
         }
+        crate::interrupt::check()?;
         Ok(out)
     }
 

@@ -626,8 +626,16 @@ fn geodesics(
     output: &std::path::Path,
 ) -> anyhow::Result<()> {
     let mesh = lbssd_trainer::mesh::read(mesh_path)?.mesh;
+    println!(
+        "mesh: {} ({} vertices, {} faces)",
+        mesh_path.display(),
+        mesh.vertices.len(),
+        mesh.faces.len()
+    );
     let t = std::time::Instant::now();
     let name = || mesh_path.display().to_string();
+    // Both the factorisations and the solve (between batches of sources) poll the SIGINT flag:
+    // an interruption returns an error here and nothing is written.
     let solver = lbssd_trainer::geodesic::HeatGeodesics::new(&mesh).with_context(name)?;
     let d = solver.distances(sources).with_context(name)?;
     println!(
@@ -636,8 +644,6 @@ fn geodesics(
         mesh.vertices.len(),
         t.elapsed().as_secs_f64()
     );
-    // The heat solves do not poll the SIGINT flag (seconds); an interruption during them still
-    // leaves no output.
     lbssd_trainer::interrupt::check()?;
     spectrum_file::write_npy(output, &d)?;
     println!("wrote {}", output.display());

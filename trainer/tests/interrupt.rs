@@ -125,3 +125,75 @@ fn sigint_stops_the_demo_without_output() {
     assert_eq!(left, Vec::<String>::new());
     assert_eq!(files(&d), Vec::<String>::new());
 }
+
+#[test]
+fn sigint_stops_a_many_source_geodesics_solve_without_output() {
+    let d = dir("interrupt_geodesics");
+    let input = d.join("input");
+    std::fs::create_dir_all(&input).unwrap();
+    // 40,962 vertices and 256 sources: 8 batches of heat and Poisson solves, several seconds.
+    let mesh = input.join("sphere.off");
+    lbssd_trainer::mesh::write_off(&mesh, &lbssd_trainer::shapes::icosphere(6, 1.0)).unwrap();
+    let out = d.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_lbssd"));
+    cmd.arg("geodesics").arg(&mesh);
+    for s in (0..256).map(|i| i * 160) {
+        cmd.arg("-s").arg(s.to_string());
+    }
+    let mut child = cmd
+        .arg("-o")
+        .arg(out.join("d.npy"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The mesh line is printed once the mesh is read, before the factorisations and the solve.
+    let mut stdout = BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    stdout.read_line(&mut line).unwrap();
+    assert!(line.starts_with("mesh:"), "{line}");
+    std::thread::sleep(Duration::from_millis(800));
+    sigint(&child);
+    let code = wait(&mut child, Duration::from_secs(60));
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut stderr).unwrap();
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stdout, &mut rest).unwrap();
+    assert_eq!(code, Some(130), "{stderr}");
+    assert!(stderr.contains("no output was written"), "{stderr}");
+    // The solve stopped part-way: it never reported finishing all 256 sources.
+    assert!(
+        !rest.contains("256 sources"),
+        "the solve ran to the end: {rest}"
+    );
+    assert_eq!(files(&out), Vec::<String>::new());
+}
+
+/// In-process: the many-source solve polls the flag between batches (the callback raises it
+/// after the first batch; the second never runs), and building a solver polls it too. This test
+/// binary's other tests run `lbssd` as child processes, so the flag does not disturb them.
+#[test]
+fn heat_geodesics_poll_the_interrupt_flag_between_batches() {
+    use lbssd_trainer::geodesic::{GeodesicError, HeatGeodesics, BATCH};
+    use lbssd_trainer::interrupt;
+    let sphere = lbssd_trainer::shapes::icosphere(2, 1.0);
+    let solver = HeatGeodesics::new(&sphere).unwrap();
+    let sources: Vec<usize> = (0..3 * BATCH).map(|i| i % sphere.vertices.len()).collect();
+    let mut calls = Vec::new();
+    let r = solver.distances_with_progress(&sources, &mut |done, total| {
+        calls.push((done, total));
+        interrupt::request();
+    });
+    let building = HeatGeodesics::new(&sphere).map(|_| ());
+    interrupt::reset();
+    assert!(matches!(r, Err(GeodesicError::Interrupted(_))), "{r:?}");
+    assert_eq!(calls, vec![(BATCH, 3 * BATCH)]);
+    assert!(matches!(building, Err(GeodesicError::Interrupted(_))));
+    // Without the flag the same query runs to the end.
+    let mut calls = 0;
+    let d = solver
+        .distances_with_progress(&sources, &mut |_, _| calls += 1)
+        .unwrap();
+    assert_eq!((d.ncols(), calls), (3 * BATCH, 3));
+}
