@@ -342,6 +342,8 @@ struct Workspace {
     c: Mat<f64>,
     c2: Mat<f64>,
     c3: Mat<f64>,
+    /// `b × (mmax + b)`: the transposed coefficients of [`project`].
+    ct: Mat<f64>,
     r: Mat<f64>,
 }
 
@@ -352,6 +354,7 @@ impl Workspace {
             c: Mat::zeros(mmax + b, b),
             c2: Mat::zeros(mmax + b, b),
             c3: Mat::zeros(mmax + b, b),
+            ct: Mat::zeros(b, mmax + b),
             r: Mat::zeros(b, b),
         }
     }
@@ -367,6 +370,49 @@ fn col_norm(a: MatRef<'_, f64>, j: usize) -> f64 {
         s += x * x;
     }
     s.sqrt()
+}
+
+/// Rows per chunk of [`subtract`] on one thread.
+const SUBTRACT_ROWS: usize = 128;
+
+/// `c ← basisᵀ w` (`c` is `basis.ncols() × w.ncols()`), computed as `(wᵀ basis)ᵀ` into the
+/// scratch `ct` (`w.ncols() × ≥ basis.ncols()`): with a column-major basis faer then streams the
+/// basis columns without packing them, about twice as fast as `basisᵀ w` for the tall, narrow
+/// shapes of the re-orthogonalisation (measured on one thread, 12,500 × 976 basis, block 16).
+fn project(
+    mut c: MatMut<'_, f64>,
+    basis: MatRef<'_, f64>,
+    w: MatRef<'_, f64>,
+    ct: MatMut<'_, f64>,
+    par: Par,
+) {
+    let mut ct = ct.subcols_mut(0, basis.ncols());
+    matmul(ct.rb_mut(), Accum::Replace, w.transpose(), basis, 1.0, par);
+    c.copy_from(ct.rb().transpose());
+}
+
+/// `w ← w − basis · c`. On one thread the product runs in chunks of [`SUBTRACT_ROWS`] rows
+/// (the chunk of `w` stays in cache while the basis rows stream past), about 1.5× faster than
+/// one call for the re-orthogonalisation shapes; on several threads it is one parallel call.
+fn subtract(mut w: MatMut<'_, f64>, basis: MatRef<'_, f64>, c: MatRef<'_, f64>, par: Par) {
+    if !matches!(par, Par::Seq) {
+        matmul(w, Accum::Add, basis, c, -1.0, par);
+        return;
+    }
+    let n = w.nrows();
+    let mut r0 = 0;
+    while r0 < n {
+        let rows = SUBTRACT_ROWS.min(n - r0);
+        matmul(
+            w.rb_mut().subrows_mut(r0, rows),
+            Accum::Add,
+            basis.subrows(r0, rows),
+            c,
+            -1.0,
+            par,
+        );
+        r0 += rows;
+    }
 }
 
 fn q_empty(n: usize) -> MatRef<'static, f64> {
@@ -387,7 +433,7 @@ fn expand(
     rng: &mut SplitMix64,
     par: Par,
 ) {
-    let Workspace { w, c, c2, c3, r } = work;
+    let Workspace { w, c, c2, c3, ct, r } = work;
     w.as_mut().copy_from(q.rb().subcols(m, b));
     op.apply(w.as_mut());
     let norms: Vec<f64> = (0..b).map(|j| col_norm(w.as_ref(), j)).collect();
@@ -399,33 +445,18 @@ fn expand(
     // previous and the current block, or everything kept right after a restart), so this pass
     // removes all of its large components with a product of size `n × 2b`.
     let local = basis.subcols(lo, m + b - lo);
-    matmul(
+    project(
         c.rb_mut().subrows_mut(lo, m + b - lo),
-        Accum::Replace,
-        local.transpose(),
-        w.as_ref(),
-        1.0,
-        par,
-    );
-    matmul(
-        w.as_mut(),
-        Accum::Add,
         local,
-        c.rb().subrows(lo, m + b - lo),
-        -1.0,
+        w.as_ref(),
+        ct.as_mut(),
         par,
     );
+    subtract(w.as_mut(), local, c.rb().subrows(lo, m + b - lo), par);
     // Pass 2, full: against the whole basis. What is left is small along every basis vector, so
     // one classical pass restores orthogonality to rounding level (full re-orthogonalisation).
-    matmul(
-        c2.rb_mut(),
-        Accum::Replace,
-        basis.transpose(),
-        w.as_ref(),
-        1.0,
-        par,
-    );
-    matmul(w.as_mut(), Accum::Add, basis, c2.rb(), -1.0, par);
+    project(c2.rb_mut(), basis, w.as_ref(), ct.as_mut(), par);
+    subtract(w.as_mut(), basis, c2.rb(), par);
     // Pass 3, DGKS: only if the full pass still removed a sizeable part of some column.
     let after: Vec<f64> = (0..b).map(|j| col_norm(w.as_ref(), j)).collect();
     let removed = (0..b)
@@ -433,15 +464,8 @@ fn expand(
         .fold(0.0f64, f64::max);
     if removed > REORTH_DROP {
         let mut c3 = c3.as_mut().subrows_mut(0, m + b);
-        matmul(
-            c3.rb_mut(),
-            Accum::Replace,
-            basis.transpose(),
-            w.as_ref(),
-            1.0,
-            par,
-        );
-        matmul(w.as_mut(), Accum::Add, basis, c3.rb(), -1.0, par);
+        project(c3.rb_mut(), basis, w.as_ref(), ct.as_mut(), par);
+        subtract(w.as_mut(), basis, c3.rb(), par);
         for j in 0..b {
             for i in 0..m + b {
                 c2[(i, j)] += c3[(i, j)];
@@ -453,13 +477,79 @@ fn expand(
             h[(i, m + j)] = c[(i, j)] + c2[(i, j)];
         }
     }
-    orthonormalize_block(basis, w.as_mut(), r.as_mut(), &norms, rng, par);
+    if !cholesky_qr2(w.as_mut(), r.as_mut(), par) {
+        orthonormalize_block(basis, w.as_mut(), r.as_mut(), &norms, rng, par);
+    }
     q.rb_mut().subcols_mut(m + b, b).copy_from(&*w);
     for j in 0..b {
         for i in 0..b {
             h[(m + b + i, m + j)] = r[(i, j)];
         }
     }
+}
+
+/// Smallest `R_jj / ‖w_j‖` accepted by [`cholesky_qr2`] (the sine of the angle between a column
+/// and the span of the earlier ones). Above it the block's condition number is at most about
+/// `√b / CHOLQR_MIN_SINE`, so two Cholesky-QR passes give an orthonormal block to rounding level.
+const CHOLQR_MIN_SINE: f64 = 1e-4;
+
+/// Orthonormalises the columns of `w` in place by two Cholesky-QR passes (`G = wᵀw = RᵀR`,
+/// `w ← w R⁻¹`, twice), `w_in = w_out·r` with `r` upper triangular: three small products instead
+/// of the column-by-column Gram–Schmidt of [`orthonormalize_block`]. Returns `false`, leaving
+/// `w` unchanged, when the block is nearly rank deficient (some `R_jj / ‖w_j‖` of the first pass
+/// below [`CHOLQR_MIN_SINE`], or a Cholesky failure); the caller then uses
+/// [`orthonormalize_block`], which handles breakdown.
+fn cholesky_qr2(mut w: MatMut<'_, f64>, mut r: MatMut<'_, f64>, par: Par) -> bool {
+    let b = w.ncols();
+    let mut g = Mat::<f64>::zeros(b, b);
+    let mut total = Mat::<f64>::identity(b, b);
+    for pass in 0..2 {
+        matmul(
+            g.as_mut(),
+            Accum::Replace,
+            w.rb().transpose(),
+            w.rb(),
+            1.0,
+            par,
+        );
+        let gs = Mat::from_fn(b, b, |i, j| 0.5 * (g[(i, j)] + g[(j, i)]));
+        let Ok(llt) = gs.llt(Side::Lower) else {
+            return false;
+        };
+        let lo = llt.L();
+        if pass == 0 {
+            let ok = (0..b).all(|j| {
+                let d = lo[(j, j)];
+                d.is_finite() && d > CHOLQR_MIN_SINE * gs[(j, j)].sqrt()
+            });
+            if !ok {
+                return false;
+            }
+        }
+        // w ← w L⁻ᵀ, i.e. wᵀ ← L⁻¹ wᵀ.
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+            lo,
+            w.rb_mut().transpose_mut(),
+            par,
+        );
+        // total ← Lᵀ · total (upper triangular).
+        let mut next = Mat::<f64>::zeros(b, b);
+        matmul(
+            next.as_mut(),
+            Accum::Replace,
+            lo.transpose(),
+            total.as_ref(),
+            1.0,
+            par,
+        );
+        total = next;
+    }
+    for j in 0..b {
+        for i in 0..b {
+            r[(i, j)] = if i <= j { total[(i, j)] } else { 0.0 };
+        }
+    }
+    true
 }
 
 /// Orthonormalises the columns of `w` (already orthogonal to `basis`) in place, `w_in = w_out·r`
