@@ -13,11 +13,11 @@
 //! columns of `Q` form the pending block whose image has not been computed yet.
 
 use super::factor::LdltFactor;
-use super::sparse_ops::{col_slice, scale_rows, spmm, SplitMix64};
+use super::sparse_ops::{cholesky_lower, col_slice, scale_rows, spmm, sym_eigen, SplitMix64};
 use super::{EigenError, EigenParams, SolveStats, SpdFactor};
 use faer::linalg::matmul::matmul;
 use faer::prelude::{IntoConst, Reborrow, ReborrowMut};
-use faer::{Accum, Mat, MatMut, MatRef, Par, Side};
+use faer::{Accum, Mat, MatMut, MatRef, Par};
 use sprs::CsMat;
 
 /// See [`expand`]: when the full re-orthogonalisation pass removes more than this fraction of
@@ -230,11 +230,8 @@ pub(super) fn run(
 
         // Ritz pairs of the symmetrised projection H[..m, ..m] (upper triangle is authoritative).
         let hs = Mat::from_fn(m, m, |i, j| if i <= j { h[(i, j)] } else { h[(j, i)] });
-        let evd = hs
-            .self_adjoint_eigen(Side::Upper)
-            .map_err(|_| EigenError::DenseEigen)?;
+        let (s, u) = sym_eigen(hs.as_ref(), par).ok_or(EigenError::DenseEigen)?;
         // Ranked by |θ| descending (ties: larger θ first, then lower index; deterministic).
-        let s = evd.S();
         let mut order: Vec<usize> = (0..m).collect();
         order.sort_by(|&a, &c| {
             s[c].abs()
@@ -243,7 +240,6 @@ pub(super) fn run(
                 .then(a.cmp(&c))
         });
         let theta: Vec<f64> = order.iter().map(|&i| s[i]).collect();
-        let u = evd.U();
         let y = Mat::from_fn(m, m, |i, j| u[(i, order[j])]);
         // Residual coupling: rows m..m+b of H, columns m-b..m (the last R).
         let r_last = h.as_ref().submatrix(m, m - b, b, b);
@@ -308,7 +304,7 @@ pub(super) fn run(
             .min(mmax - b);
         let p = ((want + mmax) / 2).clamp(want, mmax - b);
         let mut kept = Mat::<f64>::zeros(n, p);
-        matmul(
+        product_by_rows(
             kept.as_mut(),
             Accum::Replace,
             q.as_ref().subcols(0, m),
@@ -372,8 +368,8 @@ fn col_norm(a: MatRef<'_, f64>, j: usize) -> f64 {
     s.sqrt()
 }
 
-/// Rows per chunk of [`subtract`] on one thread.
-const SUBTRACT_ROWS: usize = 128;
+/// Rows per chunk of [`product_by_rows`] on one thread.
+const SUBTRACT_ROWS: usize = 64;
 
 /// `c ← basisᵀ w` (`c` is `basis.ncols() × w.ncols()`), computed as `(wᵀ basis)ᵀ` into the
 /// scratch `ct` (`w.ncols() × ≥ basis.ncols()`): with a column-major basis faer then streams the
@@ -391,24 +387,38 @@ fn project(
     c.copy_from(ct.rb().transpose());
 }
 
-/// `w ← w − basis · c`. On one thread the product runs in chunks of [`SUBTRACT_ROWS`] rows
-/// (the chunk of `w` stays in cache while the basis rows stream past), about 1.5× faster than
-/// one call for the re-orthogonalisation shapes; on several threads it is one parallel call.
-fn subtract(mut w: MatMut<'_, f64>, basis: MatRef<'_, f64>, c: MatRef<'_, f64>, par: Par) {
+/// `w ← w − basis · c`, see [`product_by_rows`].
+fn subtract(w: MatMut<'_, f64>, basis: MatRef<'_, f64>, c: MatRef<'_, f64>, par: Par) {
+    product_by_rows(w, Accum::Add, basis, c, -1.0, par);
+}
+
+/// `dst ← (dst +) alpha · a · b` for a tall `a`. On one thread the product runs in chunks of
+/// [`SUBTRACT_ROWS`] rows of `a` and `dst` (the chunk of `dst` stays in cache while the rows
+/// of `a` stream past): for the re-orthogonalisation shapes (`a` 12,500 × 976, 16 columns) about
+/// 1.5× faster than one call (64 rows measured best of 32–256). On several threads it is one
+/// parallel call.
+fn product_by_rows(
+    mut dst: MatMut<'_, f64>,
+    accum: Accum,
+    a: MatRef<'_, f64>,
+    b: MatRef<'_, f64>,
+    alpha: f64,
+    par: Par,
+) {
     if !matches!(par, Par::Seq) {
-        matmul(w, Accum::Add, basis, c, -1.0, par);
+        matmul(dst, accum, a, b, alpha, par);
         return;
     }
-    let n = w.nrows();
+    let n = dst.nrows();
     let mut r0 = 0;
     while r0 < n {
         let rows = SUBTRACT_ROWS.min(n - r0);
         matmul(
-            w.rb_mut().subrows_mut(r0, rows),
-            Accum::Add,
-            basis.subrows(r0, rows),
-            c,
-            -1.0,
+            dst.rb_mut().subrows_mut(r0, rows),
+            accum,
+            a.subrows(r0, rows),
+            b,
+            alpha,
             par,
         );
         r0 += rows;
@@ -433,7 +443,14 @@ fn expand(
     rng: &mut SplitMix64,
     par: Par,
 ) {
-    let Workspace { w, c, c2, c3, ct, r } = work;
+    let Workspace {
+        w,
+        c,
+        c2,
+        c3,
+        ct,
+        r,
+    } = work;
     w.as_mut().copy_from(q.rb().subcols(m, b));
     op.apply(w.as_mut());
     let norms: Vec<f64> = (0..b).map(|j| col_norm(w.as_ref(), j)).collect();
@@ -513,10 +530,10 @@ fn cholesky_qr2(mut w: MatMut<'_, f64>, mut r: MatMut<'_, f64>, par: Par) -> boo
             par,
         );
         let gs = Mat::from_fn(b, b, |i, j| 0.5 * (g[(i, j)] + g[(j, i)]));
-        let Ok(llt) = gs.llt(Side::Lower) else {
+        let Some(lo) = cholesky_lower(gs.as_ref(), par) else {
             return false;
         };
-        let lo = llt.L();
+        let lo = lo.as_ref();
         if pass == 0 {
             let ok = (0..b).all(|j| {
                 let d = lo[(j, j)];
@@ -664,7 +681,7 @@ fn refine(
     let kk = (wanted + params.block_size.max(16)).min(m);
     // X = Q Y[:, ..kk], then Z = T X / θ (one inverse-iteration step, columns stay ≈ unit).
     let mut z = Mat::<f64>::zeros(n, kk);
-    matmul(
+    product_by_rows(
         z.as_mut(),
         Accum::Replace,
         q.subcols(0, m),
@@ -708,25 +725,20 @@ fn refine(
     let s = Mat::from_fn(kk, kk, |i, j| 0.5 * (s[(i, j)] + s[(j, i)]));
     let g = Mat::from_fn(kk, kk, |i, j| 0.5 * (g[(i, j)] + g[(j, i)]));
     // S = LLᵀ; G' = L⁻¹ G L⁻ᵀ; G' = V Λ Vᵀ; Φ-coefficients W = L⁻ᵀ V.
-    let llt = s.llt(Side::Lower).map_err(|_| EigenError::DenseEigen)?;
-    let lo = llt.L().to_owned();
+    let lo = cholesky_lower(s.as_ref(), par).ok_or(EigenError::DenseEigen)?;
     let mut gp = g;
     faer::linalg::triangular_solve::solve_lower_triangular_in_place(lo.as_ref(), gp.as_mut(), par);
     let mut gpt = gp.transpose().to_owned();
     faer::linalg::triangular_solve::solve_lower_triangular_in_place(lo.as_ref(), gpt.as_mut(), par);
     let gsym = Mat::from_fn(kk, kk, |i, j| 0.5 * (gpt[(i, j)] + gpt[(j, i)]));
-    let evd = gsym
-        .self_adjoint_eigen(Side::Lower)
-        .map_err(|_| EigenError::DenseEigen)?;
-    let values: Vec<f64> = (0..kk).map(|j| evd.S()[j]).collect();
-    let mut wcoef = evd.U().to_owned();
+    let (values, mut wcoef) = sym_eigen(gsym.as_ref(), par).ok_or(EigenError::DenseEigen)?;
     faer::linalg::triangular_solve::solve_upper_triangular_in_place(
         lo.transpose(),
         wcoef.as_mut(),
         par,
     );
     let mut phi = Mat::<f64>::zeros(n, kk);
-    matmul(
+    product_by_rows(
         phi.as_mut(),
         Accum::Replace,
         z.as_ref(),
@@ -741,4 +753,105 @@ fn refine(
         vectors: phi,
         stats,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn random_block(n: usize, b: usize, seed: u64) -> Mat<f64> {
+        let mut rng = SplitMix64::new(seed);
+        let mut w = Mat::<f64>::zeros(n, b);
+        for j in 0..b {
+            for x in col_slice(w.as_mut(), j) {
+                *x = rng.next_signed();
+            }
+        }
+        w
+    }
+
+    /// `max |A − B|` over all entries.
+    fn max_diff(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> f64 {
+        let mut e = 0.0f64;
+        for j in 0..a.ncols() {
+            for i in 0..a.nrows() {
+                e = e.max((a[(i, j)] - b[(i, j)]).abs());
+            }
+        }
+        e
+    }
+
+    #[test]
+    fn cholesky_qr2_orthonormalises_and_factors() {
+        let (n, b) = (500, 16);
+        let w0 = random_block(n, b, 7);
+        let mut w = w0.clone();
+        let mut r = Mat::<f64>::zeros(b, b);
+        assert!(cholesky_qr2(w.as_mut(), r.as_mut(), Par::Seq));
+        let g = w.transpose() * &w;
+        assert!(max_diff(g.as_ref(), Mat::<f64>::identity(b, b).as_ref()) < 1e-14);
+        for j in 0..b {
+            for i in j + 1..b {
+                assert_eq!(r[(i, j)], 0.0);
+            }
+        }
+        let back = &w * &r;
+        assert!(max_diff(back.as_ref(), w0.as_ref()) < 1e-13);
+    }
+
+    #[test]
+    fn cholesky_qr2_declines_a_nearly_dependent_block() {
+        // Column 5 = column 2 + 1e-9 · noise: CholQR would lose orthogonality, so it must
+        // decline (and leave w alone), and the Gram–Schmidt fallback must still give an
+        // orthonormal block with w_in = w_out · r.
+        let (n, b) = (400, 8);
+        let mut w0 = random_block(n, b, 11);
+        let noise = random_block(n, 1, 12);
+        for i in 0..n {
+            w0[(i, 5)] = w0[(i, 2)] + 1e-9 * noise[(i, 0)];
+        }
+        let mut w = w0.clone();
+        let mut r = Mat::<f64>::zeros(b, b);
+        assert!(!cholesky_qr2(w.as_mut(), r.as_mut(), Par::Seq));
+        assert_eq!(max_diff(w.as_ref(), w0.as_ref()), 0.0);
+        let norms: Vec<f64> = (0..b).map(|j| col_norm(w0.as_ref(), j)).collect();
+        let mut rng = SplitMix64::new(1);
+        orthonormalize_block(
+            q_empty(n),
+            w.as_mut(),
+            r.as_mut(),
+            &norms,
+            &mut rng,
+            Par::Seq,
+        );
+        let g = w.transpose() * &w;
+        assert!(max_diff(g.as_ref(), Mat::<f64>::identity(b, b).as_ref()) < 1e-13);
+        let back = &w * &r;
+        assert!(max_diff(back.as_ref(), w0.as_ref()) < 1e-12);
+    }
+
+    #[test]
+    fn chunked_products_match_one_call() {
+        let (n, m, b) = (1000, 70, 5);
+        let q = random_block(n, m, 3);
+        let w0 = random_block(n, b, 4);
+        let c = random_block(m, b, 5);
+        let mut expect = w0.clone();
+        matmul(
+            expect.as_mut(),
+            Accum::Add,
+            q.as_ref(),
+            c.as_ref(),
+            -1.0,
+            Par::Seq,
+        );
+        let mut w = w0.clone();
+        subtract(w.as_mut(), q.as_ref(), c.as_ref(), Par::Seq);
+        assert!(max_diff(w.as_ref(), expect.as_ref()) < 1e-12);
+        let mut cp = Mat::<f64>::zeros(m, b);
+        let mut ct = Mat::<f64>::zeros(b, m + 3);
+        project(cp.as_mut(), q.as_ref(), w0.as_ref(), ct.as_mut(), Par::Seq);
+        let direct = q.transpose() * &w0;
+        assert!(max_diff(cp.as_ref(), direct.as_ref()) < 1e-12);
+    }
 }

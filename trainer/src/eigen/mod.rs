@@ -357,7 +357,7 @@ pub fn solve(
         if n > DENSE_LIMIT {
             return Err(EigenError::TooDenseForLanczos { k, n });
         }
-        let (v, x) = dense_solve(stiffness, mass, k)?;
+        let (v, x) = dense_solve(stiffness, mass, k, par)?;
         (
             v,
             x,
@@ -402,7 +402,12 @@ pub fn solve(
 }
 
 /// Dense fallback: `C = M^-½ L M^-½`, full symmetric eigendecomposition, first `k` pairs.
-fn dense_solve(l: &CsMat<f64>, mass: &[f64], k: usize) -> Result<(Vec<f64>, Mat<f64>), EigenError> {
+fn dense_solve(
+    l: &CsMat<f64>,
+    mass: &[f64],
+    k: usize,
+    par: faer::Par,
+) -> Result<(Vec<f64>, Mat<f64>), EigenError> {
     let n = mass.len();
     let isq: Vec<f64> = mass.iter().map(|m| 1.0 / m.sqrt()).collect();
     let mut c = Mat::<f64>::zeros(n, n);
@@ -413,12 +418,8 @@ fn dense_solve(l: &CsMat<f64>, mass: &[f64], k: usize) -> Result<(Vec<f64>, Mat<
         c[(r, col)] += v * isq[r] * isq[col];
     }
     let sym = Mat::from_fn(n, n, |i, j| 0.5 * (c[(i, j)] + c[(j, i)]));
-    let evd = sym
-        .self_adjoint_eigen(faer::Side::Lower)
-        .map_err(|_| EigenError::DenseEigen)?;
-    let s = evd.S();
-    let values: Vec<f64> = (0..k).map(|j| s[j]).collect();
-    let u = evd.U();
+    let (s, u) = sparse_ops::sym_eigen(sym.as_ref(), par).ok_or(EigenError::DenseEigen)?;
+    let values = s[..k].to_vec();
     let vectors = Mat::from_fn(n, k, |i, j| u[(i, j)] * isq[i]);
     Ok((values, vectors))
 }

@@ -100,3 +100,61 @@ impl SplitMix64 {
         (self.next_u64() >> 11) as f64 * (2.0 / (1u64 << 53) as f64) - 1.0
     }
 }
+
+/// Eigen-decomposition of the symmetric matrix `a` (its lower triangle is read) with faer's
+/// divide-and-conquer solver on `par`: `(values ascending, orthonormal eigenvectors)`, or
+/// `None` when it does not converge. faer's `self_adjoint_eigen` would use its global
+/// parallelism (every core by default), so a one-thread solve would not stay on one thread.
+pub(crate) fn sym_eigen(a: MatRef<'_, f64>, par: faer::Par) -> Option<(Vec<f64>, Mat<f64>)> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::evd;
+    let n = a.nrows();
+    let mut s = faer::diag::Diag::<f64>::zeros(n);
+    let mut u = Mat::<f64>::zeros(n, n);
+    let mut mem = MemBuffer::new(evd::self_adjoint_evd_scratch::<f64>(
+        n,
+        evd::ComputeEigenvectors::Yes,
+        par,
+        Default::default(),
+    ));
+    let lower = Mat::from_fn(n, n, |i, j| if i >= j { a[(i, j)] } else { a[(j, i)] });
+    evd::self_adjoint_evd(
+        lower.as_ref(),
+        s.as_mut(),
+        Some(u.as_mut()),
+        par,
+        MemStack::new(&mut mem),
+        Default::default(),
+    )
+    .ok()?;
+    let values: Vec<f64> = (0..n).map(|j| s[j]).collect();
+    values.iter().all(|v| v.is_finite()).then_some((values, u))
+}
+
+/// Lower Cholesky factor `L` of the symmetric positive definite `a` (lower triangle read,
+/// `a = L Lᵀ`) on `par`, or `None` when `a` is not (numerically) positive definite.
+pub(crate) fn cholesky_lower(a: MatRef<'_, f64>, par: faer::Par) -> Option<Mat<f64>> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::cholesky::llt::factor;
+    let n = a.nrows();
+    let mut l = Mat::from_fn(n, n, |i, j| if i >= j { a[(i, j)] } else { 0.0 });
+    let mut mem = MemBuffer::new(factor::cholesky_in_place_scratch::<f64>(
+        n,
+        par,
+        Default::default(),
+    ));
+    factor::cholesky_in_place(
+        l.as_mut(),
+        Default::default(),
+        par,
+        MemStack::new(&mut mem),
+        Default::default(),
+    )
+    .ok()?;
+    for j in 0..n {
+        for i in 0..j {
+            l[(i, j)] = 0.0;
+        }
+    }
+    Some(l)
+}
