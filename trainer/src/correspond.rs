@@ -12,12 +12,26 @@ use std::path::Path;
 /// # Errors
 /// The I/O error of writing `path`.
 pub fn write_correspondence(path: &Path, matches: &[Match]) -> std::io::Result<()> {
-    crate::atomic::write_atomic(path, |w| {
-        for m in matches {
-            writeln!(w, "{} {}", m.index, m.distance)?;
-        }
-        Ok(())
-    })
+    crate::atomic::write_atomic(path, |w| correspondence_body(w, matches))
+}
+
+/// [`write_correspondence`] staged in `tx`: the file appears when `tx` is committed.
+///
+/// # Errors
+/// The I/O error of writing the temporary file.
+pub fn stage_correspondence(
+    tx: &mut crate::atomic::Transaction,
+    path: &Path,
+    matches: &[Match],
+) -> std::io::Result<()> {
+    tx.write(path, |w| correspondence_body(w, matches))
+}
+
+fn correspondence_body(w: &mut impl Write, matches: &[Match]) -> std::io::Result<()> {
+    for m in matches {
+        writeln!(w, "{} {}", m.index, m.distance)?;
+    }
+    Ok(())
 }
 
 /// A smooth colour per vertex of `mesh` from its position: each coordinate normalised to the

@@ -184,6 +184,23 @@ impl TrainedModel {
         })
     }
 
+    /// [`save`](Self::save) staged in `tx`: the file appears when `tx` is committed.
+    ///
+    /// # Errors
+    /// As [`save`](Self::save).
+    pub fn stage(
+        &self,
+        tx: &mut crate::atomic::Transaction,
+        path: &Path,
+    ) -> Result<(), ExportError> {
+        let bytes = self.to_bytes()?;
+        tx.write_bytes(path, &bytes)
+            .map_err(|source| ExportError::Io {
+                path: path.to_path_buf(),
+                source,
+            })
+    }
+
     /// Rebuilds a host model from a decoded core model.
     pub fn from_core(model: &Model<'_>) -> Self {
         let layers = model

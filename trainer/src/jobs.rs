@@ -1,8 +1,14 @@
 //! The `lbssd` subcommands as library functions (`demo`, `train`, `eval`, `encode`, `match`):
 //! the binary parses arguments and calls these; everything they write is written atomically.
+//!
+//! The jobs with several outputs are all-or-nothing: [`demo`], [`eval`] and [`train`] stage their
+//! files in a caller's [`Transaction`] (so the caller can add its own, such as the `--log`
+//! file, and commit them together); [`match_meshes`] commits its own. After an error or an
+//! interruption none of a job's new files exists and files it would have replaced are intact.
 
+use crate::atomic::{CommitError, Transaction};
 use crate::codes::{Codes, CodesError};
-use crate::correspond::{pair_colors, write_correspondence};
+use crate::correspond::{pair_colors, stage_correspondence};
 use crate::dataset::Dataset;
 use crate::demo::{run as run_demo, DemoConfig};
 use crate::experiment::{
@@ -72,6 +78,15 @@ pub enum JobError {
     Interrupted(#[from] crate::interrupt::Interrupted),
 }
 
+impl From<CommitError> for JobError {
+    fn from(e: CommitError) -> Self {
+        match e {
+            CommitError::Interrupted => JobError::Interrupted(crate::interrupt::Interrupted),
+            CommitError::Io { path, source } => JobError::Io { path, source },
+        }
+    }
+}
+
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> JobError + '_ {
     move |source| JobError::Io {
         path: path.to_path_buf(),
@@ -109,6 +124,15 @@ impl JsonlLog {
         self.out.commit().map_err(io(&path))
     }
 
+    /// Hands the complete log to `tx`, to be moved into place with the job's other outputs.
+    ///
+    /// # Errors
+    /// [`JobError::Io`].
+    pub fn stage(self, tx: &mut Transaction) -> Result<(), JobError> {
+        let path = self.path;
+        tx.adopt(self.out).map_err(io(&path))
+    }
+
     /// Appends one step (I/O errors are ignored: the log must not stop training).
     pub fn record(&mut self, label: &str, p: &Progress) {
         let _ = writeln!(
@@ -140,27 +164,30 @@ pub struct DemoOutputs {
     pub correspondence: Vec<PathBuf>,
 }
 
+/// Stages the report, models and first pair's correspondence of a run into `tx`; `place` is
+/// the output folder and the file stem.
 fn save_outputs(
-    out: &Path,
-    stem: &str,
+    tx: &mut Transaction,
+    place: (&Path, &str),
     title: &str,
     preamble: &str,
     results: &[crate::experiment::PairResult],
     fitted: &[(Fitted, usize)],
     pair: (&PreparedShape, &PreparedShape),
 ) -> Result<DemoOutputs, JobError> {
+    let (out, stem) = place;
     crate::interrupt::check()?;
     let files =
-        crate::report::write_report(out, stem, title, preamble, results).map_err(io(out))?;
+        crate::report::stage_report(tx, out, stem, title, preamble, results).map_err(io(out))?;
     let mut models = Vec::new();
     let mut corr = Vec::new();
     for (f, bits) in fitted {
         if let Fitted::Lbssd(model) = f {
             let p = out.join(format!("{stem}-lbssd-{bits}.lbssd"));
-            model.save(&p)?;
+            model.stage(tx, &p)?;
             models.push(p);
             if corr.is_empty() {
-                corr = write_pair(out, stem, model, pair.0, pair.1)?;
+                corr = write_pair(tx, out, stem, model, pair.0, pair.1)?;
             }
         }
     }
@@ -171,9 +198,10 @@ fn save_outputs(
     })
 }
 
-/// Matches `a` against `b` with `model` and writes `<stem>-corr.txt` plus `<stem>-A.ply` and
+/// Matches `a` against `b` with `model` and stages `<stem>-corr.txt` plus `<stem>-A.ply` and
 /// `<stem>-B.ply` coloured so matched vertices share a colour.
 fn write_pair(
+    tx: &mut Transaction,
     out: &Path,
     stem: &str,
     model: &TrainedModel,
@@ -185,28 +213,30 @@ fn write_pair(
     let ab = ca.nearest_in(&cb)?;
     let ba = cb.nearest_in(&ca)?;
     let corr = out.join(format!("{stem}-corr.txt"));
-    write_correspondence(&corr, &ab).map_err(io(&corr))?;
+    stage_correspondence(tx, &corr, &ab).map_err(io(&corr))?;
     let (col_a, col_b) = pair_colors(&a.mesh, &ba);
     let pa = out.join(format!("{stem}-{}.ply", a.name));
     let pb = out.join(format!("{stem}-{}.ply", b.name));
-    crate::mesh::write_ply(&pa, &a.mesh, Some(&col_a))?;
-    crate::mesh::write_ply(&pb, &b.mesh, Some(&col_b))?;
+    crate::mesh::stage_ply(tx, &pa, &a.mesh, Some(&col_a))?;
+    crate::mesh::stage_ply(tx, &pb, &b.mesh, Some(&col_b))?;
     Ok(vec![corr, pa, pb])
 }
 
 /// `lbssd demo`: without `data`, the procedural demo (worm poses); with `data`, the SCAPE
-/// protocol with the default recipe. Writes the report, plots, models and one correspondence
-/// into `out`.
+/// and TOSCA protocols with the default recipe. Stages the report, plots, models and one
+/// correspondence (per protocol) for `out` in `outputs`: nothing appears until the caller
+/// commits it, so the whole demo is written or nothing is.
 ///
 /// # Errors
 /// Any [`JobError`].
 pub fn demo(
     out: &Path,
     data: Option<&Path>,
+    outputs: &mut Transaction,
     log: &mut dyn FnMut(&str),
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<DemoOutputs, JobError> {
-    std::fs::create_dir_all(out).map_err(io(out))?;
+    outputs.create_dir_all(out).map_err(io(out))?;
     match data {
         None => {
             let cfg = DemoConfig::standard();
@@ -220,8 +250,8 @@ pub fn demo(
                 cfg.train_config.pairs
             );
             save_outputs(
-                out,
-                "demo",
+                outputs,
+                (out, "demo"),
                 "Procedural worms",
                 &preamble,
                 &r.pairs,
@@ -241,12 +271,12 @@ pub fn demo(
                 epochs: None,
                 command: "lbssd demo --data DIR".into(),
             };
-            let scape = eval(&options("scape"), log, progress)?;
+            let scape = eval(&options("scape"), outputs, log, progress)?;
             if !root.join("tosca").is_dir() {
                 log("no tosca/ under the data root: TOSCA protocol skipped");
                 return Ok(scape);
             }
-            let tosca = eval(&options("tosca"), log, progress)?;
+            let tosca = eval(&options("tosca"), outputs, log, progress)?;
             Ok(DemoOutputs {
                 report: [scape.report, tosca.report].concat(),
                 models: [scape.models, tosca.models].concat(),
@@ -361,12 +391,15 @@ pub struct EvalOptions {
 }
 
 /// `lbssd eval`: fits the methods on the protocol's training shapes and evaluates every test
-/// pair; writes the report, plots, models and one correspondence into `opts.out`.
+/// pair; stages the report, plots, models and one correspondence for `opts.out` in `outputs`
+/// (nothing appears until the caller commits it). The spectrum cache (`opts.out/cache`) is not
+/// an output: it is written as it fills.
 ///
 /// # Errors
 /// Any [`JobError`]; [`JobError::Usage`] for an unsupported dataset or width.
 pub fn eval(
     opts: &EvalOptions,
+    outputs: &mut Transaction,
     log: &mut dyn FnMut(&str),
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<DemoOutputs, JobError> {
@@ -380,7 +413,7 @@ pub fn eval(
             "--bits {b}: must be 16, 32, 64, 128, 192 or 256"
         )));
     }
-    std::fs::create_dir_all(&opts.out).map_err(io(&opts.out))?;
+    outputs.create_dir_all(&opts.out).map_err(io(&opts.out))?;
     let ds = Dataset::open(&opts.data)?;
     let cache = opts.out.join("cache");
     log(&format!(
@@ -418,8 +451,8 @@ pub fn eval(
         cfg.epochs
     );
     save_outputs(
-        &opts.out,
-        dataset.stem(),
+        outputs,
+        (&opts.out, dataset.stem()),
         dataset.title(),
         &preamble,
         &bench.results,
@@ -449,12 +482,14 @@ pub struct TrainOptions {
     pub cache: Option<PathBuf>,
 }
 
-/// `lbssd train`: trains an LBSSD model on the protocol's training shapes and writes it.
+/// `lbssd train`: trains an LBSSD model on the protocol's training shapes and stages it in
+/// `outputs` (it appears when the caller commits).
 ///
 /// # Errors
 /// Any [`JobError`]; [`JobError::Usage`] for an unsupported dataset or width.
 pub fn train(
     opts: &TrainOptions,
+    outputs: &mut Transaction,
     log: &mut dyn FnMut(&str),
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<crate::experiment::TrainSummary, JobError> {
@@ -483,9 +518,9 @@ pub fn train(
     let (model, summary) = train_lbssd(&data, &cfg, progress);
     // Training stops early when interrupted: never save that model.
     crate::interrupt::check()?;
-    model.save(&opts.output)?;
+    model.stage(outputs, &opts.output)?;
     log(&format!(
-        "wrote {} ({} pairs, {:.1} s)",
+        "trained {} ({} pairs, {:.1} s)",
         opts.output.display(),
         summary.pairs,
         summary.seconds
@@ -586,10 +621,19 @@ fn encode_shape(m: &TrainedModel, s: &LoadedSpectrum, path: &Path) -> Result<Cod
     })
 }
 
+/// `<stem of the input>.ply`, the name of a shape's coloured mesh in `lbssd match --ply`.
+fn ply_name(input: &Path) -> String {
+    let stem = input
+        .file_stem()
+        .map_or("shape".into(), |s| s.to_string_lossy().into_owned());
+    format!("{stem}.ply")
+}
+
 /// `lbssd match`: for every vertex of shape `a`, its match on shape `b` and the Hamming distance,
 /// written to `output`; with `ply_dir`, both meshes coloured so matched vertices share a colour.
 /// `spectra` are optional precomputed spectra of mesh inputs `a` and `b` (see [`load_spectrum`]).
-/// Every input is checked before the first file is written.
+/// Every input is checked before the first file is written, and the files are committed together
+/// (a [`Transaction`]): after an error none of them is new and none it would replace is changed.
 ///
 /// # Errors
 /// [`JobError`] naming the file.
@@ -609,6 +653,12 @@ pub fn match_meshes(
             "--ply needs mesh inputs (a .spec file has no faces)".into(),
         ));
     }
+    if ply_dir.is_some() && ply_name(a) == ply_name(b) {
+        return Err(JobError::Usage(format!(
+            "--ply: both shapes would be written to {} (rename one input)",
+            ply_name(a)
+        )));
+    }
     let ca = encode_shape(&m, &sa, spectra[0].unwrap_or(a))?;
     let cb = encode_shape(&m, &sb, spectra[1].unwrap_or(b))?;
     let ab = ca.nearest_in(&cb)?;
@@ -617,17 +667,15 @@ pub fn match_meshes(
         _ => None,
     };
     crate::interrupt::check()?;
-    write_correspondence(output, &ab).map_err(io(output))?;
+    let mut tx = Transaction::new();
+    stage_correspondence(&mut tx, output, &ab).map_err(io(output))?;
     if let (Some(dir), Some((col_a, col_b)), Some(ma), Some(mb)) =
         (ply_dir, colours, &sa.mesh, &sb.mesh)
     {
-        std::fs::create_dir_all(dir).map_err(io(dir))?;
-        let stem = |p: &Path| {
-            p.file_stem()
-                .map_or("shape".into(), |s| s.to_string_lossy().into_owned())
-        };
-        crate::mesh::write_ply(dir.join(format!("{}.ply", stem(a))), ma, Some(&col_a))?;
-        crate::mesh::write_ply(dir.join(format!("{}.ply", stem(b))), mb, Some(&col_b))?;
+        tx.create_dir_all(dir).map_err(io(dir))?;
+        crate::mesh::stage_ply(&mut tx, dir.join(ply_name(a)), ma, Some(&col_a))?;
+        crate::mesh::stage_ply(&mut tx, dir.join(ply_name(b)), mb, Some(&col_b))?;
     }
+    tx.commit()?;
     Ok(ab)
 }

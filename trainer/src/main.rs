@@ -12,6 +12,7 @@
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
+use lbssd_trainer::atomic::Transaction;
 use lbssd_trainer::eigen::EigenParams;
 use lbssd_trainer::experiment::Recipe;
 use lbssd_trainer::jobs::{self, JobError, JsonlLog};
@@ -241,10 +242,16 @@ fn recipe(name: &str) -> Recipe {
     }
 }
 
-/// Runs `job` with a progress bar (loss, pairs/s) and log lines on stderr, unless quiet.
+/// Runs `job` with a progress bar (loss, pairs/s) and log lines on stderr, unless quiet; the
+/// job stages its outputs in the transaction it is given, and they are committed together with
+/// the `--log` file once it succeeds (all or nothing).
 fn with_ui<T>(
     ui: &Ui,
-    job: impl FnOnce(&mut dyn FnMut(&str), &mut dyn FnMut(&Progress)) -> Result<T, JobError>,
+    job: impl FnOnce(
+        &mut Transaction,
+        &mut dyn FnMut(&str),
+        &mut dyn FnMut(&Progress),
+    ) -> Result<T, JobError>,
 ) -> anyhow::Result<T> {
     let mut jsonl = match &ui.log {
         Some(p) => Some(JsonlLog::create(p)?),
@@ -287,12 +294,14 @@ fn with_ui<T>(
             j.record("lbssd", p);
         }
     };
-    let out = job(&mut log, &mut progress);
+    let mut outputs = Transaction::new();
+    let out = job(&mut outputs, &mut log, &mut progress);
     bar.finish_and_clear();
     let out = out?;
     if let Some(j) = jsonl {
-        j.finish()?;
+        j.stage(&mut outputs)?;
     }
+    outputs.commit().map_err(JobError::from)?;
     Ok(out)
 }
 
@@ -318,8 +327,8 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     install_sigint_handler();
     let result = match cli.command {
-        Command::Demo { out, data, ui } => with_ui(&ui, |log, progress| {
-            jobs::demo(&out, data.as_deref(), log, progress)
+        Command::Demo { out, data, ui } => with_ui(&ui, |outputs, log, progress| {
+            jobs::demo(&out, data.as_deref(), outputs, log, progress)
         })
         .map(|o| report_outputs(&o)),
         Command::Train {
@@ -332,7 +341,7 @@ fn main() -> ExitCode {
             cache,
             output,
             ui,
-        } => with_ui(&ui, |log, progress| {
+        } => with_ui(&ui, |outputs, log, progress| {
             jobs::train(
                 &jobs::TrainOptions {
                     data,
@@ -341,14 +350,15 @@ fn main() -> ExitCode {
                     recipe: recipe(&r),
                     pairs,
                     epochs,
-                    output,
+                    output: output.clone(),
                     cache: Some(cache),
                 },
+                outputs,
                 log,
                 progress,
             )
         })
-        .map(|_| ()),
+        .map(|_| println!("wrote {}", output.display())),
         Command::Eval {
             data,
             dataset,
@@ -361,7 +371,7 @@ fn main() -> ExitCode {
             ui,
         } => parse_methods(&methods).and_then(|methods| {
             let command = std::env::args().collect::<Vec<_>>().join(" ");
-            with_ui(&ui, |log, progress| {
+            with_ui(&ui, |outputs, log, progress| {
                 jobs::eval(
                     &jobs::EvalOptions {
                         data,
@@ -374,6 +384,7 @@ fn main() -> ExitCode {
                         epochs,
                         command,
                     },
+                    outputs,
                     log,
                     progress,
                 )
@@ -522,13 +533,17 @@ fn export_web(dir: &std::path::Path, subdivisions: u32, k: usize) -> anyhow::Res
         ..DemoParams::default()
     })?;
     let bytes = d.pack.to_bytes()?;
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    // Both files or neither: the page and its browser test read them as a pair.
+    let mut tx = Transaction::new();
+    tx.create_dir_all(dir)
+        .with_context(|| format!("creating {}", dir.display()))?;
     let pack = dir.join("demo.lbssdweb");
-    lbssd_trainer::atomic::write_bytes_atomic(&pack, &bytes)
+    tx.write_bytes(&pack, &bytes)
         .with_context(|| format!("writing {}", pack.display()))?;
     let expected = dir.join("expected.json");
-    lbssd_trainer::atomic::write_bytes_atomic(&expected, d.expected_json().as_bytes())
+    tx.write_bytes(&expected, d.expected_json().as_bytes())
         .with_context(|| format!("writing {}", expected.display()))?;
+    tx.commit().map_err(JobError::from)?;
     println!(
         "{}: {} bytes, {} + {} vertices, {} of {} top-1 matches correct, {} mutual",
         pack.display(),
@@ -601,20 +616,24 @@ fn spectrum(
         c.stats.factor_nnz,
         c.stats.slices
     );
-    if let Some(out) = output {
+    // `-o` and `--npz` together: both files or neither.
+    let mut tx = Transaction::new();
+    if let Some(out) = &output {
         let precision = if f32 { Precision::F32 } else { Precision::F64 };
-        c.record.write(&out, precision)?;
-        println!("wrote {}", out.display());
+        c.record.stage(&mut tx, out, precision)?;
     }
-    if let Some(out) = npz {
-        spectrum_file::write_npz(
-            &out,
+    if let Some(out) = &npz {
+        spectrum_file::stage_npz(
+            &mut tx,
+            out,
             &c.operators.stiffness,
             &c.operators.mass,
             Some(&c.record),
             c.operators.area_scale,
             c.record.mesh_checksum,
         )?;
+    }
+    for out in tx.commit().map_err(JobError::from)? {
         println!("wrote {}", out.display());
     }
     Ok(())

@@ -1,12 +1,12 @@
 //! Evaluation reports: a per-pair CSV, a summary CSV, a markdown table, and SVG plots of the CMC
 //! curves (the paper's Figs. 3–4) and geodesic-error curves. Every file is written atomically.
 
+use crate::atomic::Transaction;
 use crate::experiment::{error_thresholds, PairResult, CMC_PERCENTS};
 use crate::methods::MethodKind;
 use plotters::prelude::*;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 /// Mean results of one method at one bit count over all test pairs.
@@ -213,8 +213,13 @@ pub struct ReportFiles {
     pub paths: Vec<PathBuf>,
 }
 
-fn write_text(path: &Path, text: &str, files: &mut ReportFiles) -> std::io::Result<()> {
-    crate::atomic::write_atomic(path, |w| w.write_all(text.as_bytes()))?;
+fn write_text(
+    tx: &mut Transaction,
+    path: &Path,
+    text: &str,
+    files: &mut ReportFiles,
+) -> std::io::Result<()> {
+    tx.write_bytes(path, text.as_bytes())?;
     files.paths.push(path.to_path_buf());
     Ok(())
 }
@@ -222,6 +227,8 @@ fn write_text(path: &Path, text: &str, files: &mut ReportFiles) -> std::io::Resu
 /// Writes `<dir>/<stem>_pairs.csv`, `<stem>_summary.csv`, `<stem>.md`, and per bit count
 /// `<stem>_cmc_<r>.svg` and `<stem>_errors_<r>.svg` (real-valued methods appear in every plot as
 /// references). `preamble` goes at the top of the markdown (the command that produced it, …).
+///
+/// All files appear together or none does (a [`Transaction`]).
 ///
 /// # Errors
 /// The I/O error of the first file that could not be written, or a plotting error as
@@ -233,15 +240,36 @@ pub fn write_report(
     preamble: &str,
     results: &[PairResult],
 ) -> std::io::Result<ReportFiles> {
-    std::fs::create_dir_all(dir)?;
+    let mut tx = Transaction::new();
+    let files = stage_report(&mut tx, dir, stem, title, preamble, results)?;
+    tx.commit()?;
+    Ok(files)
+}
+
+/// [`write_report`] staged in `tx` (creating `dir` through it): the files appear when `tx` is
+/// committed.
+///
+/// # Errors
+/// As [`write_report`].
+pub fn stage_report(
+    tx: &mut Transaction,
+    dir: &Path,
+    stem: &str,
+    title: &str,
+    preamble: &str,
+    results: &[PairResult],
+) -> std::io::Result<ReportFiles> {
+    tx.create_dir_all(dir)?;
     let summaries = summarise(results);
     let mut files = ReportFiles::default();
     write_text(
+        tx,
         &dir.join(format!("{stem}_pairs.csv")),
         &csv_per_pair(results),
         &mut files,
     )?;
     write_text(
+        tx,
         &dir.join(format!("{stem}_summary.csv")),
         &csv_summary(&summaries),
         &mut files,
@@ -274,7 +302,7 @@ pub fn write_report(
         )
         .map_err(std::io::Error::other)?;
         let name = format!("{stem}_cmc_{r}.svg");
-        write_text(&dir.join(&name), &svg, &mut files)?;
+        write_text(tx, &dir.join(&name), &svg, &mut files)?;
         let errs: Vec<(String, RGBColor, Vec<f64>)> = chosen
             .iter()
             .map(|s| (label(s), color_of(s.method), s.errors.clone()))
@@ -289,10 +317,10 @@ pub fn write_report(
         )
         .map_err(std::io::Error::other)?;
         let ename = format!("{stem}_errors_{r}.svg");
-        write_text(&dir.join(&ename), &svg, &mut files)?;
+        write_text(tx, &dir.join(&ename), &svg, &mut files)?;
         let _ = writeln!(md, "\n![CMC {r} bits]({name}) ![errors {r} bits]({ename})");
     }
-    write_text(&dir.join(format!("{stem}.md")), &md, &mut files)?;
+    write_text(tx, &dir.join(format!("{stem}.md")), &md, &mut files)?;
     Ok(files)
 }
 

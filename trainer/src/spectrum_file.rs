@@ -397,6 +397,24 @@ impl SpectrumRecord {
         write_atomically(path, &bytes)
     }
 
+    /// [`write`](Self::write) staged in `tx`: the file appears when `tx` is committed.
+    ///
+    /// # Errors
+    /// As [`write`](Self::write).
+    pub fn stage(
+        &self,
+        tx: &mut crate::atomic::Transaction,
+        path: &Path,
+        precision: Precision,
+    ) -> Result<(), SpectrumFileError> {
+        let bytes = self.to_bytes(precision)?;
+        tx.write_bytes(path, &bytes)
+            .map_err(|source| SpectrumFileError::Io {
+                path: path.to_path_buf(),
+                source,
+            })
+    }
+
     /// Reads a `.spec` file.
     ///
     /// # Errors
@@ -568,6 +586,39 @@ pub fn write_npz(
     area_scale: f64,
     mesh_checksum: u64,
 ) -> Result<(), SpectrumFileError> {
+    let bytes = npz_bytes(stiffness, mass, record, area_scale, mesh_checksum)?;
+    write_atomically(path, &bytes)
+}
+
+/// [`write_npz`] staged in `tx`: the file appears when `tx` is committed.
+///
+/// # Errors
+/// As [`write_npz`].
+pub fn stage_npz(
+    tx: &mut crate::atomic::Transaction,
+    path: &Path,
+    stiffness: &CsMat<f64>,
+    mass: &[f64],
+    record: Option<&SpectrumRecord>,
+    area_scale: f64,
+    mesh_checksum: u64,
+) -> Result<(), SpectrumFileError> {
+    let bytes = npz_bytes(stiffness, mass, record, area_scale, mesh_checksum)?;
+    tx.write_bytes(path, &bytes)
+        .map_err(|source| SpectrumFileError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+}
+
+/// The bytes of [`write_npz`]'s archive.
+fn npz_bytes(
+    stiffness: &CsMat<f64>,
+    mass: &[f64],
+    record: Option<&SpectrumRecord>,
+    area_scale: f64,
+    mesh_checksum: u64,
+) -> Result<Vec<u8>, SpectrumFileError> {
     let n = mass.len();
     if stiffness.rows() != n || stiffness.cols() != n {
         return Err(SpectrumFileError::Invalid("stiffness is not n × n"));
@@ -637,8 +688,7 @@ pub fn write_npz(
             npy("<f8", &[n, k], true, &data),
         ));
     }
-    let bytes = zip_stored(&members)?;
-    write_atomically(path, &bytes)
+    zip_stored(&members)
 }
 
 /// Why [`compute`] failed.

@@ -309,3 +309,132 @@ fn hostile_inputs_give_their_exit_code_and_a_message_naming_the_file() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// Every file under `d` (recursively), as paths relative to it, sorted.
+fn tree(d: &Path) -> Vec<String> {
+    fn walk(root: &Path, d: &Path, out: &mut Vec<String>) {
+        for e in std::fs::read_dir(d).unwrap().filter_map(|e| e.ok()) {
+            let p = e.path();
+            let rel = p.strip_prefix(root).unwrap().display().to_string();
+            if p.is_dir() {
+                out.push(format!("{rel}/"));
+                walk(root, &p, out);
+            } else {
+                out.push(rel);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(d, d, &mut out);
+    out.sort();
+    out
+}
+
+/// Runs `lbssd` with `args` (`{d}` is `d`); exit code and stderr.
+fn lbssd(d: &Path, args: &str) -> (Option<i32>, String) {
+    let ds = d.to_str().unwrap();
+    let args: Vec<String> = args
+        .split_whitespace()
+        .map(|a| a.replace("{d}", ds))
+        .collect();
+    let out = Command::new(env!("CARGO_BIN_EXE_lbssd"))
+        .args(&args)
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Commands that write several files leave all of them or none: a directory sitting where the
+/// last output must go makes the final rename fail, and then the outputs already renamed are
+/// undone, files that existed before are back with their old contents, directories the job made
+/// are gone, and no temporary or backup file is left.
+#[test]
+fn multi_file_commands_write_all_their_outputs_or_none() {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("all_or_nothing");
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::write(d.join("tetra.off"), off(&tetra())).unwrap();
+    std::fs::write(
+        d.join("other.off"),
+        off(&lbssd_trainer::shapes::icosphere(0, 1.0)),
+    )
+    .unwrap();
+    std::fs::write(d.join("s2.lbssd"), model(2)).unwrap();
+    // `match -o corr.txt --ply plys`: corr.txt and plys/tetra.ply exist, plys/other.ply is a
+    // directory (the last of the three outputs).
+    std::fs::write(d.join("corr.txt"), b"old correspondence\n").unwrap();
+    std::fs::create_dir_all(d.join("plys/other.ply")).unwrap();
+    std::fs::write(d.join("plys/tetra.ply"), b"old ply").unwrap();
+    let before = tree(&d);
+    let (code, stderr) = lbssd(
+        &d,
+        "match {d}/tetra.off {d}/other.off --model {d}/s2.lbssd -o {d}/corr.txt --ply {d}/plys",
+    );
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("other.ply"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(
+        std::fs::read(d.join("corr.txt")).unwrap(),
+        b"old correspondence\n"
+    );
+    assert_eq!(std::fs::read(d.join("plys/tetra.ply")).unwrap(), b"old ply");
+    assert_eq!(tree(&d), before);
+    // The first output fails (a directory at -o), after the job made the --ply folder and
+    // staged both meshes there: the folder goes again.
+    std::fs::create_dir_all(d.join("corr_dir.txt")).unwrap();
+    let before = tree(&d);
+    let (code, stderr) = lbssd(
+        &d,
+        "match {d}/tetra.off {d}/other.off --model {d}/s2.lbssd -o {d}/corr_dir.txt --ply {d}/new/plys",
+    );
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("corr_dir.txt"), "{stderr}");
+    assert_eq!(tree(&d), before);
+    // Without the obstacles the same command writes all three.
+    std::fs::remove_dir_all(d.join("plys/other.ply")).unwrap();
+    let (code, stderr) = lbssd(
+        &d,
+        "match {d}/tetra.off {d}/other.off --model {d}/s2.lbssd -o {d}/corr.txt --ply {d}/plys",
+    );
+    assert_eq!(code, Some(0), "{stderr}");
+    assert_eq!(
+        std::fs::read_to_string(d.join("corr.txt"))
+            .unwrap()
+            .lines()
+            .count(),
+        4
+    );
+    assert!(d.join("plys/other.ply").is_file());
+    assert_ne!(std::fs::read(d.join("plys/tetra.ply")).unwrap(), b"old ply");
+    // `spectrum -o X.spec --npz Y.npz` with a directory at Y.npz: no X.spec.
+    std::fs::create_dir_all(d.join("busy.npz")).unwrap();
+    let before = tree(&d);
+    let (code, stderr) = lbssd(
+        &d,
+        "spectrum {d}/tetra.off -k 2 -o {d}/t.spec --npz {d}/busy.npz",
+    );
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("busy.npz"), "{stderr}");
+    assert_eq!(tree(&d), before);
+    // `export-web`: the pack and expected.json go together.
+    std::fs::create_dir_all(d.join("web/expected.json")).unwrap();
+    let before = tree(&d);
+    let (code, stderr) = lbssd(&d, "export-web -o {d}/web --subdivisions 1 -k 4");
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("expected.json"), "{stderr}");
+    assert_eq!(tree(&d), before);
+    // Two inputs with the same stem cannot share one PLY name: refused before any work.
+    let (code, stderr) = lbssd(
+        &d,
+        "match {d}/tetra.off {d}/tetra.off --model {d}/s2.lbssd -o {d}/self.txt --ply {d}/plys",
+    );
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.contains("both shapes would be written to tetra.ply"),
+        "{stderr}"
+    );
+    assert!(!d.join("self.txt").exists());
+}

@@ -13,6 +13,13 @@ fn dir(name: &str) -> PathBuf {
     d
 }
 
+/// Writes a mesh fixture while holding [`IN_PROCESS`], so the in-process test that calls
+/// `atomic::remove_pending` cannot remove its temporary file mid-write.
+fn write_fixture(path: &Path, mesh: &lbssd_trainer::mesh::Mesh) {
+    let _flag = IN_PROCESS.lock().unwrap_or_else(|e| e.into_inner());
+    lbssd_trainer::mesh::write_off(path, mesh).unwrap();
+}
+
 fn sigint(child: &Child) {
     let pid = libc::pid_t::try_from(child.id()).unwrap();
     // SAFETY: `kill` only sends a signal to our own child process; no memory is involved.
@@ -57,7 +64,7 @@ fn sigint_stops_a_spectrum_run_without_output() {
     std::fs::create_dir_all(&input).unwrap();
     // 40,962 vertices, 300 eigenpairs: many seconds of Lanczos iterations.
     let mesh = input.join("sphere.off");
-    lbssd_trainer::mesh::write_off(&mesh, &lbssd_trainer::shapes::icosphere(6, 1.0)).unwrap();
+    write_fixture(&mesh, &lbssd_trainer::shapes::icosphere(6, 1.0));
     let out = d.join("out");
     std::fs::create_dir_all(&out).unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_lbssd"))
@@ -133,7 +140,7 @@ fn sigint_stops_a_many_source_geodesics_solve_without_output() {
     std::fs::create_dir_all(&input).unwrap();
     // 40,962 vertices and 256 sources: 8 batches of heat and Poisson solves, several seconds.
     let mesh = input.join("sphere.off");
-    lbssd_trainer::mesh::write_off(&mesh, &lbssd_trainer::shapes::icosphere(6, 1.0)).unwrap();
+    write_fixture(&mesh, &lbssd_trainer::shapes::icosphere(6, 1.0));
     let out = d.join("out");
     std::fs::create_dir_all(&out).unwrap();
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_lbssd"));
@@ -170,11 +177,16 @@ fn sigint_stops_a_many_source_geodesics_solve_without_output() {
     assert_eq!(files(&out), Vec::<String>::new());
 }
 
+/// Serialises the tests that raise the process-wide interrupt flag or clear the registry of
+/// temporary files in this process, and the fixture writes they could disturb.
+static IN_PROCESS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// In-process: the many-source solve polls the flag between batches (the callback raises it
 /// after the first batch; the second never runs), and building a solver polls it too. This test
 /// binary's other tests run `lbssd` as child processes, so the flag does not disturb them.
 #[test]
 fn heat_geodesics_poll_the_interrupt_flag_between_batches() {
+    let _flag = IN_PROCESS.lock().unwrap_or_else(|e| e.into_inner());
     use lbssd_trainer::geodesic::{GeodesicError, HeatGeodesics, BATCH};
     use lbssd_trainer::interrupt;
     let sphere = lbssd_trainer::shapes::icosphere(2, 1.0);
@@ -196,4 +208,32 @@ fn heat_geodesics_poll_the_interrupt_flag_between_batches() {
         .distances_with_progress(&sources, &mut |_, _| calls += 1)
         .unwrap();
     assert_eq!((d.ncols(), calls), (3 * BATCH, 3));
+}
+
+/// In-process: a transaction never commits once SIGINT's flag is up (its staged files are
+/// removed when it is dropped), and the immediate-exit cleanup of a second Ctrl-C
+/// (`atomic::remove_pending`) removes staged files too.
+#[test]
+fn staged_outputs_are_not_committed_after_an_interrupt() {
+    use lbssd_trainer::atomic::{remove_pending, CommitError, Transaction};
+    let _flag = IN_PROCESS.lock().unwrap_or_else(|e| e.into_inner());
+    let d = dir("interrupt_transaction");
+    std::fs::write(d.join("a.txt"), b"old").unwrap();
+    let mut tx = Transaction::new();
+    tx.write_bytes(&d.join("a.txt"), b"new").unwrap();
+    tx.write_bytes(&d.join("b.txt"), b"new").unwrap();
+    assert_eq!(files(&d).len(), 3, "two staged temporaries and a.txt");
+    lbssd_trainer::interrupt::request();
+    let r = tx.commit();
+    lbssd_trainer::interrupt::reset();
+    assert!(matches!(r, Err(CommitError::Interrupted)), "{r:?}");
+    assert_eq!(files(&d), vec!["a.txt".to_string()]);
+    assert_eq!(std::fs::read(d.join("a.txt")).unwrap(), b"old");
+    let mut tx = Transaction::new();
+    tx.create_dir_all(&d.join("sub")).unwrap();
+    tx.write_bytes(&d.join("sub/c.txt"), b"c").unwrap();
+    remove_pending();
+    assert_eq!(files(&d), vec!["a.txt".to_string()]);
+    drop(tx);
+    assert!(!d.join("sub").exists());
 }

@@ -36,7 +36,7 @@ mod write;
 
 pub use error::{Location, MeshError, MeshErrorKind};
 pub use report::MeshReport;
-pub use write::{write_off, write_ply};
+pub use write::{stage_ply, write_off, write_ply};
 
 use std::path::Path;
 

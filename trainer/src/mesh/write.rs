@@ -48,6 +48,27 @@ pub fn write_ply(
     colors: Option<&[[u8; 3]]>,
 ) -> Result<(), MeshError> {
     let path = path.as_ref();
+    check_colors(path, mesh, colors)?;
+    atomically(path, |w| ply_body(w, mesh, colors))
+}
+
+/// [`write_ply`] staged in `tx`: the file appears when `tx` is committed.
+///
+/// # Errors
+/// As [`write_ply`] (an I/O error is one of writing the temporary file).
+pub fn stage_ply(
+    tx: &mut crate::atomic::Transaction,
+    path: impl AsRef<Path>,
+    mesh: &Mesh,
+    colors: Option<&[[u8; 3]]>,
+) -> Result<(), MeshError> {
+    let path = path.as_ref();
+    check_colors(path, mesh, colors)?;
+    tx.write(path, |w| ply_body(w, mesh, colors))
+        .map_err(|e| MeshError::new(path, Location::None, MeshErrorKind::Io(e)))
+}
+
+fn check_colors(path: &Path, mesh: &Mesh, colors: Option<&[[u8; 3]]>) -> Result<(), MeshError> {
     if let Some(c) = colors {
         if c.len() != mesh.vertices.len() {
             return Err(MeshError::new(
@@ -60,46 +81,48 @@ pub fn write_ply(
             ));
         }
     }
-    atomically(path, |w| {
-        writeln!(w, "ply")?;
-        writeln!(w, "format binary_little_endian 1.0")?;
-        writeln!(w, "comment written by lbssd")?;
-        writeln!(w, "element vertex {}", mesh.vertices.len())?;
-        for c in ["x", "y", "z"] {
-            writeln!(w, "property double {c}")?;
+    Ok(())
+}
+
+fn ply_body(w: &mut impl Write, mesh: &Mesh, colors: Option<&[[u8; 3]]>) -> std::io::Result<()> {
+    writeln!(w, "ply")?;
+    writeln!(w, "format binary_little_endian 1.0")?;
+    writeln!(w, "comment written by lbssd")?;
+    writeln!(w, "element vertex {}", mesh.vertices.len())?;
+    for c in ["x", "y", "z"] {
+        writeln!(w, "property double {c}")?;
+    }
+    if colors.is_some() {
+        for c in ["red", "green", "blue"] {
+            writeln!(w, "property uchar {c}")?;
         }
-        if colors.is_some() {
-            for c in ["red", "green", "blue"] {
-                writeln!(w, "property uchar {c}")?;
-            }
+    }
+    writeln!(w, "element face {}", mesh.faces.len())?;
+    writeln!(w, "property list uchar int vertex_indices")?;
+    writeln!(w, "end_header")?;
+    for (k, p) in mesh.vertices.iter().enumerate() {
+        for x in p {
+            w.write_all(&x.to_le_bytes())?;
         }
-        writeln!(w, "element face {}", mesh.faces.len())?;
-        writeln!(w, "property list uchar int vertex_indices")?;
-        writeln!(w, "end_header")?;
-        for (k, p) in mesh.vertices.iter().enumerate() {
-            for x in p {
-                w.write_all(&x.to_le_bytes())?;
-            }
-            if let Some(c) = colors {
-                w.write_all(&c[k])?;
-            }
+        if let Some(c) = colors {
+            w.write_all(&c[k])?;
         }
-        for f in &mesh.faces {
-            w.write_all(&[3])?;
-            for &i in f {
-                // PLY's `int` is signed 32-bit: refuse an index that does not fit rather than
-                // write a negative one.
-                let i = i32::try_from(i).map_err(|_| {
-                    std::io::Error::new(
-                        std::io::ErrorKind::InvalidInput,
-                        "vertex index above 2^31 - 1 cannot be stored as PLY int",
-                    )
-                })?;
-                w.write_all(&i.to_le_bytes())?;
-            }
+    }
+    for f in &mesh.faces {
+        w.write_all(&[3])?;
+        for &i in f {
+            // PLY's `int` is signed 32-bit: refuse an index that does not fit rather than
+            // write a negative one.
+            let i = i32::try_from(i).map_err(|_| {
+                std::io::Error::new(
+                    std::io::ErrorKind::InvalidInput,
+                    "vertex index above 2^31 - 1 cannot be stored as PLY int",
+                )
+            })?;
+            w.write_all(&i.to_le_bytes())?;
         }
-        Ok(())
-    })
+    }
+    Ok(())
 }
 
 /// [`crate::atomic::write_atomic`] with its I/O error named after `path`.
