@@ -18,7 +18,7 @@
 
 use crate::codes::{Codes, CodesError};
 use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, MatRef, Par};
+use faer::{Accum, Mat, MatMut, MatRef, Par};
 use lbssd_core::{Activation, Code, Model, Normalization, SplineTap, WksBlock};
 use rayon::prelude::*;
 
@@ -126,7 +126,10 @@ impl BatchEncoder {
         let starts: Vec<usize> = (0..n).step_by(BLOCK).collect();
         let blocks: Vec<Mat<f32>> = starts
             .par_iter()
-            .map(|&start| self.block(&taps, vectors, start, BLOCK.min(n - start)))
+            .map_init(Scratch::default, |scratch, &start| {
+                self.block(&taps, vectors, start, BLOCK.min(n - start), scratch)
+                    .map(|h| h.to_owned())
+            })
             .collect::<Result<_, _>>()?;
         let mut out = Mat::<f32>::zeros(n, r);
         for (&start, b) in starts.iter().zip(&blocks) {
@@ -150,21 +153,16 @@ impl BatchEncoder {
             vectors: MatRef<'_, f64>,
         ) -> Result<Vec<C>, CodesError> {
             let n = vectors.nrows();
-            let starts: Vec<usize> = (0..n).step_by(BLOCK).collect();
-            let parts: Vec<Vec<C>> = starts
-                .par_iter()
-                .map(|&start| {
-                    let h = enc.block(taps, vectors, start, BLOCK.min(n - start))?;
-                    Ok((0..h.nrows())
-                        .map(|v| {
-                            (0..h.ncols())
-                                .filter(|&i| h[(v, i)] > 0.0)
-                                .fold(C::ZERO, |c, i| c.with_bit(i))
-                        })
-                        .collect())
-                })
-                .collect::<Result<_, CodesError>>()?;
-            Ok(parts.concat())
+            let mut out = vec![C::ZERO; n];
+            out.par_chunks_mut(BLOCK).enumerate().try_for_each_init(
+                || (Scratch::default(), Vec::new()),
+                |(scratch, words), (b, codes)| {
+                    let h = enc.block(taps, vectors, b * BLOCK, codes.len(), scratch)?;
+                    pack_signs(h, words, codes);
+                    Ok::<(), CodesError>(())
+                },
+            )?;
+            Ok(out)
         }
         let codes = match self.bits {
             16 => Codes::B16(pack(self, &taps, vectors)?),
@@ -203,126 +201,305 @@ impl BatchEncoder {
         Ok(ShapeBasis { taps, wks_t })
     }
 
-    /// The pre-activations of rows `start .. start + n` (`n × r`).
-    fn block(
+    /// The pre-activations of rows `start .. start + n` (`n × r`, in `scratch`), on the widest
+    /// instruction set this CPU has (the element-wise passes are compiled once per set; faer
+    /// picks its own GEMM kernels).
+    fn block<'s>(
         &self,
         basis: &ShapeBasis,
         vectors: MatRef<'_, f64>,
         start: usize,
         n: usize,
-    ) -> Result<Mat<f32>, CodesError> {
+        scratch: &'s mut Scratch,
+    ) -> Result<MatRef<'s, f32>, CodesError> {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU has AVX-512F (checked just above).
+                unsafe { self.block_avx512(basis, vectors, start, n, scratch)? };
+            } else if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: the CPU has AVX2 and FMA (checked just above).
+                unsafe { self.block_avx2(basis, vectors, start, n, scratch)? };
+            } else {
+                self.block_into(basis, vectors, start, n, scratch)?;
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.block_into(basis, vectors, start, n, scratch)?;
+        let r = self.bits;
+        let h = &scratch.h[(self.layers.len() + 1) % 2][..n * r];
+        Ok(MatRef::from_column_major_slice(h, n, r))
+    }
+
+    /// [`BatchEncoder::block_into`] compiled for AVX-512F.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512F.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    unsafe fn block_avx512(
+        &self,
+        basis: &ShapeBasis,
+        vectors: MatRef<'_, f64>,
+        start: usize,
+        n: usize,
+        scratch: &mut Scratch,
+    ) -> Result<(), CodesError> {
+        self.block_into(basis, vectors, start, n, scratch)
+    }
+
+    /// [`BatchEncoder::block_into`] compiled for AVX2 + FMA.
+    ///
+    /// # Safety
+    /// The CPU must support AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn block_avx2(
+        &self,
+        basis: &ShapeBasis,
+        vectors: MatRef<'_, f64>,
+        start: usize,
+        n: usize,
+        scratch: &mut Scratch,
+    ) -> Result<(), CodesError> {
+        self.block_into(basis, vectors, start, n, scratch)
+    }
+
+    /// The pre-activations of rows `start .. start + n` into `scratch.h[(layers + 1) % 2]`
+    /// (`n × r`, column-major). Inlined into the feature-specific wrappers, so every element-wise
+    /// loop here is vectorised for their instruction set.
+    #[inline(always)]
+    fn block_into(
+        &self,
+        basis: &ShapeBasis,
+        vectors: MatRef<'_, f64>,
+        start: usize,
+        n: usize,
+        sc: &mut Scratch,
+    ) -> Result<(), CodesError> {
         let m = self.bases;
         let taps = &basis.taps;
         let e = basis.wks_t.as_ref().map_or(0, |w| w.ncols());
-        // 1. G = Φ² B, column by column (and Φ² kept for the WKS block when there is one).
-        let mut g = Mat::<f32>::zeros(n, m + e);
-        let mut p2 = vec![0.0f32; n];
-        let mut phi2 = Mat::<f32>::zeros(if e > 0 { n } else { 0 }, taps.len());
+        let width = self.layers.iter().map(|l| l.wt.ncols()).max().unwrap_or(0);
+        resize(&mut sc.g, n * (m + e));
+        resize(&mut sc.p2, n);
+        resize(&mut sc.norm2, n);
+        resize(&mut sc.phi2, if e > 0 { n * taps.len() } else { 0 });
+        resize(&mut sc.h[0], n * width);
+        resize(&mut sc.h[1], n * width);
+        let g = &mut sc.g[..n * (m + e)];
+        g.fill(0.0);
+        // 1. G = Φ² B: one pass over each eigenvector's rows updates the (up to 4) basis columns
+        //    its eigenvalue touches (and keeps Φ² for the WKS block when there is one).
         for (k, tap) in taps.iter().enumerate() {
             let col = vectors.col(k).subrows(start, n);
-            for (p, x) in p2.iter_mut().zip(col.iter()) {
-                let f = *x as f32;
-                *p = f * f;
+            let p2 = &mut sc.p2[..n];
+            // Eigenvector `k + AHEAD`'s rows are prefetched one line per line consumed here, so
+            // the columns stream in from memory while the arithmetic runs.
+            let ahead = taps
+                .get(k + AHEAD)
+                .and_then(|_| vectors.col(k + AHEAD).subrows(start, n).try_as_col_major())
+                .map(|c| c.as_slice());
+            match (col.try_as_col_major(), ahead) {
+                (Some(c), Some(a)) => square_f64_prefetch(c.as_slice(), a, p2),
+                (Some(c), None) => square_f64(c.as_slice(), p2),
+                _ => p2.iter_mut().zip(col.iter()).for_each(|(p, x)| {
+                    let f = *x as f32;
+                    *p = f * f;
+                }),
             }
             if e > 0 {
-                phi2.col_mut(k)
-                    .try_as_col_major_mut()
-                    .expect("owned column")
-                    .as_slice_mut()
-                    .copy_from_slice(&p2);
+                sc.phi2[k * n..(k + 1) * n].copy_from_slice(p2);
             }
             let first = usize::from(tap.first);
-            for (j, w) in tap.weights.iter().enumerate() {
-                if *w == 0.0 || first + j >= m {
-                    continue;
+            let all4 = first + 4 <= m && tap.weights.iter().all(|w| *w != 0.0);
+            if all4 {
+                let w = tap.weights;
+                let (c0, rest) = g[first * n..(first + 4) * n].split_at_mut(n);
+                let (c1, rest) = rest.split_at_mut(n);
+                let (c2, c3) = rest.split_at_mut(n);
+                for (i, p) in p2.iter().enumerate() {
+                    c0[i] += w[0] * p;
+                    c1[i] += w[1] * p;
+                    c2[i] += w[2] * p;
+                    c3[i] += w[3] * p;
                 }
-                let gcol = g
-                    .col_mut(first + j)
-                    .try_as_col_major_mut()
-                    .expect("owned column");
-                for (gv, p) in gcol.as_slice_mut().iter_mut().zip(&p2) {
-                    *gv += w * p;
+            } else {
+                for (j, w) in tap.weights.iter().enumerate() {
+                    if *w == 0.0 || first + j >= m {
+                        continue;
+                    }
+                    let gcol = &mut g[(first + j) * n..(first + j + 1) * n];
+                    for (gv, p) in gcol.iter_mut().zip(p2.iter()) {
+                        *gv += w * p;
+                    }
                 }
             }
         }
         // 2. Row L2 normalisation and z-score.
-        let mut norm2 = vec![0.0f32; n];
-        for j in 0..m {
-            let c = g.col(j).try_as_col_major().expect("owned column");
-            for (s, v) in norm2.iter_mut().zip(c.as_slice()) {
+        let norm2 = &mut sc.norm2[..n];
+        norm2.fill(0.0);
+        for c in g[..m * n].chunks_exact(n) {
+            for (s, v) in norm2.iter_mut().zip(c) {
                 *s += v * v;
             }
         }
-        if norm2.iter().any(|v| !v.is_finite()) {
+        if !all_finite(norm2) {
             return Err(lbssd_core::Error::NonFinite.into());
         }
-        let inv: Vec<f32> = norm2
-            .iter()
-            .map(|&v| if v > 0.0 { 1.0 / v.sqrt() } else { 0.0 })
-            .collect();
+        for v in norm2.iter_mut() {
+            *v = if *v > 0.0 { 1.0 / v.sqrt() } else { 0.0 };
+        }
+        let inv = &*norm2;
         // The WKS block (format v2): `Φ² · Wᵀ` into columns `m .. m + E`, not L2-normalised
         // (as in the core's `input_vector`).
         if let Some(wt) = &basis.wks_t {
+            let phi2 = MatRef::from_column_major_slice(&sc.phi2[..n * taps.len()], n, taps.len());
             matmul(
-                g.as_mut().submatrix_mut(0, m, n, e),
+                MatMut::from_column_major_slice_mut(&mut g[m * n..], n, e),
                 Accum::Replace,
-                phi2.as_ref(),
+                phi2,
                 wt.as_ref(),
                 1.0,
                 Par::Seq,
             );
-            for j in m..m + e {
-                let c = g.col(j).try_as_col_major().expect("owned column");
-                if c.as_slice().iter().any(|v| !v.is_finite()) {
-                    return Err(lbssd_core::Error::NonFinite.into());
-                }
+            if !all_finite(&g[m * n..]) {
+                return Err(lbssd_core::Error::NonFinite.into());
             }
         }
-        for j in 0..m {
-            let c = g.col_mut(j).try_as_col_major_mut().expect("owned column");
-            for (v, s) in c.as_slice_mut().iter_mut().zip(&inv) {
-                *v *= s;
-            }
-        }
-        for j in 0..m + e {
+        for (j, c) in g.chunks_exact_mut(n).enumerate() {
             let (mu, k) = self
                 .zscore
                 .as_ref()
                 .map_or((0.0, 1.0), |(mean, inv_std)| (mean[j], inv_std[j]));
-            let c = g.col_mut(j).try_as_col_major_mut().expect("owned column");
-            for v in c.as_slice_mut().iter_mut() {
-                *v = (*v - mu) * k;
+            if j < m {
+                for (v, s) in c.iter_mut().zip(inv) {
+                    *v = (*v * s - mu) * k;
+                }
+            } else {
+                for v in c.iter_mut() {
+                    *v = (*v - mu) * k;
+                }
             }
         }
-        // 3. The layers.
-        let mut h = g;
+        // 3. The layers, alternating between the two output buffers: `H' = φ(H Wᵀ + b)`.
         let last = self.layers.len().saturating_sub(1);
         for (index, layer) in self.layers.iter().enumerate() {
-            let outputs = layer.wt.ncols();
-            let mut next = Mat::<f32>::zeros(n, outputs);
-            for (o, b) in layer.bias.iter().enumerate() {
-                next.col_mut(o).fill(*b);
-            }
+            let (inputs, outputs) = (layer.wt.nrows(), layer.wt.ncols());
+            let [h0, h1] = &mut sc.h;
+            let (src, dst): (&[f32], &mut [f32]) = match index {
+                0 => (&*g, &mut h0[..]),
+                i if i % 2 == 1 => (&h0[..], &mut h1[..]),
+                _ => (&h1[..], &mut h0[..]),
+            };
+            let dst = &mut dst[..n * outputs];
             matmul(
-                next.as_mut(),
-                Accum::Add,
-                h.as_ref(),
+                MatMut::from_column_major_slice_mut(dst, n, outputs),
+                Accum::Replace,
+                MatRef::from_column_major_slice(&src[..n * inputs], n, inputs),
                 layer.wt.as_ref(),
                 1.0,
                 Par::Seq,
             );
-            if index < last {
-                for o in 0..outputs {
-                    let c = next
-                        .col_mut(o)
-                        .try_as_col_major_mut()
-                        .expect("owned column");
-                    activate(layer.activation, c.as_slice_mut());
-                }
+            let act = if index < last {
+                layer.activation
+            } else {
+                Activation::Identity
+            };
+            for (c, b) in dst.chunks_exact_mut(n).zip(&layer.bias) {
+                bias_activate(act, *b, c);
             }
-            h = next;
         }
-        Ok(h)
+        Ok(())
+    }
+}
+
+/// A block's buffers, reused from block to block on one thread (no allocation per block).
+#[derive(Default)]
+struct Scratch {
+    /// The input matrix `n × (m + E)`, column-major.
+    g: Vec<f32>,
+    /// One eigenvector's squared rows.
+    p2: Vec<f32>,
+    /// Squared norms of the rows, then their inverse square roots.
+    norm2: Vec<f32>,
+    /// Φ² (`n × s`, WKS models only).
+    phi2: Vec<f32>,
+    /// Layer outputs, alternately (`n ×` the widest layer).
+    h: [Vec<f32>; 2],
+}
+
+fn resize(v: &mut Vec<f32>, len: usize) {
+    if v.len() < len {
+        v.resize(len, 0.0);
+    }
+}
+
+/// `out[i] = (x[i] as f32)²`.
+#[inline(always)]
+fn square_f64(x: &[f64], out: &mut [f32]) {
+    for (p, x) in out.iter_mut().zip(x) {
+        let f = *x as f32;
+        *p = f * f;
+    }
+}
+
+/// How many eigenvectors ahead [`square_f64_prefetch`] asks for.
+const AHEAD: usize = 3;
+
+/// [`square_f64`], prefetching `ahead` (a later eigenvector's rows, same length) into the L2
+/// cache one 64-byte line per line of `x`.
+#[inline(always)]
+fn square_f64_prefetch(x: &[f64], ahead: &[f64], out: &mut [f32]) {
+    for ((o, x), a) in out.chunks_mut(8).zip(x.chunks(8)).zip(ahead.chunks(8)) {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: a prefetch never faults (and the address is inside `ahead`).
+        unsafe {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T1};
+            _mm_prefetch::<_MM_HINT_T1>(a.as_ptr().cast());
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = a;
+        square_f64(x, o);
+    }
+}
+
+/// Whether every value is finite (branch-free accumulation, so the loop vectorises).
+#[inline(always)]
+fn all_finite(v: &[f32]) -> bool {
+    // x − x is 0 for finite x and NaN for ±∞ and NaN.
+    let mut acc = 0.0f32;
+    for x in v {
+        acc += *x - *x;
+    }
+    acc == 0.0
+}
+
+/// Packs the signs of `h` (`n × r`, `r` = the code width) into `codes` (`n` entries): bit `i` of
+/// code `v` is `h[(v, i)] > 0`, in the core's bit order.
+fn pack_signs<C: Code>(h: MatRef<'_, f32>, words: &mut Vec<u64>, codes: &mut [C]) {
+    let (n, r) = (h.nrows(), h.ncols());
+    let nw = r.div_ceil(64);
+    words.clear();
+    words.resize(n * nw, 0);
+    for i in 0..r {
+        let c = h
+            .col(i)
+            .try_as_col_major()
+            .expect("a block is column-major");
+        let (w, b) = (i / 64, i % 64);
+        for (word, x) in words[w * n..(w + 1) * n].iter_mut().zip(c.as_slice()) {
+            *word |= u64::from(*x > 0.0) << b;
+        }
+    }
+    let mut bytes = [0u8; 32];
+    for (v, code) in codes.iter_mut().enumerate() {
+        for w in 0..nw {
+            bytes[8 * w..8 * w + 8].copy_from_slice(&words[w * n + v].to_le_bytes());
+        }
+        *code = C::read_le(&bytes).unwrap_or(C::ZERO);
     }
 }
 
@@ -344,12 +521,13 @@ pub fn encode_with(
     BatchEncoder::from_bytes(&bytes)?.encode(values, vectors)
 }
 
-/// Applies a nonlinearity in place.
-fn activate(act: Activation, v: &mut [f32]) {
+/// `v ← φ(v + b)` in place.
+#[inline(always)]
+fn bias_activate(act: Activation, b: f32, v: &mut [f32]) {
     match act {
-        Activation::Identity => {}
-        Activation::Relu => v.iter_mut().for_each(|x| *x = x.max(0.0)),
-        Activation::Tanh => v.iter_mut().for_each(|x| *x = tanh(*x)),
+        Activation::Identity => v.iter_mut().for_each(|x| *x += b),
+        Activation::Relu => v.iter_mut().for_each(|x| *x = (*x + b).max(0.0)),
+        Activation::Tanh => v.iter_mut().for_each(|x| *x = tanh(*x + b)),
     }
 }
 
@@ -361,7 +539,11 @@ pub fn tanh(x: f32) -> f32 {
     let a = x.abs().min(9.0); // tanh(9) rounds to 1 in f32
                               // exp(-2a) = 2^t, t = -2a·log2(e) in [-26, 0].
     let t = -2.0 * core::f32::consts::LOG2_E * a;
-    let n = t.round();
+    // Round to nearest by the 1.5·2²³ trick (`f32::round` is a library call without SSE4.1,
+    // which would keep the loops around this function scalar).
+    const SHIFT: f32 = 12_582_912.0;
+    let shifted = t + SHIFT;
+    let n = shifted - SHIFT;
     let f = t - n; // [-0.5, 0.5]
     let y = f * core::f32::consts::LN_2;
     // e^y, Taylor to degree 7 (error < 1e-8 relative on |y| ≤ 0.35).
@@ -371,7 +553,10 @@ pub fn tanh(x: f32) -> f32 {
                 + y * (1.0 / 6.0
                     + y * (1.0 / 24.0
                         + y * (1.0 / 120.0 + y * (1.0 / 720.0 + y * (1.0 / 5040.0)))))));
-    let scale = f32::from_bits(((n as i32 + 127) as u32) << 23);
+    // 2ⁿ from the integer in the low mantissa bits of `shifted` (`n as i32` would saturate,
+    // which LLVM does one lane at a time).
+    let ni = shifted.to_bits().wrapping_sub(SHIFT.to_bits());
+    let scale = f32::from_bits(ni.wrapping_add(127) << 23);
     let e = p * scale;
     let big = (1.0 - e) / (1.0 + e);
     let a2 = a * a;
