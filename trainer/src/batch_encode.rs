@@ -469,12 +469,11 @@ fn square_f64_prefetch(x: &[f64], ahead: &[f64], out: &mut [f32]) {
 /// Whether every value is finite (branch-free accumulation, so the loop vectorises).
 #[inline(always)]
 fn all_finite(v: &[f32]) -> bool {
-    // x − x is 0 for finite x and NaN for ±∞ and NaN.
-    let mut acc = 0.0f32;
+    let mut bad = 0u32;
     for x in v {
-        acc += *x - *x;
+        bad |= u32::from(!x.is_finite());
     }
-    acc == 0.0
+    bad == 0
 }
 
 /// Packs the signs of `h` (`n × r`, `r` = the code width) into `codes` (`n` entries): bit `i` of

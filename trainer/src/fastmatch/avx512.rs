@@ -275,6 +275,12 @@ unsafe fn top1_block<T: Vector>(q: &[T; QB], db: &[T]) -> [Match; QB] {
 
 /// Top-k of every query, `k` entries each into `out`.
 ///
+/// The eight queries' broadcasts and bounds stay in registers; each register of codes costs
+/// XOR, popcount and one compare per query, and only a lane closer than the query's exact bound
+/// (see [`TopList`]) leaves the loop for the out-of-line [`topk_enter`]. That happens about
+/// `k·(1 + ln(n/k))` times per query (records of a random sequence), so for `n ≫ k` nearly
+/// every register takes the fast path.
+///
 /// # Safety
 /// The CPU must support the features of [`supported`].
 #[target_feature(enable = "avx512f,avx512bw,avx512vpopcntdq,avx512bitalg")]
@@ -286,39 +292,37 @@ pub(crate) unsafe fn topk<T: Vector>(queries: &[T], db: &[T], k: usize, out: &mu
             for i in 0..QB {
                 qv[i] = T::splat(qb[i.min(qb.len() - 1)]);
             }
-            let mut lists: [TopList; QB] = std::array::from_fn(|_| TopList::new(k));
-            let mut bound = [T::splat(T::MAX); QB];
-            let mut zeros = 0usize; // queries whose k-th distance is already 0
+            let mut lists: [TopList; QB] = std::array::from_fn(|_| TopList::new(k, T::BITS));
+            let mut bound = [T::splat(T::from_u32(lists[0].bound())); QB];
             let p = db.as_ptr();
-            let nvec = db.len().div_ceil(T::LANES);
-            for v in 0..nvec {
-                let first = v * T::LANES;
-                let valid = low_mask(db.len() - first);
-                let x = if db.len() - first >= T::LANES {
-                    _mm512_loadu_si512(p.add(first).cast())
-                } else {
-                    T::maskz_load(valid, p.add(first))
-                };
+            let full = db.len() / T::LANES;
+            let mut done = false;
+            for v in 0..full {
+                let x = _mm512_loadu_si512(p.add(v * T::LANES).cast());
+                let mut entered = false;
                 for i in 0..QB {
                     let d = T::popcount(_mm512_xor_si512(qv[i], x));
-                    let mut m = T::vlt(d, bound[i]) & valid;
+                    let m = T::vlt(d, bound[i]);
                     if m != 0 {
-                        let dl = lanes::<T>(d);
-                        while m != 0 {
-                            let l = m.trailing_zeros() as usize;
-                            m &= m - 1;
-                            let dist = dl[l].to_u32();
-                            if dist < lists[i].bound() {
-                                lists[i].insert(dist, (first + l) as u32);
-                            }
-                        }
-                        let b = lists[i].bound();
-                        bound[i] = T::splat(T::from_u32(b));
-                        zeros += usize::from(b == 0);
+                        bound[i] = topk_enter::<T>(d, m, v * T::LANES, &mut lists[i]);
+                        entered = true;
                     }
                 }
-                if zeros == QB {
+                if entered && lists.iter().all(|l| l.bound() == 0) {
+                    done = true;
                     break;
+                }
+            }
+            let rest = db.len() - full * T::LANES;
+            if !done && rest > 0 {
+                let valid = low_mask(rest);
+                let x = T::maskz_load(valid, p.add(full * T::LANES));
+                for i in 0..QB {
+                    let d = T::popcount(_mm512_xor_si512(qv[i], x));
+                    let m = T::vlt(d, bound[i]) & valid;
+                    if m != 0 {
+                        bound[i] = topk_enter::<T>(d, m, full * T::LANES, &mut lists[i]);
+                    }
                 }
             }
             for (o, list) in ob.chunks_exact_mut(k).zip(lists.iter_mut()) {
@@ -326,4 +330,30 @@ pub(crate) unsafe fn topk<T: Vector>(queries: &[T], db: &[T], k: usize, out: &mu
             }
         }
     }
+}
+
+/// The rare path of [`topk`]: enters the lanes `m` of `d` (distances of the codes `first ..`)
+/// that still beat the list's bound (it tightens as they go in); returns the new bound, splat.
+///
+/// # Safety
+/// The CPU must support the features of [`supported`].
+#[inline(never)]
+#[target_feature(enable = "avx512f,avx512bw,avx512vpopcntdq,avx512bitalg")]
+unsafe fn topk_enter<T: Vector>(
+    d: __m512i,
+    mut m: u64,
+    first: usize,
+    list: &mut TopList,
+) -> __m512i {
+    let dl = lanes::<T>(d);
+    while m != 0 {
+        let l = m.trailing_zeros() as usize;
+        m &= m - 1;
+        let dist = dl[l].to_u32();
+        if dist < list.bound() {
+            list.insert(dist, (first + l) as u32);
+        }
+    }
+    // SAFETY: same features as this function.
+    unsafe { T::splat(T::from_u32(list.bound())) }
 }

@@ -16,9 +16,11 @@
 //!   instructions per register of codes). After each chunk every lane remembers the first chunk in
 //!   which it reached its minimum; at the end the chunk holding the overall minimum is re-scanned
 //!   for the lowest index at that distance. This is exactly "lowest index among equals".
-//! - **Top-k with a bound.** A code enters the list only when it is strictly closer than the
-//!   current k-th distance; the test is one vector compare, and the rare entries go through the
-//!   same ordered insertion as the core (so ties keep index order).
+//! - **Top-k with an exact bound.** A code enters the list only when it is strictly closer than
+//!   the current k-th distance, kept exact after every entry by a histogram of the entered
+//!   distances; the test is one vector compare per query, and the rare entries (about
+//!   `k·(1 + ln(n/k))` per query on random codes) leave the loop for an out-of-line push of a
+//!   packed `distance << 32 | index` key, so the final selection keeps the core's tie order.
 //! - **Early exit.** A block stops as soon as all its queries have a distance-0 match (top-1) or
 //!   `k` of them (top-k): nothing later can beat them.
 //! - **Cores.** Query blocks run in parallel on the current rayon pool (install a one-thread pool
@@ -157,7 +159,7 @@ impl<const N: usize> FastCode for [u64; N] {
     }
     fn topk_task(_: Backend, queries: &[Self], db: &[Self], k: usize, out: &mut [Match]) {
         for (q, o) in queries.iter().zip(out.chunks_exact_mut(k)) {
-            let mut list = TopList::new(k);
+            let mut list = TopList::new(k, (64 * N) as u32);
             for (i, c) in db.iter().enumerate() {
                 let d = q.distance(c);
                 if d < list.bound() {
@@ -169,31 +171,42 @@ impl<const N: usize> FastCode for [u64; N] {
     }
 }
 
-/// The `k` best `(distance, index)` pairs of a query, collected lazily: candidates are appended
-/// as packed keys `distance << 32 | index` (so integer order is the core's order: distance, then
-/// lowest index) and cut back to the best `k` only when the buffer fills. The bound a new entry
-/// must beat is the `k`-th distance at the last cut: a code at or beyond it has `k` codes before
-/// it (lower indices) that are at least as close, so it can never be in the result. The final
-/// list therefore equals the core's `top_k`, while the common case is a push instead of an
-/// ordered insertion.
+/// The `k` best `(distance, index)` pairs of a query. Candidates are appended as packed keys
+/// `distance << 32 | index` (so integer order is the core's order: distance, then lowest index)
+/// and cut back to the best `k` only when the buffer fills, so the common case is a push instead
+/// of an ordered insertion.
+///
+/// The bound a new entry must beat is exact at every step: a histogram of the accepted
+/// distances gives the smallest `D` with `k` accepted entries at distance `≤ D`. A later code at
+/// distance `≥ D` has `k` codes before it (lower indices) that are at least as close, so it can
+/// never be in the result; every code of the result is therefore accepted, and the final list
+/// equals the core's `top_k`.
 pub(crate) struct TopList {
     k: usize,
     cap: usize,
     keys: Vec<u64>,
+    /// Accepted entries per distance (`0 ..= max_distance`); cuts do not change it.
+    hist: Vec<u32>,
+    /// Accepted entries strictly closer than `bound`; always `< k`.
+    below: usize,
     bound: u32,
 }
 
 impl TopList {
-    pub(crate) fn new(k: usize) -> Self {
-        let cap = (2 * k).max(k + 32);
+    /// An empty list for distances `0 ..= max_distance` (the code width in bits); `k ≥ 1`.
+    pub(crate) fn new(k: usize, max_distance: u32) -> Self {
+        let cap = (4 * k).max(k + 64);
         TopList {
             k,
             cap,
             keys: Vec::with_capacity(cap),
-            bound: u32::MAX,
+            hist: vec![0; max_distance as usize + 1],
+            below: 0,
+            bound: max_distance + 1,
         }
     }
-    /// A new entry must be strictly closer than this to get in.
+    /// A new entry must be strictly closer than this to get in (`max_distance + 1` until `k`
+    /// entries are in).
     #[inline(always)]
     pub(crate) fn bound(&self) -> u32 {
         self.bound
@@ -203,6 +216,12 @@ impl TopList {
     #[inline(always)]
     pub(crate) fn insert(&mut self, distance: u32, index: u32) {
         self.keys.push(u64::from(distance) << 32 | u64::from(index));
+        self.hist[distance as usize] += 1;
+        self.below += 1;
+        while self.below >= self.k {
+            self.bound -= 1;
+            self.below -= self.hist[self.bound as usize] as usize;
+        }
         if self.keys.len() >= self.cap {
             self.cut();
         }
@@ -212,10 +231,6 @@ impl TopList {
         if self.keys.len() > self.k {
             self.keys.select_nth_unstable(self.k - 1);
             self.keys.truncate(self.k);
-        }
-        if self.keys.len() == self.k {
-            let kth = self.keys.iter().max().copied().unwrap_or(u64::MAX);
-            self.bound = (kth >> 32) as u32;
         }
     }
     /// Writes the best `min(k, seen)` entries, best first, to the start of `out`.
@@ -383,6 +398,30 @@ mod tests {
             }
         }
         check_against_core::<[u64; 2]>(&codes(5, 20, 10), &codes(6, 300, 10));
+    }
+
+    #[test]
+    fn top_k_equals_the_core_for_small_and_large_k() {
+        // k = 1 and k = 64 exercise the exact bound at both ends (a bound that drops on every
+        // entry, and a list that outgrows its first cut); ties are heavy at density 10.
+        fn check<C: FastCode, const K: usize>(q: &[C], db: &[C]) {
+            let want: Vec<Match> = q
+                .iter()
+                .flat_map(|x| lbssd_core::top_k::<C, K>(x, db).unwrap())
+                .collect();
+            for b in Backend::available() {
+                let (got, k) = top_k_all_with(b, q, db, K).unwrap();
+                assert_eq!(k, K);
+                assert_eq!(got, want, "top-{K}, {b:?}, {} bits", C::BITS);
+            }
+        }
+        for density in [10, 50] {
+            let d = u64::from(density);
+            check::<u16, 1>(&codes(1 + d, 19, density), &codes(2 + d, 3001, density));
+            check::<u32, 64>(&codes(3 + d, 19, density), &codes(4 + d, 3001, density));
+            check::<u64, 64>(&codes(5 + d, 19, density), &codes(6 + d, 3001, density));
+            check::<u64, 1>(&codes(7 + d, 19, density), &codes(8 + d, 3001, density));
+        }
     }
 
     #[test]

@@ -17,6 +17,8 @@ pub(crate) trait Lane: Copy + Ord + BitXor<Output = Self> + Send + Sync {
     const MAX: Self;
     /// Zero.
     const ZERO: Self;
+    /// Width in bits (the largest distance).
+    const BITS: u32;
     /// Popcount, in the same width.
     fn pop(self) -> Self;
     /// The value as `u32`.
@@ -30,6 +32,7 @@ macro_rules! lane {
         impl Lane for $t {
             const MAX: Self = <$t>::MAX;
             const ZERO: Self = 0;
+            const BITS: u32 = <$t>::BITS;
             #[inline(always)]
             fn pop(self) -> Self {
                 self.count_ones() as $t
@@ -157,8 +160,8 @@ fn top1_block<T: Lane, const L: usize>(q: &[T; QB], db: &[T]) -> [Match; QB] {
 pub(crate) fn topk<T: Lane, const L: usize>(queries: &[T], db: &[T], k: usize, out: &mut [Match]) {
     for (qb, ob) in queries.chunks(QB).zip(out.chunks_mut(QB * k)) {
         let q = block(qb);
-        let mut lists: [TopList; QB] = std::array::from_fn(|_| TopList::new(k));
-        let mut bound = [T::MAX; QB];
+        let mut lists: [TopList; QB] = std::array::from_fn(|_| TopList::new(k, T::BITS));
+        let mut bound = [T::from_u32(lists[0].bound()); QB];
         let full = db.len() / L * L;
         for (vi, v) in db[..full].chunks_exact(L).enumerate() {
             let v: &[T; L] = v.try_into().expect("chunks_exact gives L codes");
