@@ -85,18 +85,30 @@ pub fn run(
         .to_bytes()
         .map_err(|e| BenchError::Usage(format!("model export: {e}")))?;
     let enc = BatchEncoder::from_bytes(&bytes)?;
-    let mut table = Table::new(&["encoder", "threads", "vertices", "seconds", "vertices/s"]);
+    let mut table = Table::new(&[
+        "encoder",
+        "threads",
+        "vertices",
+        "seconds",
+        "vertices/s",
+        "vs 1st thread count",
+    ]);
+    // Each encoder's rate at the first thread count: the scaling column's reference.
+    let mut first_rate: std::collections::HashMap<String, f64> = Default::default();
     let mut records = Vec::new();
     let mut fast_codes = None;
     let mut exact_codes = None;
     let mut push =
         |table: &mut Table, who: &str, t: usize, count: usize, secs: f64, note: String| {
+            let rate = count as f64 / secs;
+            let first = *first_rate.entry(who.to_string()).or_insert(rate);
             table.row(vec![
                 who.to_string(),
                 t.to_string(),
                 count.to_string(),
                 format!("{secs:.3}"),
-                si(count as f64 / secs),
+                si(rate),
+                format!("{:.2}×", rate / first),
             ]);
             records.push(Record {
                 section: "encode",

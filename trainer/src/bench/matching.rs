@@ -161,6 +161,7 @@ pub fn run(
         "lbssd (s)",
         "lbssd comparisons/s",
         "of popcount limit",
+        "vs 1st thread count",
         "FAISS (s)",
         "FAISS comparisons/s",
         "lbssd / FAISS",
@@ -272,6 +273,8 @@ fn run_width<C: FastCode>(
         faiss_version: None,
     };
     for &k in &opts.ks {
+        // The rate at the first thread count of this case: the scaling column's reference.
+        let mut first_rate = None;
         for &threads in &opts.threads {
             let t = if threads == 0 {
                 super::num_cores()
@@ -373,6 +376,7 @@ fn run_width<C: FastCode>(
                 format!("{secs:.4}"),
                 si(rate),
                 frac,
+                format!("{:.2}×", rate / *first_rate.get_or_insert(rate)),
             ];
             row.extend(faiss_cells);
             out.rows.push(row);
