@@ -1,16 +1,29 @@
-//! Recipe tuning on a validation split drawn from the SCAPE **training** poses only (the test
-//! poses 018, 021, 035, 043, 057 are never loaded):
+//! Recipe tuning on validation splits drawn from the **training** shapes only (no test shape of
+//! either protocol is ever used):
 //!
 //! ```text
 //! cargo run --release -p lbssd-trainer --example tune -- DATA CACHE BITS VARIANT...
+//! cargo run --release -p lbssd-trainer --example tune -- --tosca DATA CACHE BITS VARIANT...
 //! ```
 //!
-//! Trains on 9 of the 12 training poses (mesh000, 006, 024, 030, 036, 048, 054, 060, 070) and
-//! evaluates LBSSD at `BITS` bits on the 3 pairs among the held-out poses mesh012, mesh042 and
-//! mesh066, every vertex against every vertex. Each `VARIANT` is a space-separated list of
+//! SCAPE: trains on 9 of the 12 training poses (mesh000, 006, 024, 030, 036, 048, 054, 060, 070)
+//! and evaluates at `BITS` bits on the 3 pairs among the held-out poses mesh012, mesh042 and
+//! mesh066 (the test poses 018, 021, 035, 043, 057 are never loaded).
+//!
+//! TOSCA (`--tosca`, the protocol's decimated shapes, `lbssd_trainer::protocol::tosca`): of the
+//! protocol's training shapes, the whole dog class and horse7/horse15 are held out; the model
+//! trains on the rest, and is evaluated on the 3 pairs among dog0–2 (a class never trained on,
+//! as wolf is in the test split) and on horse7–horse15 (a class with one training pose, horse0); michael0–michael1, two
+//! training shapes, is reported too, to separate generalisation from fit.
+//! `CACHE` should be the eval command's `<out>/cache` so the spectra are computed once.
+//!
+//! Every vertex is matched against every vertex. Each `VARIANT` is a space-separated list of
 //! `key=value` overrides of the default recipe: `pairs`, `epochs`, `lr`, `hidden` (comma
-//! list, e.g. `256,128`), `decorrelation`, `margin`, `references`, `seed`, `batch`, `wks` (energies, 0 = off); `default`
-//! alone is the recipe as is. Prints hit@1%, hit@5% and the Figure-5 count per variant.
+//! list, e.g. `256,128`), `decorrelation`, `margin`, `references`, `seed`, `batch`, `wks`
+//! (energies, 0 = off), `bases` (spline bases m), `radius` (ball radius / mean diameter),
+//! `near` (near negatives per side), `nearfactor` (their outer radius in ball radii), `pooled` (true: one σ per input block), `method` (`lbssd`, `ossd-lsh`, `wks-lsh`, …; default `lbssd`);
+//! `default` alone is the recipe as is. Prints hit@1%, hit@5% and the Figure-5 count per variant
+//! and validation group.
 
 use lbssd_trainer::dataset::{load_class, Dataset, SCAPE_CLASS};
 use lbssd_trainer::experiment::{
@@ -60,6 +73,11 @@ fn apply(cfg: &mut TrainConfig, spec: &str) -> Result<(), Error> {
             "references" => cfg.references = v.parse()?,
             "seed" => cfg.seed = v.parse()?,
             "wks" => cfg.wks_energies = v.parse()?,
+            "bases" => cfg.bases = v.parse()?,
+            "radius" => cfg.radius_fraction = v.parse()?,
+            "near" => cfg.near_negatives = v.parse()?,
+            "pooled" => cfg.pooled_zscore = v.parse()?,
+            "nearfactor" => cfg.near_factor = v.parse()?,
             "hidden" => cfg.hidden = v.split(',').map(str::parse).collect::<Result<_, _>>()?,
             other => return Err(format!("unknown key {other}").into()),
         }
@@ -67,47 +85,126 @@ fn apply(cfg: &mut TrainConfig, spec: &str) -> Result<(), Error> {
     Ok(())
 }
 
+/// A validation split: training shapes, validation shapes and named groups of pairs.
+struct Validation {
+    train: Vec<PreparedShape>,
+    val: Vec<PreparedShape>,
+    groups: Vec<(&'static str, Vec<(usize, usize)>)>,
+}
+
+fn scape_split(ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
+    Ok(Validation {
+        train: load(ds, &[0, 6, 24, 30, 36, 48, 54, 60, 70], cache)?,
+        val: load(ds, &[12, 42, 66], cache)?,
+        groups: vec![("scape 012/042/066", vec![(0, 1), (0, 2), (1, 2)])],
+    })
+}
+
+fn tosca_split(ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
+    // Only the protocol's training shapes are kept; its test shapes are dropped unseen.
+    let split = lbssd_trainer::protocol::tosca(ds, 300, Some(cache), None)?;
+    let held_out = |p: &PreparedShape| {
+        p.class == "dog" || (p.class == "horse" && (p.name == "horse7" || p.name == "horse15"))
+    };
+    let (mut val, train): (Vec<_>, Vec<_>) = split.train.into_iter().partition(held_out);
+    // Two trained-on shapes show how much of the gap is generalisation rather than fit.
+    val.extend(
+        train
+            .iter()
+            .filter(|p| p.name == "michael0" || p.name == "michael1")
+            .cloned(),
+    );
+    let find = |name: &str| {
+        val.iter()
+            .position(|p| p.name == name)
+            .ok_or_else(|| format!("validation shape {name} missing"))
+    };
+    let (d0, d1, d2) = (find("dog0")?, find("dog1")?, find("dog2")?);
+    let (h7, h15) = (find("horse7")?, find("horse15")?);
+    let (m0, m1) = (find("michael0")?, find("michael1")?);
+    Ok(Validation {
+        groups: vec![
+            ("dog0-2 (unseen class)", vec![(d0, d1), (d0, d2), (d1, d2)]),
+            ("horse7-15 (one training pose)", vec![(h7, h15)]),
+            ("michael0-1 (trained on)", vec![(m0, m1)]),
+        ],
+        train,
+        val,
+    })
+}
+
 fn main() -> Result<(), Error> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let tosca = args.first().is_some_and(|a| a == "--tosca");
+    if tosca {
+        args.remove(0);
+    }
     if args.len() < 4 {
-        return Err("usage: tune DATA CACHE BITS VARIANT...".into());
+        return Err("usage: tune [--tosca] DATA CACHE BITS VARIANT...".into());
     }
     let ds = Dataset::open(&args[0])?;
     let cache = Path::new(&args[1]);
     let bits: usize = args[2].parse()?;
-    let train = load(&ds, &[0, 6, 24, 30, 36, 48, 54, 60, 70], cache)?;
-    let val = load(&ds, &[12, 42, 66], cache)?;
-    let pairs = [(0, 1), (0, 2), (1, 2)];
+    let split = if tosca {
+        tosca_split(&ds, cache)?
+    } else {
+        scape_split(&ds, cache)?
+    };
+    println!(
+        "{} training shapes, {} validation shapes",
+        split.train.len(),
+        split.val.len()
+    );
     let base = TrainConfig::default_recipe(bits);
-    // Training data depends on `references` and `wks` only here; rebuilt when they change.
-    let mut data_for: Option<((usize, u16), lbssd_trainer::experiment::TrainingData)> = None;
-    let geo = eval_geodesics(&val, 1000)?;
+    // Training data depends on `references`, `wks`, `bases` and `radius` only here; rebuilt
+    // when one of them changes.
+    type DataKey = (usize, u16, u16, u64);
+    let mut data_for: Option<(DataKey, lbssd_trainer::experiment::TrainingData)> = None;
+    let geo = eval_geodesics(&split.val, 1000)?;
     for spec in &args[3..] {
         let mut cfg = base.clone();
-        apply(&mut cfg, spec)?;
-        let key = (cfg.references, cfg.wks_energies);
+        let mut method = MethodKind::Lbssd;
+        let mut rest = Vec::new();
+        for kv in spec.split_whitespace() {
+            match kv.strip_prefix("method=") {
+                Some(m) => method = MethodKind::parse(m).ok_or_else(|| format!("method {m}?"))?,
+                None => rest.push(kv),
+            }
+        }
+        apply(&mut cfg, &rest.join(" "))?;
+        let key = (
+            cfg.references,
+            cfg.wks_energies,
+            cfg.bases,
+            cfg.radius_fraction.to_bits() ^ cfg.near_factor.to_bits().rotate_left(17),
+        );
         if data_for.as_ref().is_none_or(|(k, _)| *k != key) {
-            data_for = Some((key, training_data(&train, &cfg)?));
+            data_for = Some((key, training_data(&split.train, &cfg)?));
         }
         let data = &data_for.as_ref().expect("set above").1;
         let t = Instant::now();
-        let fitted = fit_method(MethodKind::Lbssd, bits, &train, data, &cfg, &mut |_| {});
+        let fitted = fit_method(method, bits, &split.train, data, &cfg, &mut |_| {});
         let secs = t.elapsed().as_secs_f64();
-        let descs = describe_all(&fitted, &val)?;
-        let (mut h1, mut h5, mut f5) = (0.0, 0.0, 0.0);
-        for &(i, j) in &pairs {
-            let r = evaluate_pair(
-                MethodKind::Lbssd,
-                bits,
-                (&val[i], &descs[i]),
-                (&val[j], &descs[j]),
-                &geo[j],
-            )?;
-            h1 += 100.0 * r.cmc[2] / 3.0;
-            h5 += 100.0 * r.cmc[3] / 3.0;
-            f5 += r.fig5 as f64 / 3.0;
+        let descs = describe_all(&fitted, &split.val)?;
+        for (group, pairs) in &split.groups {
+            let (mut h1, mut h5, mut f5) = (0.0, 0.0, 0.0);
+            let n = pairs.len() as f64;
+            for &(i, j) in pairs {
+                let r = evaluate_pair(
+                    method,
+                    bits,
+                    (&split.val[i], &descs[i]),
+                    (&split.val[j], &descs[j]),
+                    &geo[j],
+                )?;
+                h1 += 100.0 * r.cmc[2] / n;
+                h5 += 100.0 * r.cmc[3] / n;
+                f5 += r.fig5 as f64 / n;
+            }
+            println!(
+                "{bits} bits [{spec}] {group}: hit@1% {h1:.1}  hit@5% {h5:.1}  Fig5 {f5:.1}  (fit {secs:.0} s)"
+            );
         }
-        println!("{bits} bits [{spec}]: hit@1% {h1:.1}  hit@5% {h5:.1}  Fig5 {f5:.1}  (train {secs:.0} s)");
     }
     Ok(())
 }

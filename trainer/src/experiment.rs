@@ -191,6 +191,15 @@ pub struct TrainConfig {
     /// WKS energies `E` appended to the geometry vector as extra inputs (format version 2;
     /// 0 = geometry vector only, as in the paper).
     pub wks_energies: u16,
+    /// Of the 25 negatives per side of each draw, how many come from the annulus between the
+    /// ball and `near_factor ×` its radius ("near negatives", [`PairMix::near_negatives`]);
+    /// 0 = all uniform over the rest of the shape, as in the paper.
+    pub near_negatives: usize,
+    /// Outer radius of the near-negative annulus, in ball radii (≥ 1).
+    pub near_factor: f64,
+    /// Scale the geometry-vector block and the WKS block by one pooled σ each instead of one σ
+    /// per dimension ([`crate::train::pool_scales`]; default recipe only).
+    pub pooled_zscore: bool,
     /// Seed of initialisation, pair sampling and shuffling.
     pub seed: u64,
 }
@@ -213,7 +222,28 @@ impl TrainConfig {
             decorrelation: if bits >= 64 { 0.05 } else { 0.0 },
             margin_scale: 1.4,
             wks_energies: crate::features::DEFAULT_WKS_ENERGIES,
+            near_negatives: 0,
+            near_factor: 5.0,
+            pooled_zscore: false,
             seed: 1,
+        }
+    }
+
+    /// The default recipe adapted to TOSCA at `bits` bits (what `lbssd train|eval --dataset
+    /// tosca` use): 4 spline bases instead of 150, 10 of each side's 25 negatives from the annulus
+    /// out to 5 ball radii, 2 epochs. Chosen on a validation split of TOSCA's *training*
+    /// shapes (dog and horse7/15 held out; `examples/tune.rs --tosca`): TOSCA's test classes
+    /// are barely in its training set (wolf not at all), and a full Eq. 5 block, whose shape is
+    /// class-specific, drowned the WKS block there (32 bits, dog0–2 held out: hit@1% 15.9 with
+    /// the default recipe, 44.2 with this one, 41.6 for WKS-LSH); the near negatives and the
+    /// shorter training each helped on their own too.
+    pub fn tosca_recipe(bits: usize) -> Self {
+        TrainConfig {
+            bases: 4,
+            near_negatives: 10,
+            near_factor: 5.0,
+            epochs: 2,
+            ..TrainConfig::default_recipe(bits)
         }
     }
 
@@ -357,22 +387,25 @@ pub fn training_data(
         })
         .collect::<Result<_, _>>()?;
     let radius = cfg.radius_fraction * mean_diameter;
-    let members: Vec<Vec<Vec<u32>>> = shapes
+    let near_radius = radius * cfg.near_factor.max(1.0);
+    type Within = (Vec<Vec<u32>>, Vec<Vec<u32>>);
+    let within: Vec<Within> = shapes
         .par_iter()
         .zip(&solvers)
         .zip(&class_of)
         .map(|((p, g), &c)| {
             let d = g.distances(&refs[c]).map_err(geo_err(&p.name))?;
-            let limit = radius / p.area_scale; // back to mesh units
+            // Back to mesh units.
+            let (limit, near_limit) = (radius / p.area_scale, near_radius / p.area_scale);
             Ok((0..refs[c].len())
                 .map(|r| {
-                    (0..d.nrows() as u32)
-                        .filter(|&v| d[(v as usize, r)] <= limit)
-                        .collect()
+                    let column: Vec<f64> = (0..d.nrows()).map(|v| d[(v, r)]).collect();
+                    crate::pairs::within(&column, limit, near_limit)
                 })
-                .collect())
+                .unzip())
         })
         .collect::<Result<_, ExperimentError>>()?;
+    let (members, near): (Vec<_>, Vec<_>) = within.into_iter().unzip();
     let vertices: Vec<usize> = shapes.iter().map(|p| p.mesh.vertices.len()).collect();
     let mut offsets = Vec::with_capacity(vertices.len());
     let mut acc = 0;
@@ -391,6 +424,7 @@ pub fn training_data(
                 .collect(),
             class_of,
             members,
+            near,
             vertices,
             offsets,
         },
@@ -417,7 +451,14 @@ pub fn train_lbssd(
     report: &mut dyn FnMut(&Progress),
 ) -> (TrainedModel, TrainSummary) {
     let x = data.features.clone();
-    let zscore = (cfg.recipe == Recipe::Default).then(|| zscore_stats(&x));
+    let zscore = (cfg.recipe == Recipe::Default).then(|| {
+        let (mean, mut inv) = zscore_stats(&x);
+        if cfg.pooled_zscore {
+            let m = data.spec.bases();
+            crate::train::pool_scales(&mut inv, &[0..m, m..x.nrows()]);
+        }
+        (mean, inv)
+    });
     let mut sizes = vec![data.spec.width()];
     sizes.extend(&cfg.hidden);
     sizes.push(cfg.bits);
@@ -474,7 +515,11 @@ fn fit_model(
 ) -> (TrainedModel, TrainSummary) {
     model.normalise(&mut x);
     let mut mlp = model.mlp.clone();
-    let pairs: Vec<Pair> = sample_pairs(&data.balls, cfg.pairs, PairMix::PAPER, cfg.seed);
+    let mix = PairMix {
+        near_negatives: cfg.near_negatives,
+        ..PairMix::PAPER
+    };
+    let pairs: Vec<Pair> = sample_pairs(&data.balls, cfg.pairs, mix, cfg.seed);
     let params = TrainParams {
         epochs: cfg.epochs,
         batch: cfg.batch,

@@ -344,6 +344,17 @@ impl Protocol {
             Protocol::Humans => crate::protocol::scape_to_humans(ds, 300, cache)?,
         })
     }
+    /// The training configuration of `recipe` on this protocol at `bits` bits: the default
+    /// recipe is [`TrainConfig::tosca_recipe`] on TOSCA and [`TrainConfig::default_recipe`]
+    /// elsewhere; the paper's recipe is the same everywhere.
+    pub fn recipe(self, recipe: Recipe, bits: usize) -> TrainConfig {
+        match (recipe, self) {
+            (Recipe::Default, Protocol::Tosca) => TrainConfig::tosca_recipe(bits),
+            (Recipe::Default, _) => TrainConfig::default_recipe(bits),
+            (Recipe::Paper, _) => TrainConfig::paper_recipe(bits),
+        }
+    }
+
     /// One sentence on the split, for the report.
     pub fn describe(self, split: &crate::protocol::Split) -> String {
         match self {
@@ -421,10 +432,7 @@ pub fn eval(
         dataset.title()
     ));
     let split = dataset.split(&ds, Some(&cache))?;
-    let mut cfg = match opts.recipe {
-        Recipe::Default => TrainConfig::default_recipe(32),
-        Recipe::Paper => TrainConfig::paper_recipe(32),
-    };
+    let mut cfg = dataset.recipe(opts.recipe, 32);
     if let Some(p) = opts.pairs {
         cfg.pairs = p;
     }
@@ -503,10 +511,7 @@ pub fn train(
     let ds = Dataset::open(&opts.data)?;
     log("preparing spectra");
     let split = dataset.split(&ds, opts.cache.as_deref())?;
-    let mut cfg = match opts.recipe {
-        Recipe::Default => TrainConfig::default_recipe(opts.bits),
-        Recipe::Paper => TrainConfig::paper_recipe(opts.bits),
-    };
+    let mut cfg = dataset.recipe(opts.recipe, opts.bits);
     if let Some(p) = opts.pairs {
         cfg.pairs = p;
     }

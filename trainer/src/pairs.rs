@@ -20,6 +20,10 @@ pub struct Balls {
     /// `members[shape][r]`: the sorted vertices of `shape` within the radius of
     /// `refs[class_of[shape]][r]`.
     pub members: Vec<Vec<Vec<u32>>>,
+    /// `near[shape][r]`: the sorted vertices within the outer radius of the "near negative"
+    /// annulus around the same reference (a superset of `members[shape][r]`; equal to it when
+    /// no annulus is used). Near negatives are `near \ members`.
+    pub near: Vec<Vec<Vec<u32>>>,
     /// Vertex count of each shape.
     pub vertices: Vec<usize>,
     /// Column of each shape's vertex 0 in the training feature matrix (shapes are stacked).
@@ -29,10 +33,12 @@ pub struct Balls {
 impl Balls {
     /// Builds the balls of one class from distance fields: `distance(shape, r)` returns the
     /// geodesic distance from `refs[r]` to every vertex of `shape` (in the units of `radius`).
+    /// `near_radius` (≥ `radius`) bounds the near-negative annulus.
     pub fn from_distances(
         refs: Vec<u32>,
         vertices: Vec<usize>,
         radius: f64,
+        near_radius: f64,
         mut distance: impl FnMut(usize, usize) -> Vec<f64>,
     ) -> Self {
         let mut offsets = Vec::with_capacity(vertices.len());
@@ -41,22 +47,18 @@ impl Balls {
             offsets.push(acc);
             acc += n;
         }
-        let members = (0..vertices.len())
+        let (members, near) = (0..vertices.len())
             .map(|s| {
                 (0..refs.len())
-                    .map(|r| {
-                        let d = distance(s, r);
-                        (0..d.len() as u32)
-                            .filter(|&v| d[v as usize] <= radius)
-                            .collect()
-                    })
-                    .collect()
+                    .map(|r| within(&distance(s, r), radius, near_radius))
+                    .unzip()
             })
-            .collect();
+            .unzip();
         Balls {
             class_of: vec![0; vertices.len()],
             refs: vec![refs],
             members,
+            near,
             vertices,
             offsets,
         }
@@ -70,6 +72,16 @@ impl Balls {
     }
 }
 
+/// The sorted vertices with `d[v] ≤ radius` and those with `d[v] ≤ near_radius`.
+pub fn within(d: &[f64], radius: f64, near_radius: f64) -> (Vec<u32>, Vec<u32>) {
+    let pick = |limit: f64| {
+        (0..d.len() as u32)
+            .filter(|&v| d[v as usize] <= limit)
+            .collect()
+    };
+    (pick(radius), pick(near_radius.max(radius)))
+}
+
 /// How many pairs of each kind one (shape pair, reference) draw contributes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PairMix {
@@ -81,6 +93,10 @@ pub struct PairMix {
     pub negative_same: usize,
     /// Negatives outside the ball on the other shape.
     pub negative_cross: usize,
+    /// Of each side's negatives, how many are drawn from the near annulus
+    /// ([`Balls::near`] minus the ball) instead of the whole rest of the shape (fewer when the
+    /// annulus is empty: then they come from the rest of the shape).
+    pub near_negatives: usize,
 }
 
 impl PairMix {
@@ -90,6 +106,7 @@ impl PairMix {
         positive_cross: 25,
         negative_same: 25,
         negative_cross: 25,
+        near_negatives: 0,
     };
 
     /// Pairs per draw.
@@ -136,6 +153,7 @@ pub fn sample_pairs(balls: &Balls, count: usize, mix: PairMix, seed: u64) -> Vec
             (b, mix.positive_cross, mix.negative_cross),
         ] {
             let ball = &balls.members[shape][r];
+            let near = &balls.near[shape][r];
             let off = balls.offsets[shape];
             let n = balls.vertices[shape];
             for _ in 0..n_pos {
@@ -152,10 +170,17 @@ pub fn sample_pairs(balls: &Balls, count: usize, mix: PairMix, seed: u64) -> Vec
             if ball.len() >= n {
                 continue; // the ball covers the shape: no negatives exist
             }
-            for _ in 0..n_neg {
-                // Rejection sampling: balls are a tiny fraction of the shape.
+            let annulus = near.len() > ball.len();
+            for i in 0..n_neg {
+                // Rejection sampling: the ball is a small part of the shape (and of a near
+                // annulus at least twice its radius).
+                let from_near = annulus && i < mix.near_negatives;
                 let v = loop {
-                    let v = rng.below(n) as u32;
+                    let v = if from_near {
+                        near[rng.below(near.len())]
+                    } else {
+                        rng.below(n) as u32
+                    };
                     if ball.binary_search(&v).is_err() {
                         break v;
                     }
@@ -179,7 +204,7 @@ mod tests {
     /// stretch, so balls differ between shapes).
     fn balls() -> Balls {
         let stretch = [1.0, 1.5, 0.8];
-        Balls::from_distances(vec![10, 50, 90], vec![100, 100, 100], 5.0, |s, r| {
+        Balls::from_distances(vec![10, 50, 90], vec![100, 100, 100], 5.0, 20.0, |s, r| {
             let x = [10.0, 50.0, 90.0][r];
             (0..100)
                 .map(|v| (v as f64 - x).abs() * stretch[s])
@@ -193,6 +218,40 @@ mod tests {
         assert_eq!(b.members[0][0], (5..=15).collect::<Vec<u32>>());
         assert_eq!(b.members[1][1].len(), 7); // |v - 50| * 1.5 <= 5: 47..=53
         assert_eq!(b.offsets, vec![0, 100, 200]);
+        assert_eq!(b.near[0][0], (0..=30).collect::<Vec<u32>>());
+    }
+
+    /// Near negatives lie in the annulus (outside the ball, inside the outer radius), in the
+    /// requested number per side; the other negatives and all positives are as before.
+    #[test]
+    fn near_negatives_come_from_the_annulus() {
+        let b = balls();
+        let mix = PairMix {
+            near_negatives: 10,
+            ..PairMix::PAPER
+        };
+        let pairs = sample_pairs(&b, 10_000, mix, 4);
+        let (mut near, mut negatives) = (0, 0);
+        for p in pairs.iter().filter(|p| !p.positive) {
+            let (sb, va, vb) = (p.b as usize / 100, p.a % 100, p.b % 100);
+            let r = b.refs[0].iter().position(|&x| x == va).unwrap();
+            assert!(!b.members[sb][r].contains(&vb), "{p:?}");
+            near += usize::from(b.near[sb][r].contains(&vb));
+            negatives += 1;
+        }
+        assert_eq!(negatives, 5_000);
+        // 10 of every 25 by construction, plus the uniform draws that land in the annulus.
+        assert!(near >= 2_000 && near < 2_600, "{near}");
+        let plain = sample_pairs(&b, 10_000, PairMix::PAPER, 4);
+        let plain_near = plain
+            .iter()
+            .filter(|p| !p.positive)
+            .filter(|p| {
+                let r = b.refs[0].iter().position(|&x| x == p.a % 100).unwrap();
+                b.near[p.b as usize / 100][r].contains(&(p.b % 100))
+            })
+            .count();
+        assert!(plain_near < 1_500, "{plain_near}");
     }
 
     #[test]

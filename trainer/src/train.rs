@@ -184,10 +184,40 @@ pub fn zscore_stats(x: &DMatrix<f32>) -> (Vec<f32>, Vec<f32>) {
     (mean, inv)
 }
 
+/// Replaces the per-dimension scales `inv` (1/σ, from [`zscore_stats`]) inside each of
+/// `blocks` by one pooled scale, 1/√(mean σ²) over the block: the inputs are still centred per
+/// dimension, but a block keeps its dimensions' relative magnitudes (so the WKS block's weak,
+/// noisy high-energy dimensions are not blown up to unit variance).
+pub fn pool_scales(inv: &mut [f32], blocks: &[std::ops::Range<usize>]) {
+    for b in blocks {
+        let vars: Vec<f64> = inv[b.clone()]
+            .iter()
+            .map(|&i| 1.0 / (f64::from(i) * f64::from(i)))
+            .collect();
+        if vars.is_empty() {
+            continue;
+        }
+        let pooled = (vars.iter().sum::<f64>() / vars.len() as f64).sqrt();
+        for v in &mut inv[b.clone()] {
+            *v = (1.0 / pooled) as f32;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::nn::{Act, NegativeLoss};
+
+    /// Pooling keeps a block's relative scales: σ = 1 and σ = 3 pool to √5 for both.
+    #[test]
+    fn pooled_scales_are_the_root_mean_variance() {
+        let mut inv = vec![1.0, 1.0 / 3.0, 0.5];
+        pool_scales(&mut inv, &[0..2]);
+        let want = 1.0 / 5f32.sqrt();
+        assert!((inv[0] - want).abs() < 1e-6 && (inv[1] - want).abs() < 1e-6, "{inv:?}");
+        assert_eq!(inv[2], 0.5);
+    }
 
     /// Points on two noisy rings: positives are neighbours along a ring, negatives are far away.
     /// The learned 8-bit codes must put neighbours closer than strangers.
