@@ -40,7 +40,7 @@ use crate::code::Code;
 use crate::error::{Error, Result};
 use crate::model::{Layer, Model, Normalization, Weights, MAX_WIDTH};
 use crate::spline::SplineTap;
-use crate::wks::wks_vector;
+use crate::wks::{wks_vector, WksStream};
 
 /// A shape's per-vertex-independent precomputation: what [`Model::encode`] needs besides a row.
 ///
@@ -51,25 +51,41 @@ pub struct ShapeBasis<'t> {
     /// The spline taps of the `s` eigenvalues.
     pub taps: &'t [SplineTap],
     /// The WKS weights, `E × s` energy-major ([`crate::WksBlock::weights`]); empty without a
-    /// WKS block.
+    /// WKS block or when `wks_stream` is set.
     pub wks: &'t [f32],
+    /// The WKS weights in streamed form ([`crate::WksBlock::stream`], from
+    /// [`Model::shape_basis_streamed`]): used instead of `wks` when set (then `wks` must be
+    /// empty). The encoder's bits are the same either way.
+    pub wks_stream: Option<WksStream<'t>>,
 }
 
 impl<'t> From<&'t [SplineTap]> for ShapeBasis<'t> {
     fn from(taps: &'t [SplineTap]) -> Self {
-        ShapeBasis { taps, wks: &[] }
+        ShapeBasis {
+            taps,
+            wks: &[],
+            wks_stream: None,
+        }
     }
 }
 
 impl<'t> From<&'t mut [SplineTap]> for ShapeBasis<'t> {
     fn from(taps: &'t mut [SplineTap]) -> Self {
-        ShapeBasis { taps, wks: &[] }
+        ShapeBasis {
+            taps,
+            wks: &[],
+            wks_stream: None,
+        }
     }
 }
 
 impl<'t, const N: usize> From<&'t [SplineTap; N]> for ShapeBasis<'t> {
     fn from(taps: &'t [SplineTap; N]) -> Self {
-        ShapeBasis { taps, wks: &[] }
+        ShapeBasis {
+            taps,
+            wks: &[],
+            wks_stream: None,
+        }
     }
 }
 
@@ -125,7 +141,47 @@ impl Model<'_> {
             Some(block) => block.weights(eigenvalues, wks)?,
             None => &[],
         };
-        Ok(ShapeBasis { taps, wks })
+        Ok(ShapeBasis {
+            taps,
+            wks,
+            wks_stream: None,
+        })
+    }
+
+    /// [`Model::shape_basis`] for targets without room for the `E × s` WKS table (a
+    /// microcontroller: 120,000 bytes at `E = 100`, `s = 300`): the WKS weights in streamed form
+    /// ([`crate::WksBlock::stream`]), with `state` holding at least
+    /// [`Model::wks_stream_len`] `f64` (`s + E`; 3,200 bytes at `E = 100`, `s = 300`; may be
+    /// empty for a model without a WKS block). Descriptors are bit-identical to those of
+    /// [`Model::shape_basis`]; encoding a vertex then costs `E · s` more `f64` `exp` calls.
+    ///
+    /// # Errors
+    /// As [`Model::shape_basis`], with [`Error::CapacityExceeded`] for a short `state`.
+    pub fn shape_basis_streamed<'o>(
+        &self,
+        eigenvalues: &'o [f32],
+        taps: &'o mut [SplineTap],
+        state: &'o mut [f64],
+    ) -> Result<ShapeBasis<'o>> {
+        let taps = self.spectrum_basis(eigenvalues, taps)?;
+        let wks_stream = match self.wks() {
+            Some(block) => Some(block.stream(eigenvalues, state)?),
+            None => None,
+        };
+        Ok(ShapeBasis {
+            taps,
+            wks: &[],
+            wks_stream,
+        })
+    }
+
+    /// Number of `f64` the streamed WKS state of one shape takes (`s + E`; 0 without a WKS
+    /// block): the smallest `state` [`Model::shape_basis_streamed`] accepts.
+    pub fn wks_stream_len(&self) -> usize {
+        match self.wks() {
+            Some(_) => self.eigenpairs() + self.wks_energies(),
+            None => 0,
+        }
     }
 
     /// The L2-normalised geometry vector `g(x) = Σ_k b(λ_k) φ_k(x)²` (Eq. 5), `m` values written to
@@ -195,16 +251,27 @@ impl Model<'_> {
             needed: width,
         })?;
         let expected = self.wks_weights_len();
-        if basis.wks.len() != expected {
-            return Err(Error::DimensionMismatch {
-                expected,
-                found: basis.wks.len(),
-            });
+        let found = match &basis.wks_stream {
+            // A stream must be for this model's E and s (`vector` checks each), with no table.
+            Some(st) if basis.wks.is_empty() => st.energies() * st.eigenpairs(),
+            Some(_) => {
+                return Err(Error::DimensionMismatch {
+                    expected: 0,
+                    found: basis.wks.len(),
+                })
+            }
+            None => basis.wks.len(),
+        };
+        if found != expected {
+            return Err(Error::DimensionMismatch { expected, found });
         }
         let m = self.geometry_vector(basis.taps, row, x)?.len();
         if let Some(tail) = x.get_mut(m..) {
             if !tail.is_empty() {
-                wks_vector(basis.wks, row, tail)?;
+                match &basis.wks_stream {
+                    Some(st) => st.vector(row, tail)?,
+                    None => wks_vector(basis.wks, row, tail)?,
+                }
             }
         }
         Ok(x)

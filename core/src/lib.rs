@@ -77,4 +77,4 @@ pub use model::{
 };
 pub use rng::SplitMix64;
 pub use spline::{cubic_bspline, SplineTap};
-pub use wks::{wks_vector, WksBlock, WKS_MIN_EIGENVALUE};
+pub use wks::{wks_vector, WksBlock, WksStream, WKS_MIN_EIGENVALUE};

@@ -725,6 +725,81 @@ impl<'a> Model<'a> {
         Ok(file)
     }
 
+    /// Bytes of scratch [`Model::quantized`] needs: per `f32` layer, `4 · outputs` for the row
+    /// scales and `outputs · inputs` for the values (0 for a model already all int8).
+    pub fn quantized_scratch_len(&self) -> usize {
+        self.layers
+            .iter()
+            .filter(|l| !l.weights.is_int8())
+            .map(|l| l.weights.len() + 4 * usize::from(l.outputs))
+            .sum()
+    }
+
+    /// The same model with every `f32` layer quantised to int8 ([`Weights::Int8`], each row by
+    /// [`quantize_row`]); biases, spline, WKS block and normalisation unchanged, int8 layers kept.
+    /// The new weights live in `scratch` (at least [`Model::quantized_scratch_len`] bytes), the
+    /// rest is borrowed from `self`. This is the one quantiser: `lbssd quantize` and the firmware
+    /// both use it, so a model quantised anywhere has the same bytes.
+    ///
+    /// # Errors
+    /// [`Error::CapacityExceeded`] when `scratch` is too short.
+    pub fn quantized<'b>(&self, scratch: &'b mut [u8]) -> Result<Model<'b>>
+    where
+        'a: 'b,
+    {
+        let capacity = scratch.len();
+        let needed = self.quantized_scratch_len();
+        if capacity < needed {
+            return Err(Error::CapacityExceeded { capacity, needed });
+        }
+        let mut layers: heapless::Vec<Layer<'b>, MAX_LAYERS> = heapless::Vec::new();
+        let mut rest = scratch;
+        for l in &self.layers {
+            let weights = match l.weights {
+                Weights::Int8 { .. } => l.weights,
+                Weights::F32(w) => {
+                    let (i, o) = (usize::from(l.inputs), usize::from(l.outputs));
+                    let short = Error::CapacityExceeded { capacity, needed };
+                    let (scales, tail) = core::mem::take(&mut rest)
+                        .split_at_mut_checked(4 * o)
+                        .ok_or(short)?;
+                    let (values, tail) = tail.split_at_mut_checked(w.len()).ok_or(short)?;
+                    rest = tail;
+                    let mut row = [0.0f32; MAX_WIDTH];
+                    let (words, _) = w.bytes().as_chunks::<4>();
+                    for ((ws, out), scale) in words
+                        .chunks(i.max(1))
+                        .zip(values.chunks_mut(i.max(1)))
+                        .zip(scales.as_chunks_mut::<4>().0)
+                    {
+                        let row = row.get_mut(..ws.len()).ok_or(Error::Malformed)?;
+                        for (r, b) in row.iter_mut().zip(ws) {
+                            *r = f32::from_le_bytes(*b);
+                        }
+                        *scale = quantize_row(row, out)?.to_le_bytes();
+                    }
+                    Weights::Int8 {
+                        scales: F32Le(scales),
+                        values: I8s(values),
+                    }
+                }
+            };
+            layers
+                .push(Layer { weights, ..*l })
+                .map_err(|_| Error::InvalidModel("more than MAX_LAYERS layers"))?;
+        }
+        let model = Model {
+            bits: self.bits,
+            eigenpairs: self.eigenpairs,
+            spline: self.spline,
+            wks: self.wks,
+            normalization: self.normalization,
+            layers,
+        };
+        model.validate()?;
+        Ok(model)
+    }
+
     /// Descriptor width `r` in bits.
     pub fn bits(&self) -> usize {
         usize::from(self.bits)

@@ -61,6 +61,60 @@ fn log_range(eigenvalues: &[f32]) -> Result<(f64, f64)> {
     }
 }
 
+/// The shape-level constants of the WKS energies: `ε_f = lo + (f / (E − 1)) (hi − lo)` and
+/// `2σ²`. Shared by [`WksBlock::weights`] and [`WksStream`] so both compute every weight with the
+/// same operations (and so the same bits).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Energies {
+    energies: u16,
+    lo: f64,
+    hi: f64,
+    two_sigma2: f64,
+}
+
+impl Energies {
+    fn of(energies: u16, eigenvalues: &[f32]) -> Result<Self> {
+        let (e_min, e_max) = log_range(eigenvalues)?;
+        let sigma = 7.0 * (e_max - e_min) / f64::from(energies);
+        Ok(Energies {
+            energies,
+            lo: e_min + 2.0 * sigma,
+            hi: e_max - 2.0 * sigma,
+            two_sigma2: 2.0 * sigma * sigma,
+        })
+    }
+
+    /// Energy `ε_f`.
+    #[inline(always)]
+    fn energy(&self, f: usize) -> f64 {
+        let a = if self.energies > 1 {
+            f as f64 / f64::from(self.energies - 1)
+        } else {
+            0.0
+        };
+        self.lo + a * (self.hi - self.lo)
+    }
+
+    /// `c_fk` for `log_l = ln λ_k` (`None`: λ_k is dropped, `c_fk = 0`).
+    #[inline(always)]
+    fn coef(&self, energy: f64, log_l: Option<f64>) -> f64 {
+        match log_l {
+            Some(e) => {
+                let d = energy - e;
+                libm::exp(-d * d / self.two_sigma2)
+            }
+            None => 0.0,
+        }
+    }
+}
+
+/// `ln λ` for an eigenvalue the WKS uses, `None` for one it drops.
+#[inline(always)]
+fn log_of(l: f32) -> Option<f64> {
+    let l = f64::from(l);
+    (l > WKS_MIN_EIGENVALUE).then(|| libm::log(l))
+}
+
 impl WksBlock {
     /// Number of `f32` values [`WksBlock::weights`] writes for `s` eigenvalues (`E · s`), or
     /// `None` on overflow.
@@ -93,31 +147,12 @@ impl WksBlock {
         if self.energies == 0 {
             return Ok(w);
         }
-        let (e_min, e_max) = log_range(eigenvalues)?;
-        let count = f64::from(self.energies);
-        let sigma = 7.0 * (e_max - e_min) / count;
-        let (lo, hi) = (e_min + 2.0 * sigma, e_max - 2.0 * sigma);
-        let two_sigma2 = 2.0 * sigma * sigma;
-        let coef = |energy: f64, l: f32| -> f64 {
-            let l = f64::from(l);
-            if l > WKS_MIN_EIGENVALUE {
-                let d = energy - libm::log(l);
-                libm::exp(-d * d / two_sigma2)
-            } else {
-                0.0
-            }
-        };
-        let last = f64::from(self.energies.saturating_sub(1));
+        let en = Energies::of(self.energies, eigenvalues)?;
         for (f, row) in w.chunks_exact_mut(s.max(1)).enumerate() {
-            let a = if self.energies > 1 {
-                f as f64 / last
-            } else {
-                0.0
-            };
-            let energy = lo + a * (hi - lo);
+            let energy = en.energy(f);
             let mut sum = 0.0f64;
             for (slot, &l) in row.iter_mut().zip(eigenvalues) {
-                let c = coef(energy, l);
+                let c = en.coef(energy, log_of(l));
                 sum += c;
                 *slot = c as f32;
             }
@@ -126,10 +161,136 @@ impl WksBlock {
             }
             let inv = 1.0 / sum;
             for (slot, &l) in row.iter_mut().zip(eigenvalues) {
-                *slot = (coef(energy, l) * inv) as f32;
+                *slot = (en.coef(energy, log_of(l)) * inv) as f32;
             }
         }
         Ok(w)
+    }
+
+    /// Number of `f64` values of the per-shape state [`WksBlock::stream`] needs for `s`
+    /// eigenvalues: `s + E` (the `s` log-eigenvalues and the `E` reciprocal weight sums; 3,200
+    /// bytes for `E = 100`, `s = 300`, against `4 · E · s` = 120,000 bytes for the table of
+    /// [`WksBlock::weights`]). `None` on overflow.
+    pub fn stream_len(&self, s: usize) -> Option<usize> {
+        s.checked_add(usize::from(self.energies))
+    }
+
+    /// The streamed form of [`WksBlock::weights`] for memory-bound targets: instead of the
+    /// `E × s` table it keeps `ln λ_k` and the `E` reciprocal weight sums (written to the start of
+    /// `state`, at least [`WksBlock::stream_len`] values) and recomputes each weight when it is
+    /// used ([`WksStream::weight`], [`WksStream::vector`]). Every weight has the bits of the
+    /// table's entry; the cost is one `f64` `exp` per weight use (`E · s` per vertex) instead of a
+    /// load.
+    ///
+    /// # Errors
+    /// [`Error::CapacityExceeded`] when `state` holds fewer than `s + E` values, and the errors
+    /// of [`WksBlock::weights`].
+    pub fn stream<'a>(
+        &self,
+        eigenvalues: &'a [f32],
+        state: &'a mut [f64],
+    ) -> Result<WksStream<'a>> {
+        let s = eigenvalues.len();
+        let capacity = state.len();
+        let needed = self.stream_len(s).ok_or(Error::CapacityExceeded {
+            capacity,
+            needed: usize::MAX,
+        })?;
+        let state = state
+            .get_mut(..needed)
+            .ok_or(Error::CapacityExceeded { capacity, needed })?;
+        if self.energies == 0 {
+            return Err(Error::InvalidModel("WKS block has no energies"));
+        }
+        let en = Energies::of(self.energies, eigenvalues)?;
+        let (logs, inv_sums) = state.split_at_mut(s);
+        // A dropped eigenvalue is marked NaN (a used one has a finite log: λ is finite and
+        // above WKS_MIN_EIGENVALUE).
+        for (slot, &l) in logs.iter_mut().zip(eigenvalues) {
+            *slot = log_of(l).unwrap_or(f64::NAN);
+        }
+        for (f, inv) in inv_sums.iter_mut().enumerate() {
+            let energy = en.energy(f);
+            let mut sum = 0.0f64;
+            for &e in logs.iter() {
+                sum += en.coef(energy, finite(e));
+            }
+            if !(sum > 0.0 && sum.is_finite()) {
+                return Err(Error::DegenerateSpectrum);
+            }
+            *inv = 1.0 / sum;
+        }
+        Ok(WksStream {
+            energies: en,
+            logs,
+            inv_sums,
+        })
+    }
+}
+
+/// `Some(e)` for a stored log, `None` for the NaN mark of a dropped eigenvalue.
+#[inline(always)]
+fn finite(e: f64) -> Option<f64> {
+    (!e.is_nan()).then_some(e)
+}
+
+/// A shape's WKS weights in streamed form ([`WksBlock::stream`]): `s + E` `f64` of state, each
+/// weight recomputed on use, bit-identical to [`WksBlock::weights`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WksStream<'a> {
+    energies: Energies,
+    logs: &'a [f64],
+    inv_sums: &'a [f64],
+}
+
+impl WksStream<'_> {
+    /// Number of energies `E`.
+    pub fn energies(&self) -> usize {
+        self.inv_sums.len()
+    }
+
+    /// Number of eigenvalues `s`.
+    pub fn eigenpairs(&self) -> usize {
+        self.logs.len()
+    }
+
+    /// Weight `w_fk` (`f < E`, `k < s`), the same `f32` as `weights[f · s + k]` of
+    /// [`WksBlock::weights`]; `None` out of range.
+    #[inline]
+    pub fn weight(&self, f: usize, k: usize) -> Option<f32> {
+        let inv = *self.inv_sums.get(f)?;
+        let e = *self.logs.get(k)?;
+        Some((self.energies.coef(self.energies.energy(f), finite(e)) * inv) as f32)
+    }
+
+    /// One vertex's WKS values from its eigenvector row (`s` values) into `out` (`E` values):
+    /// the same values, to the bit, as [`wks_vector`] on the table of [`WksBlock::weights`].
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] when `row` does not hold `s` values or `out` not `E`;
+    /// [`Error::NonFinite`] when a value overflows or the row holds NaN or infinity.
+    pub fn vector(&self, row: &[f32], out: &mut [f32]) -> Result<()> {
+        for (len, want) in [(row.len(), self.eigenpairs()), (out.len(), self.energies())] {
+            if len != want {
+                return Err(Error::DimensionMismatch {
+                    expected: want,
+                    found: len,
+                });
+            }
+        }
+        for ((f, o), &inv) in out.iter_mut().enumerate().zip(self.inv_sums) {
+            let energy = self.energies.energy(f);
+            let mut acc = 0.0f32;
+            for (&e, &phi) in self.logs.iter().zip(row) {
+                let w = (self.energies.coef(energy, finite(e)) * inv) as f32;
+                acc += w * (phi * phi);
+            }
+            if !acc.is_finite() {
+                return Err(Error::NonFinite);
+            }
+            *o = acc;
+        }
+        Ok(())
     }
 }
 
@@ -199,6 +360,68 @@ mod tests {
             let argmax = (0..50).max_by(|&a, &b| row[a].total_cmp(&row[b])).unwrap();
             assert_eq!(argmax, best, "energy {f}");
         }
+    }
+
+    #[test]
+    fn the_stream_reproduces_the_table_bit_for_bit() {
+        // Unsorted, with a zero and a value below WKS_MIN_EIGENVALUE that are dropped.
+        let mut eig: Vec<f32> = (0..60).map(|k| (k as f32 * 7.3) % 251.0).collect();
+        eig[3] = 1e-7;
+        let mut rng = crate::SplitMix64(9);
+        let row: Vec<f32> = (0..60).map(|_| rng.normal() as f32).collect();
+        for energies in [1u16, 2, 17, 100] {
+            let block = WksBlock { energies };
+            let e = usize::from(energies);
+            let mut table = vec![0.0f32; e * 60];
+            let table = block.weights(&eig, &mut table).unwrap();
+            let mut state = vec![0.0f64; block.stream_len(60).unwrap()];
+            let stream = block.stream(&eig, &mut state).unwrap();
+            assert_eq!((stream.energies(), stream.eigenpairs()), (e, 60));
+            for f in 0..e {
+                for k in 0..60 {
+                    let w = stream.weight(f, k).unwrap();
+                    assert_eq!(
+                        w.to_bits(),
+                        table[f * 60 + k].to_bits(),
+                        "E {e} f {f} k {k}"
+                    );
+                }
+            }
+            assert_eq!(stream.weight(e, 0), None);
+            assert_eq!(stream.weight(0, 60), None);
+            let (mut a, mut b) = (vec![0.0f32; e], vec![0.0f32; e]);
+            wks_vector(table, &row, &mut a).unwrap();
+            stream.vector(&row, &mut b).unwrap();
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a), bits(&b), "E {e}");
+            assert!(matches!(
+                stream.vector(&row[..59], &mut b),
+                Err(Error::DimensionMismatch { .. })
+            ));
+            let mut bad = row.clone();
+            bad[7] = f32::INFINITY;
+            assert_eq!(stream.vector(&bad, &mut b), Err(Error::NonFinite));
+        }
+        let block = WksBlock { energies: 4 };
+        let mut state = [0.0f64; 63];
+        assert!(matches!(
+            block.stream(&eig, &mut state),
+            Err(Error::CapacityExceeded { .. })
+        ));
+        let mut state = [0.0f64; 8];
+        assert_eq!(
+            block.stream(&[0.0, 1e-6, 2.0, 2.0], &mut state).map(|_| ()),
+            Err(Error::DegenerateSpectrum)
+        );
+        assert_eq!(
+            block
+                .stream(&[0.0, 1.0, f32::NAN, 2.0], &mut state)
+                .map(|_| ()),
+            Err(Error::NonFinite)
+        );
+        assert!(WksBlock { energies: 0 }
+            .stream(&eig, &mut [0.0; 60])
+            .is_err());
     }
 
     #[test]

@@ -133,6 +133,68 @@ fn wks_inputs_agree_with_the_f64_reference_and_the_encoder_uses_them() {
     ));
 }
 
+#[test]
+fn streamed_wks_gives_the_table_s_bits_in_little_memory() {
+    // The default recipe's shape (150 bases + 100 energies, s = 300), f32 and int8 weights.
+    let make = || OwnedModel::random(&[250, 100, 80, 64], 300, 3650.0 / 147.0, true, 47);
+    let owned = make().split_wks(100);
+    let quantised = make().split_wks(100).quantised();
+    let mut rng = Rng(5);
+    let eig = spectrum(300, &mut rng);
+    let rows = rows(40, 300, &mut rng);
+    for o in [&owned, &quantised] {
+        let model = o.model().unwrap();
+        assert_eq!(model.wks_stream_len(), 400);
+        let mut taps = vec![SplineTap::default(); 300];
+        let mut wks = vec![0.0f32; model.wks_weights_len()];
+        let table = model.shape_basis(&eig, &mut taps, &mut wks).unwrap();
+        let mut taps2 = vec![SplineTap::default(); 300];
+        let mut state = vec![0.0f64; model.wks_stream_len()];
+        let streamed = model
+            .shape_basis_streamed(&eig, &mut taps2, &mut state)
+            .unwrap();
+        assert!(streamed.wks.is_empty() && streamed.wks_stream.is_some());
+        let (mut a, mut b) = (vec![0u64; 40], vec![0u64; 40]);
+        model.encode_rows(table, &rows, &mut a).unwrap();
+        model.encode_rows(streamed, &rows, &mut b).unwrap();
+        assert_eq!(a, b);
+        for row in rows.chunks_exact(300).take(5) {
+            let (mut x, mut y) = ([0.0f32; 250], [0.0f32; 250]);
+            model.input_vector(table, row, &mut x).unwrap();
+            model.input_vector(streamed, row, &mut y).unwrap();
+            assert_eq!(x.map(f32::to_bits), y.map(f32::to_bits));
+        }
+        // A short state, or a stream beside a table, is refused.
+        let mut short = vec![0.0f64; 399];
+        let mut taps3 = vec![SplineTap::default(); 300];
+        assert!(matches!(
+            model.shape_basis_streamed(&eig, &mut taps3, &mut short),
+            Err(Error::CapacityExceeded { .. })
+        ));
+        let mixed = lbssd_core::ShapeBasis {
+            wks: table.wks,
+            ..streamed
+        };
+        assert!(matches!(
+            model.encode::<u64>(mixed, &rows[..300]),
+            Err(Error::DimensionMismatch { .. })
+        ));
+    }
+    // A model without a WKS block takes an empty state and gives its taps-only bits.
+    let plain = OwnedModel::random(&[150, 64], 300, 3650.0 / 147.0, true, 48);
+    let model = plain.model().unwrap();
+    assert_eq!(model.wks_stream_len(), 0);
+    let mut taps = vec![SplineTap::default(); 300];
+    let basis = model
+        .shape_basis_streamed(&eig, &mut taps, &mut [])
+        .unwrap();
+    assert!(basis.wks_stream.is_none());
+    let code: u64 = model.encode(basis, &rows[..300]).unwrap();
+    let mut taps2 = vec![SplineTap::default(); 300];
+    let taps2 = model.spectrum_basis(&eig, &mut taps2).unwrap();
+    assert_eq!(code, model.encode::<u64>(taps2, &rows[..300]).unwrap());
+}
+
 /// The documented int8 arithmetic written out one row at a time: the encoder must match it
 /// to the last bit.
 fn int8_reference(owned: &OwnedModel, model: &lbssd_core::Model<'_>, x0: &[f32]) -> Vec<f32> {

@@ -9,15 +9,17 @@
 //!   with the same fixed buffers ([`app::Workspace`]), a global allocator that fails, and a thread
 //!   stack of the firmware's stack budget.
 //!
-//! The test data (a random 150-100-80-64 model with `s = 300`, a plausible spectrum, a database
-//! of [`limits::DB_LEN`] descriptors and [`limits::QUERIES`] query rows) and the expected results
-//! are made on the host by [`testdata`] with `lbssd-core` (feature `gen`, which needs `std`).
+//! The firmware runs two models on the same inputs: an `f32` model and its int8 quantisation
+//! (format v2, [`lbssd_core::Model::quantized`]), both through `lbssd-core`. The test data (by
+//! default a random 150-100-80-64 model with `s = 300`, or a trained model file; a plausible
+//! spectrum, a database of [`limits::DB_LEN`] descriptors per model and [`limits::QUERIES`] query
+//! rows) and the expected results are made on the host by [`testdata`] with `lbssd-core`
+//! (feature `gen`, which needs `std`).
 //!
 //! ## Modules
 //! - [`limits`]: the memory budget and the problem sizes, as named constants.
 //! - [`app`]: the firmware loop: parse the model, spline taps, encode, match, compare, report.
 //! - [`naive`]: the textbook `count_ones` matcher, kept as the cost baseline.
-//! - [`int8`]: experimental int8 weights with per-row scales (measured, not a model format).
 //! - [`sliced`]: a bit-sliced database and a top-1 search over it without popcount.
 //! - [`line`](mod@line): a fixed-size line buffer for slow output channels (semihosting).
 //! - [`testdata`] (feature `gen`): the deterministic test data and the expected results.
@@ -29,7 +31,6 @@
 extern crate std;
 
 pub mod app;
-pub mod int8;
 pub mod limits;
 pub mod line;
 pub mod naive;

@@ -21,3 +21,6 @@ pub const DB_LEN: usize = 1000;
 pub const QUERIES: usize = 32;
 /// Length of each top-k list.
 pub const TOP_K: usize = 5;
+/// Largest number of WKS energies `E` of a model the firmware runs (its streamed WKS state,
+/// `s + E` `f64`, is a fixed buffer of the workspace; the default recipe's `E` is 100).
+pub const MAX_WKS_ENERGIES: usize = 100;

@@ -13,14 +13,14 @@
 //! The expected results are computed with `lbssd-core` on the host: `encode_rows`, `nearest`
 //! and `top_k`.
 
+use std::string::{String, ToString};
 use std::vec::Vec;
 
 use lbssd_core::{nearest, top_k, Activation, F32Le, Layer, Match, Model, Normalization};
-use lbssd_core::{SplineTable, SplineTap};
+use lbssd_core::{SplineTable, SplineTap, WksBlock};
 
 use crate::app::{Expected, Inputs};
-use crate::int8::{encode_int8, Int8Layer};
-use crate::limits::{DB_LEN, EIGENPAIRS, LAYER_SIZES, QUERIES, TOP_K};
+use crate::limits::{DB_LEN, EIGENPAIRS, LAYER_SIZES, MAX_WKS_ENERGIES, QUERIES, TOP_K};
 use crate::sliced::{slice, sliced_len};
 
 /// The seed of every random choice.
@@ -29,112 +29,89 @@ pub const SEED: u64 = 0x1b55_d0f1_4a11_0004;
 pub const ROW_NOISE: f64 = 0.05;
 /// Spline knot spacing of the test model, in unit-area eigenvalue units.
 pub const SPACING: f32 = 25.0;
+/// The environment variable that selects the firmware's model ([`ModelChoice::from_env`]).
+pub const MODEL_ENV: &str = "LBSSD_FW_MODEL";
 use lbssd_core::SplitMix64 as Rng;
+
+/// Which `f32` model the test data is made for (its int8 twin is always its quantisation).
+#[derive(Clone, Debug, PartialEq)]
+pub enum ModelChoice {
+    /// The random [`LAYER_SIZES`] model (tanh, Xavier-scaled weights, z-score statistics of
+    /// shape A), with a WKS block of this many energies in front of the first layer when
+    /// non-zero (then the first layer has `150 + E` inputs).
+    Random {
+        /// WKS energies `E` (0: no WKS block).
+        wks_energies: u16,
+    },
+    /// A model file (for example one `lbssd train` wrote), which must have `s =`
+    /// [`EIGENPAIRS`], 64 bits and at most [`MAX_WKS_ENERGIES`] WKS energies; the rows and
+    /// spectra stay synthetic.
+    File(Vec<u8>),
+}
+
+impl ModelChoice {
+    /// The choice named by [`MODEL_ENV`]: unset or empty is the random model without WKS,
+    /// `random-wks` the random model with 100 WKS energies, anything else a model file's path.
+    ///
+    /// # Errors
+    /// The file cannot be read (the message names it).
+    pub fn from_env() -> Result<Self, String> {
+        match std::env::var(MODEL_ENV).unwrap_or_default().as_str() {
+            "" => Ok(ModelChoice::Random { wks_energies: 0 }),
+            "random-wks" => Ok(ModelChoice::Random { wks_energies: 100 }),
+            path => std::fs::read(path)
+                .map(ModelChoice::File)
+                .map_err(|e| std::format!("{MODEL_ENV}={path}: {e}")),
+        }
+    }
+}
 
 /// The test data and the expected results, in owned memory.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TestData {
-    /// The `.lbssd` model file.
+    /// The `.lbssd` model file (`f32` weights).
     pub model: Vec<u8>,
+    /// The same model with int8 weights ([`quantize`]).
+    pub model_int8: Vec<u8>,
     /// Shape B's eigenvalues (the query shape), [`EIGENPAIRS`] values.
     pub eigenvalues: Vec<f32>,
     /// [`QUERIES`] query rows of shape B, row-major.
     pub rows: Vec<f32>,
-    /// The database: codes of shape A's [`DB_LEN`] vertices.
+    /// The database: codes of shape A's [`DB_LEN`] vertices under the `f32` model.
     pub db: Vec<u64>,
-    /// The database bit-sliced ([`crate::sliced`]).
+    /// The same vertices' codes under the int8 model.
+    pub db_int8: Vec<u64>,
+    /// The `f32` database bit-sliced ([`crate::sliced`]).
     pub db_sliced: Vec<u32>,
     /// The vertex of A each query row was made from.
     pub targets: Vec<u32>,
-    /// The host's descriptor of each query.
+    /// The host's descriptor of each query (`f32` model).
     pub codes: Vec<u64>,
     /// The host's nearest database entry of each query.
     pub top1: Vec<Match>,
     /// The host's [`TOP_K`] nearest entries of each query.
     pub topk: Vec<[Match; TOP_K]>,
-    /// The model's layers quantised to int8 ([`crate::int8`]).
-    pub int8: Vec<Int8Parts>,
     /// The host's int8 descriptor of each query.
     pub int8_codes: Vec<u64>,
-    /// The int8 descriptors of the database rows (host only: for measuring the loss).
-    pub int8_db: Vec<u64>,
+    /// The host's nearest int8 database entry of each int8 query.
+    pub int8_top1: Vec<Match>,
+    /// The host's [`TOP_K`] nearest int8 database entries of each int8 query.
+    pub int8_topk: Vec<[Match; TOP_K]>,
 }
 
-/// One quantised layer in owned memory.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Int8Parts {
-    /// Input width.
-    pub inputs: u16,
-    /// Output width.
-    pub outputs: u16,
-    /// Quantised weights, row-major.
-    pub weights: Vec<i8>,
-    /// One scale per row.
-    pub scales: Vec<f32>,
-    /// The biases (unchanged, `f32`).
-    pub bias: Vec<f32>,
-}
-
-impl Int8Parts {
-    /// The borrowed layer (tanh, as every layer of the test model).
-    pub fn layer(&self) -> Int8Layer<'_> {
-        Int8Layer {
-            inputs: self.inputs,
-            outputs: self.outputs,
-            activation: Activation::Tanh,
-            weights: &self.weights,
-            scales: &self.scales,
-            bias: &self.bias,
-        }
-    }
-}
-
-/// Quantises every layer of `model` row by row: `scale_o = max_i |w_oi| / 127`,
-/// `q_oi = round(w_oi / scale_o)` (an all-zero row gets scale 1 and zeros).
-pub fn quantize(model: &Model<'_>) -> Vec<Int8Parts> {
-    model
-        .layers()
-        .iter()
-        .map(|l| {
-            let n_in = usize::from(l.inputs);
-            let w: Vec<f32> = l.weights.iter().collect();
-            let mut weights = Vec::with_capacity(w.len());
-            let mut scales = Vec::with_capacity(usize::from(l.outputs));
-            for row in w.chunks_exact(n_in) {
-                let amax = row.iter().fold(0.0f32, |m, v| m.max(v.abs()));
-                let scale = if amax > 0.0 { amax / 127.0 } else { 1.0 };
-                weights.extend(
-                    row.iter()
-                        .map(|v| (v / scale).round().clamp(-127.0, 127.0) as i8),
-                );
-                scales.push(scale);
-            }
-            Int8Parts {
-                inputs: l.inputs,
-                outputs: l.outputs,
-                weights,
-                scales,
-                bias: l.bias.iter().collect(),
-            }
-        })
-        .collect()
-}
-
-/// Int8 codes of rows (see [`crate::int8::encode_int8`]).
-pub fn encode_int8_rows(
-    model: &Model<'_>,
-    int8: &[Int8Parts],
-    eigenvalues: &[f32],
-    rows: &[f32],
-) -> Vec<u64> {
-    let layers: Vec<Int8Layer<'_>> = int8.iter().map(Int8Parts::layer).collect();
-    let mut taps = std::vec![SplineTap::default(); EIGENPAIRS];
-    let taps = model
-        .spectrum_basis(eigenvalues, &mut taps)
-        .expect("finite spectrum of length s");
-    rows.chunks_exact(EIGENPAIRS)
-        .map(|row| encode_int8(model, &layers, taps, row).expect("int8 layers match the model"))
-        .collect()
+/// The int8 twin of a model file: [`lbssd_core::Model::quantized`] (the quantiser
+/// `lbssd quantize` uses), written as a format-v2 file.
+///
+/// # Errors
+/// The core's reason when `model` is not a valid model file.
+pub fn quantize(model: &[u8]) -> Result<Vec<u8>, lbssd_core::Error> {
+    let decoded = Model::from_bytes(model)?;
+    let mut scratch = std::vec![0u8; decoded.quantized_scratch_len()];
+    let q = decoded.quantized(&mut scratch)?;
+    let mut file = std::vec![0u8; q.encoded_len()];
+    let n = q.write(&mut file)?.len();
+    file.truncate(n);
+    Ok(file)
 }
 
 fn le(values: &[f32]) -> Vec<u8> {
@@ -144,9 +121,9 @@ fn le(values: &[f32]) -> Vec<u8> {
 /// One layer's weights and biases as little-endian bytes: `(inputs, outputs, weights, bias)`.
 type LayerBytes = (u16, u16, Vec<u8>, Vec<u8>);
 
-/// Random Xavier-scaled weights and small biases for [`LAYER_SIZES`].
-fn random_layers(rng: &mut Rng) -> Vec<LayerBytes> {
-    LAYER_SIZES
+/// Random Xavier-scaled weights and small biases for `sizes`.
+fn random_layers(rng: &mut Rng, sizes: &[u16]) -> Vec<LayerBytes> {
+    sizes
         .windows(2)
         .map(|pair| {
             let (i, o) = (pair[0], pair[1]);
@@ -160,8 +137,9 @@ fn random_layers(rng: &mut Rng) -> Vec<LayerBytes> {
         .collect()
 }
 
-/// The model file of `layers` with the given z-score statistics (`None`: no normalisation).
-fn model_file(layers: &[LayerBytes], zscore: Option<(&[f32], &[f32])>) -> Vec<u8> {
+/// The model file of `layers` with the given WKS block and z-score statistics (`None`: no
+/// normalisation).
+fn model_file(layers: &[LayerBytes], wks: u16, zscore: Option<(&[f32], &[f32])>) -> Vec<u8> {
     let stats = zscore.map(|(mean, inv_std)| (le(mean), le(inv_std)));
     let normalization = match &stats {
         None => Normalization::None,
@@ -180,7 +158,7 @@ fn model_file(layers: &[LayerBytes], zscore: Option<(&[f32], &[f32])>) -> Vec<u8
             bias: F32Le::new(b).expect("whole f32 values"),
         })
         .collect();
-    let model = Model::new(
+    let model = Model::with_wks(
         LAYER_SIZES[3],
         EIGENPAIRS as u16,
         SplineTable {
@@ -188,6 +166,7 @@ fn model_file(layers: &[LayerBytes], zscore: Option<(&[f32], &[f32])>) -> Vec<u8
             origin: -3.0 * SPACING,
             spacing: SPACING,
         },
+        (wks > 0).then_some(WksBlock { energies: wks }),
         normalization,
         &layers,
     )
@@ -197,23 +176,29 @@ fn model_file(layers: &[LayerBytes], zscore: Option<(&[f32], &[f32])>) -> Vec<u8
     file
 }
 
-/// Per-dimension mean and reciprocal standard deviation of the geometry vectors of `rows`, as
-/// a trainer stores them (training-set statistics), so the random network sees centred inputs
+/// Per-dimension mean and reciprocal standard deviation of the input vectors of `rows`, as a
+/// trainer stores them (training-set statistics), so the random network sees centred inputs
 /// and its bits are about balanced, like a trained model's.
-fn zscore_stats(layers: &[LayerBytes], eigenvalues: &[f32], rows: &[f32]) -> (Vec<f32>, Vec<f32>) {
-    let file = model_file(layers, None);
+fn zscore_stats(
+    layers: &[LayerBytes],
+    wks: u16,
+    eigenvalues: &[f32],
+    rows: &[f32],
+) -> (Vec<f32>, Vec<f32>) {
+    let file = model_file(layers, wks, None);
     let model = Model::from_bytes(&file).expect("the test model decodes");
     let mut taps = std::vec![SplineTap::default(); EIGENPAIRS];
-    let taps = model
-        .spectrum_basis(eigenvalues, &mut taps)
+    let mut table = std::vec![0.0f32; model.wks_weights_len()];
+    let basis = model
+        .shape_basis(eigenvalues, &mut taps, &mut table)
         .expect("finite spectrum of length s");
-    let m = usize::from(LAYER_SIZES[0]);
+    let m = model.input_width();
     let (mut sum, mut sum2) = (std::vec![0f64; m], std::vec![0f64; m]);
     let mut g = std::vec![0f32; m];
     let n = rows.len() / EIGENPAIRS;
     for row in rows.chunks_exact(EIGENPAIRS) {
         let g = model
-            .geometry_vector(taps, row, &mut g)
+            .input_vector(basis, row, &mut g)
             .expect("finite rows of length s");
         for (j, &v) in g.iter().enumerate() {
             sum[j] += f64::from(v);
@@ -229,26 +214,80 @@ fn zscore_stats(layers: &[LayerBytes], eigenvalues: &[f32], rows: &[f32]) -> (Ve
     (mean.iter().map(|&v| v as f32).collect(), inv_std)
 }
 
-/// Codes of `n` rows with the host core.
-fn encode(model: &Model<'_>, eigenvalues: &[f32], rows: &[f32]) -> Vec<u64> {
+/// Codes of rows with the host core (the WKS, if any, from the `E × s` table: the firmware
+/// streams it, so agreement also checks the streamed path).
+fn encode(model_file: &[u8], eigenvalues: &[f32], rows: &[f32]) -> Vec<u64> {
+    let model = Model::from_bytes(model_file).expect("the test model decodes");
     let mut taps = std::vec![SplineTap::default(); EIGENPAIRS];
-    let taps = model
-        .spectrum_basis(eigenvalues, &mut taps)
+    let mut table = std::vec![0.0f32; model.wks_weights_len()];
+    let basis = model
+        .shape_basis(eigenvalues, &mut taps, &mut table)
         .expect("finite spectrum of length s");
     let mut codes = std::vec![0u64; rows.len() / EIGENPAIRS];
     model
-        .encode_rows(taps, rows, &mut codes)
+        .encode_rows(basis, rows, &mut codes)
         .expect("finite rows of length s");
     codes
 }
 
-/// Generates the test data and the expected results (deterministic: the same bytes every time).
+/// Top-1 and top-k of every query in `db` (host core).
+fn matches(codes: &[u64], db: &[u64]) -> (Vec<Match>, Vec<[Match; TOP_K]>) {
+    let top1 = codes
+        .iter()
+        .map(|c| nearest(c, db).expect("non-empty database"))
+        .collect();
+    let topk = codes
+        .iter()
+        .map(|c| {
+            let top = top_k::<u64, TOP_K>(c, db).expect("non-empty database");
+            let mut a = [Match::default(); TOP_K];
+            a.copy_from_slice(&top);
+            a
+        })
+        .collect();
+    (top1, topk)
+}
+
+/// Checks that a model file fits this firmware.
+fn check_model_file(bytes: &[u8]) -> Result<(), String> {
+    let m = Model::from_bytes(bytes).map_err(|e| std::format!("model file: {e}"))?;
+    if m.eigenpairs() != EIGENPAIRS || m.bits() != 64 || m.wks_energies() > MAX_WKS_ENERGIES {
+        return Err(std::format!(
+            "model file: {} (this firmware is built for s = {EIGENPAIRS}, 64 bits, at most \
+             {MAX_WKS_ENERGIES} WKS energies)",
+            m.summary()
+        ));
+    }
+    Ok(())
+}
+
+/// Generates the test data and the expected results for the default model (the random
+/// [`LAYER_SIZES`] model without WKS; deterministic: the same bytes every time).
 ///
 /// # Panics
 /// Only if `lbssd-core` rejected the generated model or inputs, which would be a bug here.
 pub fn generate() -> TestData {
+    generate_for(&ModelChoice::Random { wks_energies: 0 }).expect("the random model fits")
+}
+
+/// Generates the test data and the expected results for `choice` (deterministic).
+///
+/// # Errors
+/// A [`ModelChoice::File`] that is not a valid model or does not fit the firmware (the
+/// message says why); a random WKS block of more than [`MAX_WKS_ENERGIES`] energies.
+pub fn generate_for(choice: &ModelChoice) -> Result<TestData, String> {
     let mut rng = Rng(SEED);
-    let layers = random_layers(&mut rng);
+    // Drawn first in every case, so the spectra and rows do not depend on the model choice.
+    let random_wks = match choice {
+        ModelChoice::Random { wks_energies } => Some(*wks_energies),
+        ModelChoice::File(_) => None,
+    };
+    if random_wks.is_some_and(|e| usize::from(e) > MAX_WKS_ENERGIES) {
+        return Err("random model: more WKS energies than MAX_WKS_ENERGIES".to_string());
+    }
+    let mut sizes = LAYER_SIZES;
+    sizes[0] += random_wks.unwrap_or(0);
+    let layers = random_layers(&mut rng, &sizes);
 
     let mut spectrum_a: Vec<f32> = (0..EIGENPAIRS)
         .map(|k| {
@@ -285,66 +324,54 @@ pub fn generate() -> TestData {
         .map(|v| (f64::from(v) + ROW_NOISE * rng.normal()) as f32)
         .collect();
 
-    let (mean, inv_std) = zscore_stats(&layers, &spectrum_a, &rows_a);
-    let model = model_file(&layers, Some((&mean, &inv_std)));
-    let (db, codes, int8, int8_codes, int8_db) = {
-        let decoded = Model::from_bytes(&model).expect("the test model decodes");
-        let int8 = quantize(&decoded);
-        let int8_codes = encode_int8_rows(&decoded, &int8, &spectrum_b, &rows_b);
-        let int8_db = encode_int8_rows(&decoded, &int8, &spectrum_a, &rows_a);
-        (
-            encode(&decoded, &spectrum_a, &rows_a),
-            encode(&decoded, &spectrum_b, &rows_b),
-            int8,
-            int8_codes,
-            int8_db,
-        )
+    let model = match (choice, random_wks) {
+        (ModelChoice::File(bytes), _) => {
+            check_model_file(bytes)?;
+            bytes.clone()
+        }
+        (ModelChoice::Random { .. }, wks) => {
+            let wks = wks.unwrap_or(0);
+            let (mean, inv_std) = zscore_stats(&layers, wks, &spectrum_a, &rows_a);
+            model_file(&layers, wks, Some((&mean, &inv_std)))
+        }
     };
-    let top1 = codes
-        .iter()
-        .map(|c| nearest(c, &db).expect("non-empty database"))
-        .collect();
-    let topk = codes
-        .iter()
-        .map(|c| {
-            let top = top_k::<u64, TOP_K>(c, &db).expect("non-empty database");
-            let mut a = [Match::default(); TOP_K];
-            a.copy_from_slice(&top);
-            a
-        })
-        .collect();
+    let model_int8 = quantize(&model).map_err(|e| std::format!("quantising: {e}"))?;
+    let db = encode(&model, &spectrum_a, &rows_a);
+    let db_int8 = encode(&model_int8, &spectrum_a, &rows_a);
+    let codes = encode(&model, &spectrum_b, &rows_b);
+    let int8_codes = encode(&model_int8, &spectrum_b, &rows_b);
+    let (top1, topk) = matches(&codes, &db);
+    let (int8_top1, int8_topk) = matches(&int8_codes, &db_int8);
     let mut db_sliced = std::vec![0u32; sliced_len(db.len())];
     slice(&db, &mut db_sliced).expect("sliced_len words");
-    TestData {
+    Ok(TestData {
         model,
+        model_int8,
         eigenvalues: spectrum_b,
         rows: rows_b,
         db,
+        db_int8,
         db_sliced,
         targets,
         codes,
         top1,
         topk,
-        int8,
         int8_codes,
-        int8_db,
-    }
+        int8_top1,
+        int8_topk,
+    })
 }
 
 impl TestData {
-    /// The int8 layers, borrowed from `self` (for [`TestData::inputs`]).
-    pub fn int8_layers(&self) -> Vec<Int8Layer<'_>> {
-        self.int8.iter().map(Int8Parts::layer).collect()
-    }
-
-    /// The borrowed inputs of [`crate::app::run`]; `int8_layers` from [`TestData::int8_layers`].
-    pub fn inputs<'a>(&'a self, int8_layers: &'a [Int8Layer<'a>]) -> Inputs<'a> {
+    /// The borrowed inputs of [`crate::app::run`].
+    pub fn inputs(&self) -> Inputs<'_> {
         Inputs {
             model: &self.model,
-            int8_layers,
+            model_int8: &self.model_int8,
             eigenvalues: &self.eigenvalues,
             rows: &self.rows,
             db: &self.db,
+            db_int8: &self.db_int8,
             db_sliced: &self.db_sliced,
             targets: &self.targets,
             expected: Expected {
@@ -352,17 +379,47 @@ impl TestData {
                 top1: &self.top1,
                 topk: &self.topk,
                 int8_codes: &self.int8_codes,
+                int8_top1: &self.int8_top1,
+                int8_topk: &self.int8_topk,
             },
         }
     }
 
-    /// Rust source declaring the data as `static`s for the firmware (flash). `model_path` is the
-    /// absolute path of the model file, embedded with `include_bytes!` as `MODEL: [u8; N]`.
-    /// Floats are written as their bit patterns, so the firmware sees exactly the host's values.
-    pub fn to_rust_source(&self, model_path: &str) -> std::string::String {
+    /// The result lines `fw-expect` prints and the firmware must print ([`write_result_line`]).
+    ///
+    /// [`write_result_line`]: crate::app::write_result_line
+    pub fn expected_lines(&self) -> String {
+        use crate::app::{write_result_line, QueryResult};
+        let mut out = String::new();
+        for q in 0..self.codes.len() {
+            write_result_line(
+                &mut out,
+                q,
+                self.targets[q],
+                QueryResult {
+                    code: self.codes[q],
+                    top1: self.top1[q],
+                    topk: &self.topk[q],
+                },
+                QueryResult {
+                    code: self.int8_codes[q],
+                    top1: self.int8_top1[q],
+                    topk: &self.int8_topk[q],
+                },
+            )
+            .expect("writing to a String cannot fail");
+        }
+        out
+    }
+
+    /// Rust source declaring the data as `static`s for the firmware (flash). `model_path` and
+    /// `int8_path` are the absolute paths of the two model files, embedded with `include_bytes!`
+    /// as `MODEL` and `MODEL_INT8`. Floats are written as their bit patterns, so the firmware
+    /// sees exactly the host's values.
+    pub fn to_rust_source(&self, model_path: &str, int8_path: &str) -> String {
         use std::fmt::Write;
-        let mut s = std::string::String::new();
-        let f32s = |s: &mut std::string::String, name: &str, doc: &str, v: &[f32]| {
+        let mut s = String::new();
+        let f32s = |s: &mut String, name: &str, doc: &str, v: &[f32]| {
             let _ = writeln!(
                 s,
                 "#[doc = {doc:?}]\npub static {name}: [f32; {}] = [",
@@ -373,13 +430,49 @@ impl TestData {
             }
             s.push_str("];\n");
         };
-        let matches = |m: &Match| format_match(m);
+        let u64s = |s: &mut String, name: &str, doc: &str, v: &[u64]| {
+            let _ = writeln!(
+                s,
+                "#[doc = {doc:?}]\npub static {name}: [u64; {}] = [",
+                v.len()
+            );
+            for c in v {
+                let _ = writeln!(s, "    {c:#018x},");
+            }
+            s.push_str("];\n");
+        };
+        let top1s = |s: &mut String, name: &str, doc: &str, v: &[Match]| {
+            let _ = writeln!(
+                s,
+                "#[doc = {doc:?}]\npub static {name}: [Match; {}] = [",
+                v.len()
+            );
+            for m in v {
+                let _ = writeln!(s, "    {},", format_match(m));
+            }
+            s.push_str("];\n");
+        };
+        let topks = |s: &mut String, name: &str, doc: &str, v: &[[Match; TOP_K]]| {
+            let _ = writeln!(
+                s,
+                "#[doc = {doc:?}]\npub static {name}: [[Match; {TOP_K}]; {}] = [",
+                v.len()
+            );
+            for list in v {
+                let items: Vec<String> = list.iter().map(format_match).collect();
+                let _ = writeln!(s, "    [{}],", items.join(", "));
+            }
+            s.push_str("];\n");
+        };
         let _ = writeln!(
             s,
             "// Generated by lbssd_firmware_sim::testdata (seed {SEED:#x}); do not edit.\n\
-             /// The model file, used in place by `Model::from_bytes`.\n\
-             pub static MODEL: [u8; {}] = *include_bytes!({model_path:?});",
-            self.model.len()
+             /// The model file (f32 weights), used in place by `Model::from_bytes`.\n\
+             pub static MODEL: [u8; {}] = *include_bytes!({model_path:?});\n\
+             /// The int8 model file, used in place by `Model::from_bytes`.\n\
+             pub static MODEL_INT8: [u8; {}] = *include_bytes!({int8_path:?});",
+            self.model.len(),
+            self.model_int8.len()
         );
         f32s(
             &mut s,
@@ -388,15 +481,18 @@ impl TestData {
             &self.eigenvalues,
         );
         f32s(&mut s, "ROWS", "The query rows, row-major.", &self.rows);
-        let _ = writeln!(
-            s,
-            "/// The reference descriptors.\npub static DB: [u64; {}] = [",
-            self.db.len()
+        u64s(
+            &mut s,
+            "DB",
+            "The reference descriptors (f32 model).",
+            &self.db,
         );
-        for c in &self.db {
-            let _ = writeln!(s, "    {c:#018x},");
-        }
-        s.push_str("];\n");
+        u64s(
+            &mut s,
+            "DB_INT8",
+            "The reference descriptors (int8 model).",
+            &self.db_int8,
+        );
         let _ = writeln!(
             s,
             "/// The reference descriptors, bit-sliced.\npub static DB_SLICED: [u32; {}] = [",
@@ -412,78 +508,46 @@ impl TestData {
             self.targets.len(),
             self.targets
         );
-        let _ = writeln!(
-            s,
-            "/// The host's descriptors.\npub static EXPECTED_CODES: [u64; {}] = [",
-            self.codes.len()
+        u64s(
+            &mut s,
+            "EXPECTED_CODES",
+            "The host's descriptors.",
+            &self.codes,
         );
-        for c in &self.codes {
-            let _ = writeln!(s, "    {c:#018x},");
-        }
-        s.push_str("];\n");
-        let _ = writeln!(
-            s,
-            "/// The host's top-1 matches.\npub static EXPECTED_TOP1: [Match; {}] = [",
-            self.top1.len()
+        top1s(
+            &mut s,
+            "EXPECTED_TOP1",
+            "The host's top-1 matches.",
+            &self.top1,
         );
-        for m in &self.top1 {
-            let _ = writeln!(s, "    {},", matches(m));
-        }
-        s.push_str("];\n");
-        let _ = writeln!(
-            s,
-            "/// The host's top-k lists.\npub static EXPECTED_TOPK: [[Match; {TOP_K}]; {}] = [",
-            self.topk.len()
+        topks(
+            &mut s,
+            "EXPECTED_TOPK",
+            "The host's top-k lists.",
+            &self.topk,
         );
-        for list in &self.topk {
-            let items: Vec<std::string::String> = list.iter().map(format_match).collect();
-            let _ = writeln!(s, "    [{}],", items.join(", "));
-        }
-        s.push_str("];\n");
-        let _ = writeln!(
-            s,
-            "/// The host's int8 descriptors.\npub static EXPECTED_INT8_CODES: [u64; {}] = [",
-            self.int8_codes.len()
+        u64s(
+            &mut s,
+            "EXPECTED_INT8_CODES",
+            "The host's int8 descriptors.",
+            &self.int8_codes,
         );
-        for c in &self.int8_codes {
-            let _ = writeln!(s, "    {c:#018x},");
-        }
-        s.push_str("];\n");
-        let mut layers = std::string::String::new();
-        for (k, l) in self.int8.iter().enumerate() {
-            let _ = writeln!(
-                s,
-                "/// Int8 weights of layer {k}.\npub static INT8_WEIGHTS_{k}: [i8; {}] = {:?};",
-                l.weights.len(),
-                l.weights
-            );
-            f32s(
-                &mut s,
-                &std::format!("INT8_SCALES_{k}"),
-                "Int8 row scales.",
-                &l.scales,
-            );
-            f32s(
-                &mut s,
-                &std::format!("INT8_BIAS_{k}"),
-                "Biases of the int8 layer.",
-                &l.bias,
-            );
-            let _ = writeln!(
-                layers,
-                "    Int8Layer {{ inputs: {}, outputs: {}, activation: Activation::Tanh, weights: &INT8_WEIGHTS_{k}, scales: &INT8_SCALES_{k}, bias: &INT8_BIAS_{k} }},",
-                l.inputs, l.outputs
-            );
-        }
-        let _ = writeln!(
-            s,
-            "/// The int8 layers.\npub static INT8_LAYERS: [Int8Layer<'static>; {}] = [\n{layers}];",
-            self.int8.len()
+        top1s(
+            &mut s,
+            "EXPECTED_INT8_TOP1",
+            "The host's int8 top-1 matches.",
+            &self.int8_top1,
+        );
+        topks(
+            &mut s,
+            "EXPECTED_INT8_TOPK",
+            "The host's int8 top-k lists.",
+            &self.int8_topk,
         );
         s
     }
 }
 
-fn format_match(m: &Match) -> std::string::String {
+fn format_match(m: &Match) -> String {
     std::format!("Match {{ distance: {}, index: {} }}", m.distance, m.index)
 }

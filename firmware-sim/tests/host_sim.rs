@@ -3,9 +3,11 @@
 //! allocator that refuses them), the working memory is the firmware's fixed-size `Workspace`,
 //! and the loop runs on a thread whose stack is the firmware's stack budget (`MIN_STACK_BYTES`).
 //!
-//! It checks that every descriptor and match equals the host core's expected results and that
-//! the report's result lines are exactly the ones `fw-expect` prints (the lines `run.sh` compares
-//! with the firmware's output under QEMU).
+//! It checks that every descriptor and match, of the `f32` model and of its int8 twin, equals the
+//! host core's expected results and that the report's result lines are exactly the ones
+//! `fw-expect` prints (the lines `run.sh` compares with the firmware's output under QEMU). It runs
+//! twice: on the default test model, and on the random model with a 100-energy WKS block (which
+//! the loop streams: `Model::shape_basis_streamed`, against the host's `E × s` table).
 //!
 //! `harness = false`: the test owns `main`, so no test-harness thread allocates while the
 //! allocator is armed.
@@ -14,9 +16,9 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::fmt;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use lbssd_firmware_sim::app::{run, write_result_line, NoClock, Workspace};
-use lbssd_firmware_sim::limits::{MIN_STACK_BYTES, QUERIES};
-use lbssd_firmware_sim::testdata::generate;
+use lbssd_firmware_sim::app::{run, NoClock, Workspace};
+use lbssd_firmware_sim::limits::MIN_STACK_BYTES;
+use lbssd_firmware_sim::testdata::{generate_for, ModelChoice, TestData};
 
 /// Refuses every allocation while [`ARMED`] is set (and counts the attempts); otherwise defers to
 /// the system allocator, so the test can set up before and report after.
@@ -59,30 +61,19 @@ impl fmt::Write for FixedText {
     }
 }
 
-fn main() {
-    let data = generate();
-    let mut expected_lines = String::new();
-    for q in 0..QUERIES {
-        write_result_line(
-            &mut expected_lines,
-            q,
-            data.targets[q],
-            data.codes[q],
-            data.int8_codes[q],
-            data.top1[q],
-            &data.topk[q],
-        )
-        .unwrap();
-    }
-
+/// Runs the loop on `data` under the firmware's limits; returns the failures found.
+fn simulate(name: &str, data: TestData) -> Vec<String> {
+    let expected_lines = data.expected_lines();
+    // Made here, not on the firmware thread: an unoptimised `Box::new` builds the 14 KiB value
+    // on the stack first, which the device never does (its workspace is a `static`).
+    let mut ws = Box::new(Workspace::new());
     let firmware = std::thread::Builder::new()
         .name("firmware".into())
         .stack_size(MIN_STACK_BYTES)
         .spawn(move || {
-            let int8_layers = data.int8_layers();
-            let inputs = data.inputs(&int8_layers);
-            let mut ws = Box::new(Workspace::new());
+            let inputs = data.inputs();
             let mut out = FixedText(Vec::with_capacity(16 * 1024));
+            REFUSED.store(0, Ordering::SeqCst);
             ARMED.store(true, Ordering::SeqCst);
             let result = run(&inputs, &mut ws, &mut out, &mut NoClock);
             ARMED.store(false, Ordering::SeqCst);
@@ -95,18 +86,34 @@ fn main() {
     let mut failures = Vec::new();
     let refused = REFUSED.load(Ordering::SeqCst);
     if refused != 0 {
-        failures.push(format!("the loop tried to allocate {refused} times"));
+        failures.push(format!(
+            "{name}: the loop tried to allocate {refused} times"
+        ));
     }
     match result {
-        Err(e) => failures.push(format!("the loop failed: {e}")),
-        Ok(outcome) if !outcome.passed() => failures.push(format!("mismatches: {outcome:?}")),
+        Err(e) => failures.push(format!("{name}: the loop failed: {e}")),
+        Ok(outcome) if !outcome.passed() => {
+            failures.push(format!("{name}: mismatches: {outcome:?}"))
+        }
         Ok(outcome) => {
             if outcome.costs != Default::default() {
-                failures.push("costs reported without a clock".into());
+                failures.push(format!("{name}: costs reported without a clock"));
+            }
+            if outcome.model_bytes.int8 * 3 > outcome.model_bytes.f32 {
+                failures.push(format!(
+                    "{name}: int8 model not much smaller: {:?}",
+                    outcome.model_bytes
+                ));
             }
             println!(
-                "host simulation: {} queries bit-identical to the host core, true top-1 {}/{}",
-                outcome.queries, outcome.true_hits, outcome.queries
+                "host simulation, {name}: {} queries bit-identical to the host core (f32 and \
+                 int8), true top-1 {}/{} (int8 {}/{}), {} bits differ",
+                outcome.queries,
+                outcome.true_hits,
+                outcome.queries,
+                outcome.int8_true_hits,
+                outcome.queries,
+                outcome.int8_bits_changed
             );
         }
     }
@@ -117,20 +124,29 @@ fn main() {
         .collect();
     if got != expected_lines {
         failures.push(format!(
-            "result lines differ from fw-expect's:\n{got}\nexpected:\n{expected_lines}"
+            "{name}: result lines differ from fw-expect's:\n{got}\nexpected:\n{expected_lines}"
         ));
     }
     if !text.contains("PASS") || text.contains("MISMATCH") {
-        failures.push(format!("report does not say PASS:\n{text}"));
+        failures.push(format!("{name}: report does not say PASS:\n{text}"));
     }
+    failures
+}
 
+fn main() {
+    let mut failures = Vec::new();
+    let cases = [("default model", 0u16), ("model with a WKS block", 100)];
+    for (name, wks_energies) in cases {
+        let data = generate_for(&ModelChoice::Random { wks_energies }).expect("test data");
+        failures.extend(simulate(name, data));
+    }
     if failures.is_empty() {
-        println!("host_sim: 1 passed, 0 failed");
+        println!("host_sim: {} passed, 0 failed", cases.len());
     } else {
         for f in &failures {
             eprintln!("host_sim failure: {f}");
         }
-        println!("host_sim: 0 passed, 1 failed");
+        println!("host_sim: 0 passed, {} failed", cases.len());
         std::process::exit(1);
     }
 }

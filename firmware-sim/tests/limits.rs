@@ -70,10 +70,15 @@ fn expected_results_agree_with_brute_force() {
 #[test]
 fn the_generated_source_holds_every_value() {
     let d = generate();
-    let src = d.to_rust_source("/nowhere/model.lbssd");
+    let src = d.to_rust_source("/nowhere/model.lbssd", "/nowhere/int8.lbssd");
     assert!(
         src.contains("pub static MODEL: [u8; 114720] = *include_bytes!(\"/nowhere/model.lbssd\");")
     );
+    assert!(src.contains(&format!(
+        "pub static MODEL_INT8: [u8; {}] = *include_bytes!(\"/nowhere/int8.lbssd\");",
+        d.model_int8.len()
+    )));
+    assert!(src.contains(&format!("{:#018x},", d.db_int8[999])));
     assert!(src.contains(&format!("pub static ROWS: [f32; {}]", QUERIES * EIGENPAIRS)));
     assert!(src.contains(&format!("f32::from_bits({:#010x})", d.rows[17].to_bits())));
     assert!(src.contains(&format!("{:#018x},", d.db[999])));
@@ -82,4 +87,59 @@ fn the_generated_source_holds_every_value() {
         "Match {{ distance: {}, index: {} }}]",
         last.distance, last.index
     )));
+}
+
+#[test]
+fn the_int8_model_is_lbssd_quantize_of_the_f32_model() {
+    let d = generate();
+    // The same bytes `lbssd quantize` writes (the trainer's export), format v2, all int8.
+    assert_eq!(
+        d.model_int8,
+        lbssd_trainer::export::quantize_bytes(&d.model).unwrap()
+    );
+    let m = lbssd_core::Model::from_bytes(&d.model_int8).unwrap();
+    assert_eq!(m.format_version(), 2);
+    assert!(m.layers().iter().all(|l| l.weights.is_int8()));
+    let f = lbssd_core::Model::from_bytes(&d.model).unwrap();
+    assert_eq!(f.format_version(), 1);
+    // Quantising changes some bits but keeps most: the descriptors stay close to f32.
+    let changed: u32 =
+        d.db.iter()
+            .zip(&d.db_int8)
+            .map(|(a, b)| (a ^ b).count_ones())
+            .sum();
+    assert!(
+        changed > 0 && changed < 64 * DB_LEN as u32 / 50,
+        "{changed} bits"
+    );
+    // The int8 expected results are the int8 database's brute force.
+    for (q, code) in d.int8_codes.iter().enumerate() {
+        let mut all: Vec<Match> = d
+            .db_int8
+            .iter()
+            .enumerate()
+            .map(|(i, c)| Match {
+                distance: (code ^ c).count_ones(),
+                index: i as u32,
+            })
+            .collect();
+        all.sort();
+        assert_eq!(d.int8_top1[q], all[0], "query {q}");
+        assert_eq!(d.int8_topk[q][..], all[..TOP_K], "query {q}");
+    }
+}
+
+#[test]
+fn a_model_file_that_does_not_fit_is_refused_and_one_that_fits_is_used() {
+    use lbssd_firmware_sim::testdata::{generate_for, ModelChoice};
+    let d = generate();
+    let again = generate_for(&ModelChoice::File(d.model.clone())).unwrap();
+    assert_eq!(
+        again, d,
+        "a model file gives the same data as the same random model"
+    );
+    assert!(generate_for(&ModelChoice::File(b"LBSSDMDL".to_vec()))
+        .unwrap_err()
+        .contains("model file"));
+    assert!(generate_for(&ModelChoice::Random { wks_energies: 101 }).is_err());
 }

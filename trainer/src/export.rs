@@ -201,6 +201,35 @@ impl TrainedModel {
             })
     }
 
+    /// [`save_int8`](Self::save_int8) staged in `tx`: the file appears when `tx` is committed.
+    ///
+    /// # Errors
+    /// As [`save_int8`](Self::save_int8).
+    pub fn stage_int8(
+        &self,
+        tx: &mut crate::atomic::Transaction,
+        path: &Path,
+    ) -> Result<(), ExportError> {
+        let bytes = self.to_bytes_int8()?;
+        tx.write_bytes(path, &bytes)
+            .map_err(|source| ExportError::Io {
+                path: path.to_path_buf(),
+                source,
+            })
+    }
+
+    /// Writes the model file with int8 weights ([`TrainedModel::to_bytes_int8`]) atomically.
+    ///
+    /// # Errors
+    /// As [`TrainedModel::to_bytes`], and [`ExportError::Io`].
+    pub fn save_int8(&self, path: &Path) -> Result<(), ExportError> {
+        let bytes = self.to_bytes_int8()?;
+        crate::atomic::write_bytes_atomic(path, &bytes).map_err(|source| ExportError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+
     /// Rebuilds a host model from a decoded core model.
     pub fn from_core(model: &Model<'_>) -> Self {
         let layers = model
@@ -255,56 +284,15 @@ impl TrainedModel {
 
 /// Quantises every `f32` layer of a model file to int8 (format version 2, [`lbssd_core::Weights::Int8`]):
 /// per output row `scale = max |w| / 127` and `q = round(w / scale)` (nearest, halves away
-/// from zero; `lbssd_core::quantize_row`, the one quantiser). Biases, spline, WKS block and
+/// from zero; `lbssd_core::Model::quantized`, the one quantiser, which the firmware uses too). Biases, spline, WKS block and
 /// z-score stay as they are; layers already in int8 are kept. Returns the new file's bytes.
 ///
 /// # Errors
 /// [`ExportError::Format`] when `bytes` is not a valid model (the core's reason).
 pub fn quantize_bytes(bytes: &[u8]) -> Result<Vec<u8>, ExportError> {
     let model = Model::from_bytes(bytes)?;
-    let parts: Vec<Option<(Vec<u8>, Vec<u8>)>> = model
-        .layers()
-        .iter()
-        .map(|l| match l.weights {
-            lbssd_core::Weights::F32(w) => {
-                let inputs = usize::from(l.inputs).max(1);
-                let w: Vec<f32> = w.iter().collect();
-                let mut q = vec![0u8; w.len()];
-                let scales = w
-                    .chunks(inputs)
-                    .zip(q.chunks_mut(inputs))
-                    .map(|(row, out)| lbssd_core::quantize_row(row, out))
-                    .collect::<Result<Vec<f32>, _>>()?;
-                Ok(Some((le(&scales), q)))
-            }
-            lbssd_core::Weights::Int8 { .. } => Ok(None),
-        })
-        .collect::<Result<_, ExportError>>()?;
-    let layers = model
-        .layers()
-        .iter()
-        .zip(&parts)
-        .map(|(l, p)| {
-            Ok(Layer {
-                weights: match p {
-                    Some((scales, values)) => lbssd_core::Weights::Int8 {
-                        scales: F32Le::new(scales)?,
-                        values: lbssd_core::I8s::new(values),
-                    },
-                    None => l.weights,
-                },
-                ..*l
-            })
-        })
-        .collect::<Result<Vec<_>, ExportError>>()?;
-    let q = Model::with_wks(
-        u16_of(model.bits())?,
-        u16_of(model.eigenpairs())?,
-        model.spline(),
-        model.wks(),
-        *model.normalization(),
-        &layers,
-    )?;
+    let mut scratch = vec![0u8; model.quantized_scratch_len()];
+    let q = model.quantized(&mut scratch)?;
     let mut out = vec![0u8; q.encoded_len()];
     let n = q.write(&mut out)?.len();
     out.truncate(n);

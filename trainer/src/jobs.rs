@@ -488,6 +488,8 @@ pub struct TrainOptions {
     pub output: PathBuf,
     /// Spectrum cache folder.
     pub cache: Option<PathBuf>,
+    /// Write int8 weights ([`crate::export::quantize_bytes`]) instead of `f32`.
+    pub int8: bool,
 }
 
 /// `lbssd train`: trains an LBSSD model on the protocol's training shapes and stages it in
@@ -523,10 +525,15 @@ pub fn train(
     let (model, summary) = train_lbssd(&data, &cfg, progress);
     // Training stops early when interrupted: never save that model.
     crate::interrupt::check()?;
-    model.stage(outputs, &opts.output)?;
+    if opts.int8 {
+        model.stage_int8(outputs, &opts.output)?;
+    } else {
+        model.stage(outputs, &opts.output)?;
+    }
     log(&format!(
-        "trained {} ({} pairs, {:.1} s)",
+        "trained {}{} ({} pairs, {:.1} s)",
         opts.output.display(),
+        if opts.int8 { ", int8 weights" } else { "" },
         summary.pairs,
         summary.seconds
     ));

@@ -119,6 +119,10 @@ enum Command {
         /// Output model file.
         #[arg(short, long)]
         output: PathBuf,
+        /// Write the model with int8 weights (as `lbssd quantize` would; format v2, about a
+        /// quarter of the weight bytes) instead of `f32`.
+        #[arg(long)]
+        int8: bool,
         #[command(flatten)]
         ui: Ui,
     },
@@ -340,6 +344,7 @@ fn main() -> ExitCode {
             epochs,
             cache,
             output,
+            int8,
             ui,
         } => with_ui(&ui, |outputs, log, progress| {
             jobs::train(
@@ -352,6 +357,7 @@ fn main() -> ExitCode {
                     epochs,
                     output: output.clone(),
                     cache: Some(cache),
+                    int8,
                 },
                 outputs,
                 log,

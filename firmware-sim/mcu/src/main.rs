@@ -27,8 +27,7 @@ use lbssd_firmware_sim::line::LineBuffer;
 
 /// The test data generated on the host by `build.rs` (`lbssd_firmware_sim::testdata`).
 mod data {
-    use lbssd_core::{Activation, Match};
-    use lbssd_firmware_sim::int8::Int8Layer;
+    use lbssd_core::Match;
     include!(concat!(env!("OUT_DIR"), "/data.rs"));
 }
 
@@ -196,10 +195,11 @@ fn main() -> ! {
 
     let inputs = Inputs {
         model: &data::MODEL,
-        int8_layers: &data::INT8_LAYERS,
+        model_int8: &data::MODEL_INT8,
         eigenvalues: &data::EIGENVALUES,
         rows: &data::ROWS,
         db: &data::DB,
+        db_int8: &data::DB_INT8,
         db_sliced: &data::DB_SLICED,
         targets: &data::TARGETS,
         expected: Expected {
@@ -207,6 +207,8 @@ fn main() -> ! {
             top1: &data::EXPECTED_TOP1,
             topk: &data::EXPECTED_TOPK,
             int8_codes: &data::EXPECTED_INT8_CODES,
+            int8_top1: &data::EXPECTED_INT8_TOP1,
+            int8_topk: &data::EXPECTED_INT8_TOPK,
         },
     };
     // SAFETY: the only reference to WORKSPACE ever made; `main` never returns and no interrupt
@@ -233,7 +235,9 @@ fn main() -> ! {
     let rodata = sym!(__erodata) - sym!(__srodata);
     let vectors = sym!(__stext);
     let model = core::mem::size_of_val(&data::MODEL);
+    let model_int8 = core::mem::size_of_val(&data::MODEL_INT8);
     let db = core::mem::size_of_val(&data::DB);
+    let db_int8 = core::mem::size_of_val(&data::DB_INT8);
     let db_sliced = core::mem::size_of_val(&data::DB_SLICED);
     let vectors_data = core::mem::size_of_val(&data::EIGENVALUES)
         + core::mem::size_of_val(&data::ROWS)
@@ -241,32 +245,25 @@ fn main() -> ! {
         + core::mem::size_of_val(&data::EXPECTED_CODES)
         + core::mem::size_of_val(&data::EXPECTED_TOP1)
         + core::mem::size_of_val(&data::EXPECTED_TOPK)
-        + core::mem::size_of_val(&data::EXPECTED_INT8_CODES);
-    let int8 = core::mem::size_of_val(&data::INT8_WEIGHTS_0)
-        + core::mem::size_of_val(&data::INT8_WEIGHTS_1)
-        + core::mem::size_of_val(&data::INT8_WEIGHTS_2)
-        + core::mem::size_of_val(&data::INT8_SCALES_0)
-        + core::mem::size_of_val(&data::INT8_SCALES_1)
-        + core::mem::size_of_val(&data::INT8_SCALES_2)
-        + core::mem::size_of_val(&data::INT8_BIAS_0)
-        + core::mem::size_of_val(&data::INT8_BIAS_1)
-        + core::mem::size_of_val(&data::INT8_BIAS_2)
-        + core::mem::size_of_val(&data::INT8_LAYERS);
+        + core::mem::size_of_val(&data::EXPECTED_INT8_CODES)
+        + core::mem::size_of_val(&data::EXPECTED_INT8_TOP1)
+        + core::mem::size_of_val(&data::EXPECTED_INT8_TOPK);
     let _ = writeln!(
         out,
         "memory flash: {} B budget; used {} B = vector table {} + code {} + model {} + \
-         database {} + bit-sliced database {} + int8 layers {} + test vectors {} + other rodata {} + \
-         .data image {}",
+         int8 model {} + database {} + int8 database {} + bit-sliced database {} + \
+         test vectors {} + other rodata {} + .data image {}",
         FLASH_BYTES,
         vectors + text + rodata + data_bytes,
         vectors,
         text,
         model,
+        model_int8,
         db,
+        db_int8,
         db_sliced,
-        int8,
         vectors_data,
-        rodata.saturating_sub(model + db + db_sliced + int8 + vectors_data),
+        rodata.saturating_sub(model + model_int8 + db + db_int8 + db_sliced + vectors_data),
         data_bytes
     );
 
