@@ -439,3 +439,36 @@ fn regression_fuzz_model_int8_scale_that_overflows_is_non_finite() {
     assert_eq!(build(f32::MAX / 100.0), Err(lbssd_core::Error::NonFinite));
     assert_eq!(build(f32::INFINITY), Err(lbssd_core::Error::NonFinite));
 }
+
+#[test]
+fn quantized_matches_quantize_row_and_checks_its_scratch() {
+    let owned = OwnedModel::random(&[150, 100, 64], 300, 25.0, true, 11);
+    let model = owned.model().unwrap();
+    let need = model.quantized_scratch_len();
+    assert_eq!(need, 150 * 100 + 100 * 64 + 4 * (100 + 64));
+    let mut short = vec![0u8; need - 1];
+    assert!(matches!(
+        model.quantized(&mut short),
+        Err(lbssd_core::Error::CapacityExceeded { .. })
+    ));
+    let mut scratch = vec![0u8; need];
+    let q = model.quantized(&mut scratch).unwrap();
+    assert_eq!(q.format_version(), 2);
+    for (f, l) in model.layers().iter().zip(q.layers()) {
+        let lbssd_core::Weights::Int8 { scales, values } = l.weights else {
+            panic!("not int8")
+        };
+        let w: Vec<f32> = f.weights.iter().collect();
+        let inputs = usize::from(f.inputs);
+        for (o, row) in w.chunks(inputs).enumerate() {
+            let mut want = vec![0u8; inputs];
+            let scale = lbssd_core::quantize_row(row, &mut want).unwrap();
+            assert_eq!(scales.get(o).unwrap().to_bits(), scale.to_bits());
+            assert_eq!(&values.bytes()[o * inputs..(o + 1) * inputs], &want[..]);
+        }
+        assert_eq!(f.bias, l.bias);
+    }
+    // An all-int8 model needs no scratch and quantises to itself.
+    assert_eq!(q.quantized_scratch_len(), 0);
+    assert_eq!(q.quantized(&mut []).unwrap(), q);
+}

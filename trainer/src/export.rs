@@ -454,6 +454,19 @@ mod tests {
             quantize_bytes(&f[..10]),
             Err(ExportError::Format(lbssd_core::Error::Truncated { .. }))
         ));
+        // `save_int8` (`lbssd train --int8`) writes exactly these bytes, atomically: nothing is
+        // left beside the file, and a write into a missing folder leaves nothing at all.
+        let dir = std::env::temp_dir().join(format!("lbssd-int8-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("m.lbssd");
+        m.save_int8(&p).unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), q);
+        let names: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+        assert_eq!(names.len(), 1, "only the model file: {names:?}");
+        let missing = dir.join("no-such-dir").join("m.lbssd");
+        assert!(matches!(m.save_int8(&missing), Err(ExportError::Io { .. })));
+        assert!(!missing.exists());
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

@@ -107,6 +107,18 @@ fn bad_arguments_and_files_give_clear_errors_and_exit_codes() {
     ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--bits 24"));
+    // `--int8` is accepted; without a dataset nothing is trained or written.
+    let out = lbssd(&[
+        "train",
+        "--data",
+        s(&d),
+        "--int8",
+        "-o",
+        s(&d.join("q.lbssd")),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no scape/Meshes"));
+    assert!(!d.join("q.lbssd").exists());
     let out = lbssd(&["eval", "--data", s(&d), "--methods", "lbssd,sift"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("sift"));
