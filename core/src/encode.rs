@@ -14,6 +14,9 @@
 //! the WKS weights (`E × s` `f32`, [`Model::wks_weights_len`]: 120,000 bytes for `E = 100`,
 //! `s = 300`), both in caller-provided buffers. A model without a WKS block needs only the taps,
 //! so a `&[SplineTap]` converts into a `ShapeBasis` (the version-1 API, [`Model::spectrum_basis`]).
+//! Where the WKS table does not fit, [`Model::shape_basis_streamed`] keeps `s + E` `f64`
+//! instead ([`crate::WksStream`]) and gives the same descriptors, at one `f64` `exp` per WKS
+//! weight and vertex.
 //!
 //! # Int8 layers
 //! An int8 layer ([`crate::Weights::Int8`]) also quantises its input, per vector, to `i16`:

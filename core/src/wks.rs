@@ -23,6 +23,13 @@
 //! `f32` multiply-adds, `wks_f = Σ_k w_fk · φ_k²`, summed in `k` order, with no other memory
 //! than its output. Nothing is allocated and no scratch is needed beyond the weight buffer.
 //!
+//! Where the table does not fit (a microcontroller with 64 KiB of RAM), [`WksBlock::stream`]
+//! keeps only `ln λ_k` and the `E` reciprocal sums (`s + E` `f64`, 3,200 bytes at `E = 100`,
+//! `s = 300`) and [`WksStream`] recomputes each weight from them with the table's own `f64`
+//! operations, so every weight and every WKS value has the table's bits; the cost is one `f64`
+//! `exp` per weight and vertex (`E · s` per vertex; about 92 M instructions per vertex on a
+//! Cortex-M4 without a double-precision FPU, `firmware-sim/README.md`).
+//!
 //! The trainer sums in `f64` and divides at the end; the core's `f32` sums differ from it by a
 //! relative `≈ 1e-6` (bounded by `s · 2⁻²⁴`), which the tests check.
 

@@ -32,14 +32,18 @@ fn scores(a: &Codes, b: &Codes) -> Result<(f64, f64), Error> {
     Ok((100.0 * c[0], 100.0 * c[1]))
 }
 
+/// Bits in which two shapes' codes differ, and the bits compared (the `.codes` payloads, past
+/// their 20-byte headers).
 fn differing_bits(a: &Codes, b: &Codes) -> (u64, u64) {
     let (x, y) = (a.to_bytes(), b.to_bytes());
+    let payload = a.len() * a.bits() / 8;
+    let (x, y) = (&x[x.len() - payload..], &y[y.len() - payload..]);
     let diff = x
         .iter()
-        .zip(&y)
+        .zip(y)
         .map(|(p, q)| u64::from((p ^ q).count_ones()))
         .sum();
-    (diff, 8 * x.len() as u64)
+    (diff, 8 * payload as u64)
 }
 
 fn main() -> Result<(), Error> {
