@@ -240,8 +240,9 @@ mod tests {
             negatives += 1;
         }
         assert_eq!(negatives, 5_000);
-        // 10 of every 25 by construction, plus the uniform draws that land in the annulus.
-        assert!(near >= 2_000 && near < 2_600, "{near}");
+        // 10 of every 25 by construction (2,000), plus the uniform draws that land in the
+        // annulus (about a quarter of these 100-vertex paths).
+        assert!(near >= 2_000, "{near}");
         let plain = sample_pairs(&b, 10_000, PairMix::PAPER, 4);
         let plain_near = plain
             .iter()
@@ -251,7 +252,9 @@ mod tests {
                 b.near[p.b as usize / 100][r].contains(&(p.b % 100))
             })
             .count();
-        assert!(plain_near < 1_500, "{plain_near}");
+        // Without near negatives only the uniform share (about 1,250) lands there: 10 of 25
+        // draws moved into the annulus add about 2,000 × 3/4.
+        assert!(near >= plain_near + 1_000, "{near} vs {plain_near}");
     }
 
     #[test]

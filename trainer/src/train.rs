@@ -215,7 +215,10 @@ mod tests {
         let mut inv = vec![1.0, 1.0 / 3.0, 0.5];
         pool_scales(&mut inv, &[0..2]);
         let want = 1.0 / 5f32.sqrt();
-        assert!((inv[0] - want).abs() < 1e-6 && (inv[1] - want).abs() < 1e-6, "{inv:?}");
+        assert!(
+            (inv[0] - want).abs() < 1e-6 && (inv[1] - want).abs() < 1e-6,
+            "{inv:?}"
+        );
         assert_eq!(inv[2], 0.5);
     }
 
