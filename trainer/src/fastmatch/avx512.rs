@@ -12,6 +12,8 @@ use std::arch::x86_64::*;
 /// Queries held at once (register blocking): 8 broadcast queries and 8 accumulators use 16 of
 /// the 32 vector registers.
 const QB: usize = 8;
+/// Database codes entered into each top-k list by [`TopList::seed`] before the vector loop.
+const SEED_CODES: usize = 256;
 
 /// Whether this CPU runs these kernels.
 pub(crate) fn supported() -> bool {
@@ -293,11 +295,25 @@ pub(crate) unsafe fn topk<T: Vector>(queries: &[T], db: &[T], k: usize, out: &mu
                 qv[i] = T::splat(qb[i.min(qb.len() - 1)]);
             }
             let mut lists: [TopList; QB] = std::array::from_fn(|_| TopList::new(k, T::BITS));
-            let mut bound = [T::splat(T::from_u32(lists[0].bound())); QB];
             let p = db.as_ptr();
             let full = db.len() / T::LANES;
+            // The first registers' codes go in by one counting pass per query (TopList::seed).
+            let seeded = full.min(SEED_CODES / T::LANES);
+            let mut dist = [0u32; SEED_CODES];
+            for (i, list) in lists.iter_mut().enumerate() {
+                for v in 0..seeded {
+                    let x = _mm512_loadu_si512(p.add(v * T::LANES).cast());
+                    let d = lanes::<T>(T::popcount(_mm512_xor_si512(qv[i], x)));
+                    for (o, l) in dist[v * T::LANES..(v + 1) * T::LANES].iter_mut().zip(&d) {
+                        *o = l.to_u32();
+                    }
+                }
+                list.seed(&dist[..seeded * T::LANES]);
+            }
+            let mut bound: [__m512i; QB] =
+                std::array::from_fn(|i| T::splat(T::from_u32(lists[i].bound())));
             let mut done = false;
-            for v in 0..full {
+            for v in seeded..full {
                 let x = _mm512_loadu_si512(p.add(v * T::LANES).cast());
                 let mut entered = false;
                 for i in 0..QB {

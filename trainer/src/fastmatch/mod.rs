@@ -226,6 +226,44 @@ impl TopList {
             self.cut();
         }
     }
+    /// Enters the first `dist.len()` database codes at once (`dist[j]`: the distance of code
+    /// `j`) into an empty list. The result is the state that entering them one by one in index
+    /// order leaves (the same bound, and the same best `k`): a counting pass finds the k-th
+    /// smallest distance `D`, then only the codes closer than `D` and the lowest-index ties at
+    /// `D` go in, instead of one entry per improvement of the running list, which is where the
+    /// many entries of a scan's start come from (about `k·ln(n/k)` of them).
+    pub(crate) fn seed(&mut self, dist: &[u32]) {
+        debug_assert!(self.keys.is_empty() && self.below == 0);
+        let mut hist = [0u32; 65];
+        if self.hist.len() > hist.len() || dist.len() > u32::MAX as usize {
+            for (j, &d) in dist.iter().enumerate() {
+                if d < self.bound {
+                    self.insert(d, j as u32);
+                }
+            }
+            return;
+        }
+        for &d in dist {
+            hist[d as usize] += 1;
+        }
+        // D: the smallest distance with at least k codes at or below it (none: all go in).
+        let (mut cum, mut cut) = (0usize, hist.len());
+        for (d, &c) in hist.iter().enumerate() {
+            if cum + c as usize >= self.k {
+                cut = d;
+                break;
+            }
+            cum += c as usize;
+        }
+        let mut ties = self.k.saturating_sub(cum);
+        for (j, &d) in dist.iter().enumerate() {
+            let at_cut = d as usize == cut;
+            if (d as usize) < cut || (at_cut && ties > 0) {
+                ties -= usize::from(at_cut);
+                self.insert(d, j as u32);
+            }
+        }
+    }
     #[inline(never)]
     fn cut(&mut self) {
         if self.keys.len() > self.k {
@@ -359,6 +397,37 @@ mod tests {
                 c
             })
             .collect()
+    }
+
+    /// Seeding a list equals entering the same codes one by one: same bound, same best k
+    /// (lowest-index ties), for heavy ties, fewer codes than k, and k = 1.
+    #[test]
+    fn seeding_equals_entering_one_by_one() {
+        let mut rng = lbssd_core::SplitMix64(5);
+        for (n, k, width) in [
+            (256, 10, 64),
+            (256, 10, 4),
+            (5, 10, 16),
+            (256, 1, 2),
+            (40, 64, 64),
+        ] {
+            let dist: Vec<u32> = (0..n)
+                .map(|_| (rng.next_u64() % (width as u64 + 1)) as u32)
+                .collect();
+            let mut seeded = TopList::new(k, 64);
+            seeded.seed(&dist);
+            let mut plain = TopList::new(k, 64);
+            for (j, &d) in dist.iter().enumerate() {
+                if d < plain.bound() {
+                    plain.insert(d, j as u32);
+                }
+            }
+            assert_eq!(seeded.bound(), plain.bound(), "n {n} k {k} width {width}");
+            let (mut a, mut b) = (vec![Match::default(); k], vec![Match::default(); k]);
+            seeded.write(&mut a);
+            plain.write(&mut b);
+            assert_eq!(a, b, "n {n} k {k} width {width}");
+        }
     }
 
     fn check_against_core<C: FastCode>(q: &[C], db: &[C]) {
