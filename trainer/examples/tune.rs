@@ -69,7 +69,10 @@ fn apply(cfg: &mut TrainConfig, spec: &str) -> Result<(), Error> {
             "lr" => cfg.lr = v.parse()?,
             "batch" => cfg.batch = v.parse()?,
             "decorrelation" => cfg.decorrelation = v.parse()?,
-            "margin" => cfg.margin_scale = v.parse()?,
+            "margin" => {
+                cfg.margin_scale = v.parse()?;
+                cfg.wide_margin_scale = cfg.margin_scale;
+            }
             "references" => cfg.references = v.parse()?,
             "seed" => cfg.seed = v.parse()?,
             "wks" => cfg.wks_energies = v.parse()?,

@@ -188,6 +188,10 @@ pub struct TrainConfig {
     /// The hinge margin on negatives is `margin_scale · √r` (default recipe only; 1 gives m² = r,
     /// the prototype; the default is 1.4).
     pub margin_scale: f64,
+    /// The margin scale used instead of `margin_scale` at 64 bits and more (the default recipe:
+    /// the same value; TOSCA's: 1.2). A separate field so that one configuration serves every
+    /// bit count of an evaluation.
+    pub wide_margin_scale: f64,
     /// WKS energies `E` appended to the geometry vector as extra inputs (format version 2;
     /// 0 = geometry vector only, as in the paper).
     pub wks_energies: u16,
@@ -221,6 +225,7 @@ impl TrainConfig {
             lr: 3e-3,
             decorrelation: if bits >= 64 { 0.05 } else { 0.0 },
             margin_scale: 1.4,
+            wide_margin_scale: 1.4,
             wks_energies: crate::features::DEFAULT_WKS_ENERGIES,
             near_negatives: 0,
             near_factor: 5.0,
@@ -237,12 +242,18 @@ impl TrainConfig {
     /// class-specific, drowned the WKS block there (32 bits, dog0–2 held out: hit@1% 15.9 with
     /// the default recipe, 44.2 with this one, 41.6 for WKS-LSH); the near negatives and the
     /// shorter training each helped on their own too.
+    ///
+    /// At 64 bits and more the hinge margin is `1.2·√r` instead of `1.4·√r`
+    /// ([`TrainConfig::wide_margin_scale`]; the same validation
+    /// split at 64 bits: hit@1% / hit@5% on dog0–2 49.0 / 78.8 → 52.1 / 79.3, on horse7–15
+    /// 52.1 / 77.2 → 55.1 / 78.9; WKS-LSH-64 50.5 / 78.4 and 49.0 / 80.2).
     pub fn tosca_recipe(bits: usize) -> Self {
         TrainConfig {
             bases: 4,
             near_negatives: 10,
             near_factor: 5.0,
             epochs: 2,
+            wide_margin_scale: 1.2,
             ..TrainConfig::default_recipe(bits)
         }
     }
@@ -267,7 +278,11 @@ impl TrainConfig {
             gamma: 0.001,
             negative: match self.recipe {
                 Recipe::Default => NegativeLoss::Hinge {
-                    margin: self.margin_scale * (self.bits as f64).sqrt(),
+                    margin: if self.bits >= 64 {
+                        self.wide_margin_scale
+                    } else {
+                        self.margin_scale
+                    } * (self.bits as f64).sqrt(),
                 },
                 Recipe::Paper => NegativeLoss::Paper,
             },

@@ -209,11 +209,12 @@ mod tests {
     use super::*;
     use crate::nn::{Act, NegativeLoss};
 
-    /// Pooling keeps a block's relative scales: σ = 1 and σ = 3 pool to √5 for both.
+    /// Pooling keeps a block's relative scales: σ = 1 and σ = 3 pool to √5 for both; an empty
+    /// block and dimensions outside every block are left alone.
     #[test]
     fn pooled_scales_are_the_root_mean_variance() {
         let mut inv = vec![1.0, 1.0 / 3.0, 0.5];
-        pool_scales(&mut inv, &[0..2]);
+        pool_scales(&mut inv, &[0..2, 2..2]);
         let want = 1.0 / 5f32.sqrt();
         assert!(
             (inv[0] - want).abs() < 1e-6 && (inv[1] - want).abs() < 1e-6,
