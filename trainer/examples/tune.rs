@@ -161,7 +161,7 @@ fn main() -> Result<(), Error> {
     let base = TrainConfig::default_recipe(bits);
     // Training data depends on `references`, `wks`, `bases` and `radius` only here; rebuilt
     // when one of them changes.
-    type DataKey = (usize, u16, u16, u64);
+    type DataKey = (usize, u16, u16, u64, u64);
     let mut data_for: Option<(DataKey, lbssd_trainer::experiment::TrainingData)> = None;
     let geo = eval_geodesics(&split.val, 1000)?;
     for spec in &args[3..] {
@@ -179,7 +179,8 @@ fn main() -> Result<(), Error> {
             cfg.references,
             cfg.wks_energies,
             cfg.bases,
-            cfg.radius_fraction.to_bits() ^ cfg.near_factor.to_bits().rotate_left(17),
+            cfg.radius_fraction.to_bits(),
+            cfg.near_factor.to_bits(),
         );
         if data_for.as_ref().is_none_or(|(k, _)| *k != key) {
             data_for = Some((key, training_data(&split.train, &cfg)?));

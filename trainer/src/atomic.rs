@@ -178,22 +178,28 @@ pub fn write_atomic(
     body: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
 ) -> std::io::Result<()> {
     let tmp = temporary_path(path);
-    let result = (|| {
-        let file = File::options().write(true).create_new(true).open(&tmp)?;
-        register(&tmp);
-        let mut w = BufWriter::new(file);
-        body(&mut w)?;
-        w.flush()?;
-        let file = w.into_inner().map_err(|e| e.into_error())?;
-        file.sync_all()?;
-        fs::rename(&tmp, path)
-    })();
+    let result = write_temporary(&tmp, body).and_then(|()| fs::rename(&tmp, path));
     if result.is_err() {
         // Best effort: the temporary may not exist if creating it was what failed.
         let _ = fs::remove_file(&tmp);
     }
     unregister(&tmp);
     result
+}
+
+/// Creates the temporary `tmp` (which must not exist), registers it for [`remove_pending`],
+/// writes it with `body`, flushes and syncs it. On error the caller removes and unregisters it.
+fn write_temporary(
+    tmp: &Path,
+    body: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    let file = File::options().write(true).create_new(true).open(tmp)?;
+    register(tmp);
+    let mut w = BufWriter::new(file);
+    body(&mut w)?;
+    w.flush()?;
+    let file = w.into_inner().map_err(|e| e.into_error())?;
+    file.sync_all()
 }
 
 /// [`write_atomic`] for a complete byte buffer.
@@ -333,15 +339,7 @@ impl Transaction {
             ));
         }
         let tmp = temporary_path(path);
-        let result = (|| {
-            let file = File::options().write(true).create_new(true).open(&tmp)?;
-            register(&tmp);
-            let mut w = BufWriter::new(file);
-            body(&mut w)?;
-            w.flush()?;
-            let file = w.into_inner().map_err(|e| e.into_error())?;
-            file.sync_all()
-        })();
+        let result = write_temporary(&tmp, body);
         match result {
             Ok(()) => {
                 self.files.push(StagedFile {

@@ -413,10 +413,7 @@ pub fn training_data(
             // Back to mesh units.
             let (limit, near_limit) = (radius / p.area_scale, near_radius / p.area_scale);
             Ok((0..refs[c].len())
-                .map(|r| {
-                    let column: Vec<f64> = (0..d.nrows()).map(|v| d[(v, r)]).collect();
-                    crate::pairs::within(&column, limit, near_limit)
-                })
+                .map(|r| crate::pairs::within(d.nrows(), |v| d[(v, r)], limit, near_limit))
                 .unzip())
         })
         .collect::<Result<_, ExperimentError>>()?;

@@ -50,7 +50,10 @@ impl Balls {
         let (members, near) = (0..vertices.len())
             .map(|s| {
                 (0..refs.len())
-                    .map(|r| within(&distance(s, r), radius, near_radius))
+                    .map(|r| {
+                        let d = distance(s, r);
+                        within(d.len(), |v| d[v], radius, near_radius)
+                    })
                     .unzip()
             })
             .unzip();
@@ -72,14 +75,26 @@ impl Balls {
     }
 }
 
-/// The sorted vertices with `d[v] ≤ radius` and those with `d[v] ≤ near_radius`.
-pub fn within(d: &[f64], radius: f64, near_radius: f64) -> (Vec<u32>, Vec<u32>) {
-    let pick = |limit: f64| {
-        (0..d.len() as u32)
-            .filter(|&v| d[v as usize] <= limit)
-            .collect()
-    };
-    (pick(radius), pick(near_radius.max(radius)))
+/// The sorted vertices `v < n` with `d(v) ≤ radius` and those with `d(v) ≤ near_radius`, in one
+/// pass over the distances.
+pub fn within(
+    n: usize,
+    d: impl Fn(usize) -> f64,
+    radius: f64,
+    near_radius: f64,
+) -> (Vec<u32>, Vec<u32>) {
+    let near_radius = near_radius.max(radius);
+    let (mut ball, mut near) = (Vec::new(), Vec::new());
+    for v in 0..n {
+        let x = d(v);
+        if x <= near_radius {
+            near.push(v as u32);
+            if x <= radius {
+                ball.push(v as u32);
+            }
+        }
+    }
+    (ball, near)
 }
 
 /// How many pairs of each kind one (shape pair, reference) draw contributes.
