@@ -79,6 +79,10 @@ enum Command {
         /// more; 1 = the plain single-shift solve).
         #[arg(long, default_value_t = 0)]
         slices: usize,
+        /// Power of the plain solve's Lanczos operator (0 = automatic: the squared operator at
+        /// the shift min(σ, −4π/area), falling back to power 1 at σ; 1; 2).
+        #[arg(long, default_value_t = 0)]
+        power: usize,
     },
     /// The main job on an embedded default: generate near-isometric shapes (or, with --data, run
     /// the SCAPE and TOSCA protocols), train LBSSD, fit the baselines, evaluate, and write the report, plots,
@@ -454,6 +458,7 @@ fn main() -> ExitCode {
             block,
             subspace,
             slices,
+            power,
         } => {
             let params = EigenParams {
                 k,
@@ -462,6 +467,7 @@ fn main() -> ExitCode {
                 block_size: block,
                 subspace_dim: subspace,
                 slices,
+                power,
                 ..Default::default()
             };
             spectrum(&mesh, &params, output, npz, f32)
@@ -613,14 +619,18 @@ fn spectrum(
     })?;
     println!("operators: {:.3} s", c.operator_seconds);
     println!(
-        "eigenpairs: {} in {:.3} s (max residual {:.2e}, orthogonality error {:.2e}, restarts {}, factor nnz {}, slices {})",
+        "eigenpairs: {} in {:.3} s (max residual {:.2e}, orthogonality error {:.2e}, restarts {}, factor nnz {}, slices {}, power {}, basis {}, operator columns {}, shift {:.4})",
         c.record.k(),
         c.eigen_seconds,
         c.record.max_residual,
         c.record.orthogonality_error,
         c.stats.restarts,
         c.stats.factor_nnz,
-        c.stats.slices
+        c.stats.slices,
+        c.stats.power,
+        c.stats.subspace_dim,
+        c.stats.operator_columns,
+        c.stats.shift
     );
     // `-o` and `--npz` together: both files or neither.
     let mut tx = Transaction::new();

@@ -733,7 +733,7 @@ pub fn compute(mesh: &Mesh, params: &crate::eigen::EigenParams) -> Result<Comput
         &spectrum,
         mesh_checksum(mesh),
         operators.area_scale,
-        params.shift,
+        spectrum.stats.shift,
     );
     Ok(Computed {
         operators,

@@ -100,11 +100,20 @@ struct ShiftInvert<'a> {
     sqrt_mass: &'a [f64],
     par: Par,
     columns: usize,
+    /// The Lanczos operator is `T^power`.
+    power: usize,
 }
 
 impl ShiftInvert<'_> {
-    /// `x ← T x`.
+    /// `x ← T^power x`, the Lanczos operator.
     fn apply(&mut self, mut x: MatMut<'_, f64>) {
+        for _ in 0..self.power {
+            self.apply_once(x.rb_mut());
+        }
+    }
+
+    /// `x ← T x`.
+    fn apply_once(&mut self, mut x: MatMut<'_, f64>) {
         scale_rows(x.rb_mut(), self.sqrt_mass);
         self.factor.solve(x.rb_mut(), self.par);
         scale_rows(x.rb_mut(), self.sqrt_mass);
@@ -112,30 +121,46 @@ impl ShiftInvert<'_> {
     }
 }
 
-/// The plain solve: σ = `params.shift` below the spectrum, Cholesky, the `k` smallest pairs.
-/// Returns `(values ascending, M-orthonormal vectors, stats)` before the sign rule and checks.
+/// The plain solve: `L − σM` factored by Cholesky at σ = `shift`, Lanczos on `T^power`
+/// (`power` 1 or 2; squaring needs a positive definite `T`, which a shift below the spectrum
+/// gives), the `k` smallest pairs. Convergence is first tested at `first_check` columns (at most
+/// `subspace`). Returns `(values ascending, M-orthonormal vectors, stats)` before the sign rule
+/// and checks.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn solve(
     l: &CsMat<f64>,
     mass: &[f64],
     params: &EigenParams,
+    shift: f64,
+    power: usize,
     subspace: usize,
+    first_check: usize,
     par: Par,
 ) -> Result<(Vec<f64>, Mat<f64>, SolveStats), EigenError> {
     let k = params.k;
-    let shifted: Vec<f64> = mass.iter().map(|m| -params.shift * m).collect();
+    let shifted: Vec<f64> = mass.iter().map(|m| -shift * m).collect();
     let factor = SpdFactor::new(l, 1.0, &shifted)?;
     drop(shifted);
     let target = Target {
         above: k,
         cut_below: f64::INFINITY,
         cut_above: f64::INFINITY,
-        // One sweep of the default subspace converges k = 300 on real meshes: test only when
-        // it is full (each test is a dense eigensolve of the projection).
-        min_dim: subspace,
+        min_dim: first_check.min(subspace),
     };
-    let out = run(l, mass, &factor, target, subspace, params, params.seed, par)?;
+    let out = run(
+        l,
+        mass,
+        &factor,
+        target,
+        subspace,
+        power,
+        params,
+        params.seed,
+        par,
+    )?;
     let mut stats = out.stats;
     stats.factor_nnz = factor.factor_nnz();
+    stats.shift = shift;
     let values = out.values[..k].to_vec();
     let vectors = out.vectors.subcols(0, k).to_owned();
     Ok((values, vectors, stats))
@@ -151,9 +176,11 @@ pub(super) struct RunOutput {
     pub stats: SolveStats,
 }
 
-/// Block Lanczos on `T = D (L − σM)⁻¹ D` (`inverse` applies `(L − σM)⁻¹`) until `target` is
-/// converged, then refinement and Rayleigh–Ritz with `(L, M)` on the wanted Ritz vectors plus
-/// `max(block, 16)` guards.
+/// Block Lanczos on `T^power`, `T = D (L − σM)⁻¹ D` (`inverse` applies `(L − σM)⁻¹`), until
+/// `target` is converged, then refinement (one application of `T` itself) and Rayleigh–Ritz
+/// with `(L, M)` on the wanted Ritz vectors plus `max(block, 16)` guards. With `power = 2` the
+/// Ritz values are `θ²`, so `T` must be positive definite (σ below the spectrum): ranking by
+/// `θ²` is then ranking by `θ`.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn run(
     l: &CsMat<f64>,
@@ -161,6 +188,7 @@ pub(super) fn run(
     inverse: &dyn Inverse,
     target: Target,
     subspace: usize,
+    power: usize,
     params: &EigenParams,
     seed: u64,
     par: Par,
@@ -173,6 +201,7 @@ pub(super) fn run(
         sqrt_mass: &sqrt_mass,
         par,
         columns: 0,
+        power,
     };
     let mmax = subspace.div_ceil(b) * b;
     let mut q = Mat::<f64>::zeros(n, mmax + b);
@@ -207,6 +236,8 @@ pub(super) fn run(
     // part of the run while the run stops soon after the target has converged.
     let check_step = |m: usize| (m / 4).max(4 * b).div_ceil(b) * b;
     let mut next_check = target.min_dim.max(b).min(mmax);
+    // The previous test's `(columns, wanted pairs converged)`, for the predicted next test.
+    let mut last_test: Option<(usize, usize)> = None;
     loop {
         while m + b <= mmax && m < next_check {
             if crate::interrupt::requested() {
@@ -267,7 +298,18 @@ pub(super) fn run(
             let stats = SolveStats {
                 subspace_dim: mmax,
                 restarts,
+                power,
                 ..Default::default()
+            };
+            // Ritz values of `T` itself (the power is odd-symmetric only for power 1; with
+            // power 2, T is positive definite).
+            let theta: Vec<f64> = if power == 1 {
+                theta
+            } else {
+                theta
+                    .iter()
+                    .map(|t| t.abs().powf(1.0 / power as f64))
+                    .collect()
             };
             return refine(
                 l,
@@ -285,8 +327,14 @@ pub(super) fn run(
             );
         }
         if !full {
-            // Not full yet: expand further before testing again.
-            next_check = m + check_step(m);
+            // Not full yet: expand further before testing again, after the quarter step or,
+            // when the convergence rate predicts the wanted pairs sooner, then.
+            let have = wanted
+                .as_ref()
+                .map_or(0, |(w, _)| w.iter().filter(|&&j| conv[j]).count());
+            let need = wanted.as_ref().map_or(target.above, |(w, _)| w.len());
+            next_check = m + predicted_step(need, have, m, last_test, b).min(check_step(m));
+            last_test = Some((m, have));
             continue;
         }
         if restarts >= params.max_restarts {
@@ -330,6 +378,30 @@ pub(super) fn run(
         fresh = true;
         next_check = mmax;
     }
+}
+
+/// Wanted pairs converged per basis column assumed before two tests have measured it (measured
+/// 0.45–0.5 near the 300th pair of a SCAPE pose with the squared operator, 0.4 without).
+const CONVERGENCE_RATE: f64 = 0.4;
+
+/// Columns to add before the next convergence test: enough for the `need − have` pairs still
+/// unconverged at the rate measured between the last two tests (`last` = the previous test's
+/// columns and converged count; [`CONVERGENCE_RATE`] before that, clamped to 0.1–1 pair per
+/// column), plus one block, rounded up to whole blocks.
+fn predicted_step(
+    need: usize,
+    have: usize,
+    m: usize,
+    last: Option<(usize, usize)>,
+    b: usize,
+) -> usize {
+    let rate = match last {
+        Some((m0, h0)) if m > m0 && have > h0 => (have - h0) as f64 / (m - m0) as f64,
+        _ => CONVERGENCE_RATE,
+    }
+    .clamp(0.1, 1.0);
+    let cols = (need.saturating_sub(have) as f64 / rate).ceil() as usize + b;
+    cols.div_ceil(b) * b
 }
 
 /// Buffers reused by every [`expand`] of a run (no per-block allocation).
@@ -689,7 +761,7 @@ fn refine(
         1.0,
         par,
     );
-    op.apply(z.as_mut());
+    op.apply_once(z.as_mut());
     for (j, t) in theta.iter().enumerate().take(kk) {
         let s = 1.0 / t;
         for x in col_slice(z.as_mut(), j) {
@@ -779,6 +851,19 @@ mod tests {
             }
         }
         e
+    }
+
+    #[test]
+    fn predicted_step_follows_the_measured_rate() {
+        // No earlier test: the default rate 0.4 → 20 pairs need 50 columns, plus a block, in
+        // blocks of 16.
+        assert_eq!(predicted_step(300, 280, 672, None, 16), 80);
+        // Measured 0.5 pairs per column between the tests: 20 pairs → 40 + 16 columns.
+        assert_eq!(predicted_step(300, 280, 672, Some((608, 248)), 16), 64);
+        // Rates are clamped to 0.1–1: a jump of 200 pairs in 64 columns counts as 1 per column.
+        assert_eq!(predicted_step(300, 290, 672, Some((608, 90)), 16), 32);
+        // Nothing left (or no progress measured): one block beyond the default-rate estimate.
+        assert_eq!(predicted_step(300, 300, 672, Some((608, 300)), 16), 16);
     }
 
     #[test]

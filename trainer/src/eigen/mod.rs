@@ -25,6 +25,14 @@
 //! refined by one more application of `T` and a final Rayleigh–Ritz step with `(L, M)` itself,
 //! and every returned pair is checked against `L` and `M` directly.
 //!
+//! By default ([`EigenParams::power`]) the plain solve runs this Lanczos on `T²` instead of `T`,
+//! at the shift `min(σ, −4π/area)`: squaring doubles the relative gaps at the end of the wanted
+//! spectrum, so the basis shrinks from about 3.1k to 2.4k columns (the re-orthogonalisation,
+//! which dominates, shrinks with its square) for one more pair of triangular solves per column;
+//! the shift keeps the spread of `T²` near `k²` instead of `(λ_k/0.01)²`. The refinement uses
+//! `T` itself. If that run does not converge within a few restarts or fails the final checks,
+//! the plain solve on `T` at σ runs instead.
+//!
 //! With [`EigenParams::slices`] `≥ 2` (the default on two or more threads for `k ≥ 120`) the `k`
 //! pairs come instead from several independent runs at shifts spread over the wanted part of
 //! the spectrum (spectrum slicing), run in parallel, each converging only the eigenvalues near its
@@ -93,6 +101,18 @@ pub struct EigenParams {
     /// Acceptance tolerance on [`Spectrum::orthogonality_error`]; a larger error returns
     /// [`EigenError::NotOrthogonal`]. Default 1e-8.
     pub orthogonality_tolerance: f64,
+    /// Power `p` of the operator the plain (single-shift) Lanczos runs on, `T^p`: `0` (the
+    /// default) = automatic, `1` or `2`. Squaring doubles the relative gaps at the end of the
+    /// wanted part of the spectrum (`θ_k² − θ_{k+1}² ≈ 2θ_k(θ_k − θ_{k+1})`), so the `k` pairs
+    /// converge in a smaller basis (about 2.4k instead of 3.1k columns for 300 pairs of a
+    /// SCAPE pose) for twice the triangular solves per column, which are cheap next to the
+    /// re-orthogonalisation. It also squares the spread `θ_max/θ_k` of the operator, which must
+    /// stay far from `1/ε`: with `p = 2` the run uses the shift `min(shift, −4π/Σmass)` (Weyl's
+    /// law puts `λ_j` near `4πj/area` on a surface, so the spread is then about `k`) instead of
+    /// `shift`. Automatic: `p = 2` for the plain solve, falling back to `p = 1` at `shift` when
+    /// that run does not converge within 4 restarts or fails the final checks. Spectrum slices
+    /// always use `p = 1` (their shifted operators are indefinite).
+    pub power: usize,
 }
 
 impl Default for EigenParams {
@@ -109,6 +129,7 @@ impl Default for EigenParams {
             threads: 1,
             slices: 0,
             orthogonality_tolerance: 1e-8,
+            power: 0,
         }
     }
 }
@@ -133,6 +154,12 @@ pub struct SolveStats {
     /// slices, `subspace_dim` is the largest of the runs', `restarts` and `operator_columns`
     /// are summed and `factor_nnz` is the largest factor.
     pub slices: usize,
+    /// Power of the Lanczos operator of the run that produced the pairs (see
+    /// [`EigenParams::power`]; 1 with slices, 0 for the dense path).
+    pub power: usize,
+    /// Shift σ that run factored `L − σM` at (the bottom shift with slices, 0 for the dense
+    /// path).
+    pub shift: f64,
 }
 
 /// The `k` smallest eigenpairs of `L φ = λ M φ`.
@@ -333,21 +360,18 @@ pub fn solve(
             "orthogonality_tolerance must be positive",
         ));
     }
+    if params.power > 2 {
+        return Err(EigenError::BadParams("power must be 0 (automatic), 1 or 2"));
+    }
     let b = params.block_size;
-    let subspace = match params.subspace_dim {
-        Some(m) => {
-            if m < k + b {
-                return Err(EigenError::BadParams(
-                    "subspace_dim must be at least k + block_size",
-                ));
-            }
-            m
+    if let Some(m) = params.subspace_dim {
+        if m < k + b {
+            return Err(EigenError::BadParams(
+                "subspace_dim must be at least k + block_size",
+            ));
         }
-        None => {
-            let m = (3 * k + 4 * b).max(k + 64);
-            m.div_ceil(b) * b
-        }
-    };
+    }
+    let subspace = subspace_for(params, 1);
     let par = if params.threads > 1 {
         faer::Par::rayon(params.threads)
     } else {
@@ -382,12 +406,39 @@ pub fn solve(
                 }
             }
         }
+        if params.power != 1 {
+            // The squared operator at a shift near λ₁'s scale (see `EigenParams::power`).
+            let area: f64 = mass.iter().sum();
+            let shift = params.shift.min(-4.0 * std::f64::consts::PI / area);
+            let mut p = params.clone();
+            if params.power == 0 {
+                p.max_restarts = p.max_restarts.min(SQUARED_MAX_RESTARTS);
+            }
+            let sub = subspace_for(params, 2);
+            let first = (SQUARED_FIRST_CHECK * k as f64) as usize + b;
+            let run = lanczos::solve(stiffness, mass, &p, shift, 2, sub, first, par);
+            let explicit = params.power == 2;
+            match run {
+                Ok((values, vectors, mut stats)) => {
+                    stats.slices = 1;
+                    match finish(stiffness, mass, values, vectors, stats, params) {
+                        Err(
+                            EigenError::ResidualTooLarge { .. } | EigenError::NotOrthogonal { .. },
+                        ) if !explicit => {}
+                        other => return other,
+                    }
+                }
+                Err(EigenError::NotConverged { .. }) if !explicit => {}
+                Err(e) => return Err(e),
+            }
+        }
         // Hard pencils (tiny, tightly clustered eigenvalues) can fail the final check at the
         // default Lanczos tolerance; retry with a 100× tighter one, down to 1e-12, before
         // giving up. Real meshes pass on the first try.
         let mut p = params.clone();
         loop {
-            let (values, vectors, mut stats) = lanczos::solve(stiffness, mass, &p, subspace, par)?;
+            let (values, vectors, mut stats) =
+                lanczos::solve(stiffness, mass, &p, p.shift, 1, subspace, subspace, par)?;
             stats.slices = 1;
             stats.tightenings = ((params.tolerance / p.tolerance).log10() / 2.0).round() as usize;
             match finish(stiffness, mass, values, vectors, stats, params) {
@@ -399,6 +450,25 @@ pub fn solve(
         }
     };
     finish(stiffness, mass, values, vectors, stats, params)
+}
+
+/// Restarts allowed to the automatic squared run before it gives way to the plain one.
+const SQUARED_MAX_RESTARTS: usize = 4;
+
+/// First convergence test of the squared run at this many columns per wanted pair (plus a
+/// block): 300 pairs of a SCAPE pose converge at about 2.4 per pair.
+const SQUARED_FIRST_CHECK: f64 = 2.2;
+
+/// Krylov basis size of the plain solve with operator power `power`: `params.subspace_dim`, or
+/// `3k + 4·block` (power 1) / `2.6k + 4·block` (power 2), at least `k + 64`, rounded up to a
+/// multiple of the block size.
+fn subspace_for(params: &EigenParams, power: usize) -> usize {
+    let (k, b) = (params.k, params.block_size);
+    params.subspace_dim.unwrap_or_else(|| {
+        let per_pair = if power == 2 { 2.6 } else { 3.0 };
+        let m = ((per_pair * k as f64).ceil() as usize + 4 * b).max(k + 64);
+        m.div_ceil(b) * b
+    })
 }
 
 /// Dense fallback: `C = M^-½ L M^-½`, full symmetric eigendecomposition, first `k` pairs.

@@ -235,6 +235,7 @@ pub(super) fn solve(
                     &r.factor,
                     r.target,
                     r.subspace,
+                    1,
                     params,
                     seed,
                     Par::Seq,
@@ -339,6 +340,8 @@ pub(super) fn solve(
     }
     let mut stats = SolveStats {
         slices: s_count,
+        power: 1,
+        shift: params.shift,
         ..Default::default()
     };
     for (o, r) in outs.iter().zip(&runs) {
