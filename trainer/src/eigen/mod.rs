@@ -503,34 +503,29 @@ fn finish(
     stats: SolveStats,
     params: &EigenParams,
 ) -> Result<Spectrum, EigenError> {
-    let n = vectors.nrows();
     let k = vectors.ncols();
     for j in 0..k {
         let col = sparse_ops::col_slice(vectors.as_mut(), j);
         apply_sign_rule(col);
     }
-    let lphi = sparse_ops::spmm(l, vectors.as_ref(), params.threads > 1);
-    let abs_lphi = sparse_ops::spmm_abs(l, vectors.as_ref(), params.threads > 1);
-    let mut residuals = Vec::with_capacity(k);
-    for (j, &lam) in values.iter().enumerate() {
-        let (mut r2, mut lp2, mut mp2, mut a2) = (0.0, 0.0, 0.0, 0.0);
-        for i in 0..n {
-            let mphi = mass[i] * vectors[(i, j)];
-            let lp = lphi[(i, j)];
-            r2 += (lp - lam * mphi).powi(2);
-            lp2 += lp * lp;
-            mp2 += mphi * mphi;
-            a2 += abs_lphi[(i, j)].powi(2);
-        }
-        let mnorm = mp2.sqrt();
-        let denom = (lam.abs() * mnorm + lp2.sqrt()).max(NULL_FLOOR * a2.sqrt());
-        let res = if denom > 0.0 {
-            r2.sqrt() / denom
-        } else {
-            f64::INFINITY
-        };
-        residuals.push(if res.is_nan() { f64::INFINITY } else { res });
-    }
+    let sums = sparse_ops::residual_sums(l, mass, &values, vectors.as_ref(), params.threads > 1);
+    let residuals: Vec<f64> = values
+        .iter()
+        .zip(&sums)
+        .map(|(&lam, &[r2, lp2, mp2, a2])| {
+            let denom = (lam.abs() * mp2.sqrt() + lp2.sqrt()).max(NULL_FLOOR * a2.sqrt());
+            let res = if denom > 0.0 {
+                r2.sqrt() / denom
+            } else {
+                f64::INFINITY
+            };
+            if res.is_nan() {
+                f64::INFINITY
+            } else {
+                res
+            }
+        })
+        .collect();
     let max_residual = residuals.iter().fold(0.0f64, |a, &r| a.max(r));
     let orthogonality_error = m_orthogonality_error(vectors.as_ref(), mass, params.threads);
     if max_residual.is_nan() || max_residual > params.residual_tolerance {

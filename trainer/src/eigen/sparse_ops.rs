@@ -11,11 +11,55 @@ pub(crate) fn spmm(a: &CsMat<f64>, x: MatRef<'_, f64>, parallel: bool) -> Mat<f6
     spmm_with(a, x, parallel, |v| v)
 }
 
-/// `y = |A| |x|` (entrywise absolute values), the scale of the rounding error of `A x`.
-pub(crate) fn spmm_abs(a: &CsMat<f64>, x: MatRef<'_, f64>, parallel: bool) -> Mat<f64> {
-    let ax = x.to_owned();
-    let ax = Mat::from_fn(ax.nrows(), ax.ncols(), |i, j| ax[(i, j)].abs());
-    spmm_with(a, ax.as_ref(), parallel, f64::abs)
+/// Per-column sums of squares for the residual of the pairs `(values[j], x[:, j])` of the pencil
+/// `(A, diag(mass))`, in one pass over `A` per column and without storing `A x`: for each `j`
+/// `[‖A x_j − λ_j M x_j‖², ‖A x_j‖², ‖M x_j‖², ‖|A| |x_j|‖²]` (the last is the scale of the
+/// rounding error of `A x_j`). `A` is used as stored (a CSC matrix is converted to CSR first),
+/// not assumed symmetric. Columns run in parallel when `parallel` is true.
+pub(crate) fn residual_sums(
+    a: &CsMat<f64>,
+    mass: &[f64],
+    values: &[f64],
+    x: MatRef<'_, f64>,
+    parallel: bool,
+) -> Vec<[f64; 4]> {
+    let csr;
+    let a = if a.is_csr() {
+        a
+    } else {
+        csr = a.to_csr();
+        &csr
+    };
+    let indptr = a.indptr();
+    let (indices, data) = (a.indices(), a.data());
+    let column = |j: usize| {
+        let xj = x
+            .col(j)
+            .try_as_col_major()
+            .expect("column-major")
+            .as_slice();
+        let lam = values[j];
+        let mut sums = [0.0; 4];
+        for (o, (&m, &xo)) in mass.iter().zip(xj).enumerate() {
+            let (mut lp, mut abs) = (0.0, 0.0);
+            for p in indptr.outer_inds_sz(o) {
+                let (v, xi) = (data[p], xj[indices[p]]);
+                lp += v * xi;
+                abs += (v * xi).abs();
+            }
+            let mx = m * xo;
+            sums[0] += (lp - lam * mx) * (lp - lam * mx);
+            sums[1] += lp * lp;
+            sums[2] += mx * mx;
+            sums[3] += abs * abs;
+        }
+        sums
+    };
+    if parallel {
+        (0..x.ncols()).into_par_iter().map(column).collect()
+    } else {
+        (0..x.ncols()).map(column).collect()
+    }
 }
 
 fn spmm_with(
