@@ -731,6 +731,31 @@ fn two_cols(w: MatMut<'_, f64>, i: usize, j: usize) -> (&[f64], &mut [f64]) {
     (wi, wj)
 }
 
+/// `aᵀb` for a product known to be symmetric (`S = ZᵀZ`, `G = ZᵀCZ` with `C` symmetric): only
+/// the lower triangle is computed (half the flops of the full product), then mirrored.
+pub(super) fn symmetric_product(a: MatRef<'_, f64>, b: MatRef<'_, f64>, par: Par) -> Mat<f64> {
+    use faer::linalg::matmul::triangular::{self, BlockStructure};
+    let k = a.ncols();
+    let mut out = Mat::<f64>::zeros(k, k);
+    triangular::matmul(
+        out.as_mut(),
+        BlockStructure::TriangularLower,
+        Accum::Replace,
+        a.transpose(),
+        BlockStructure::Rectangular,
+        b,
+        BlockStructure::Rectangular,
+        1.0,
+        par,
+    );
+    for j in 0..k {
+        for i in 0..j {
+            out[(i, j)] = out[(j, i)];
+        }
+    }
+    out
+}
+
 /// Refinement and final Rayleigh–Ritz with `(L, M)`.
 #[allow(clippy::too_many_arguments)]
 fn refine(
@@ -769,33 +794,15 @@ fn refine(
         }
     }
     // Gram matrix S = ZᵀZ and projected stiffness G = Zᵀ C Z, C = D⁻¹ L D⁻¹.
-    let mut s = Mat::<f64>::zeros(kk, kk);
-    matmul(
-        s.as_mut(),
-        Accum::Replace,
-        z.transpose(),
-        z.as_ref(),
-        1.0,
-        par,
-    );
+    let s = symmetric_product(z.as_ref(), z.as_ref(), par);
     let inv_sqrt: Vec<f64> = sqrt_mass.iter().map(|d| 1.0 / d).collect();
     let mut zs = z.clone();
     scale_rows(zs.as_mut(), &inv_sqrt);
     let mut cz = spmm(l, zs.as_ref(), params.threads > 1);
     drop(zs);
     scale_rows(cz.as_mut(), &inv_sqrt);
-    let mut g = Mat::<f64>::zeros(kk, kk);
-    matmul(
-        g.as_mut(),
-        Accum::Replace,
-        z.transpose(),
-        cz.as_ref(),
-        1.0,
-        par,
-    );
+    let g = symmetric_product(z.as_ref(), cz.as_ref(), par);
     drop(cz);
-    let s = Mat::from_fn(kk, kk, |i, j| 0.5 * (s[(i, j)] + s[(j, i)]));
-    let g = Mat::from_fn(kk, kk, |i, j| 0.5 * (g[(i, j)] + g[(j, i)]));
     // S = LLᵀ; G' = L⁻¹ G L⁻ᵀ; G' = V Λ Vᵀ; Φ-coefficients W = L⁻ᵀ V.
     let lo = cholesky_lower(s.as_ref(), par).ok_or(EigenError::DenseEigen)?;
     let mut gp = g;

@@ -567,20 +567,12 @@ pub fn m_orthogonality_error(phi: MatRef<'_, f64>, mass: &[f64], threads: usize)
     let mut y = phi.to_owned();
     sparse_ops::scale_rows(y.as_mut(), &sq);
     let k = y.ncols();
-    let mut g = Mat::<f64>::zeros(k, k);
     let par = if threads > 1 {
         faer::Par::rayon(threads)
     } else {
         faer::Par::Seq
     };
-    faer::linalg::matmul::matmul(
-        g.as_mut(),
-        faer::Accum::Replace,
-        y.transpose(),
-        y.as_ref(),
-        1.0,
-        par,
-    );
+    let g = lanczos::symmetric_product(y.as_ref(), y.as_ref(), par);
     let mut err = 0.0f64;
     for j in 0..k {
         for i in 0..k {
