@@ -14,6 +14,8 @@
 #   BENCH_THREADS    thread counts to compare, space separated (default "1 2"). For each count t,
 #                    lbssd runs with --threads t and scipy with OPENBLAS_NUM_THREADS=t (its
 #                    default on this 2-core machine is 2), so both sides get the same cores.
+#   BENCH_ARGS       extra arguments for `lbssd spectrum` (e.g. "--power 1" or "--slices 1"), to
+#                    compare solver settings against scipy in the same run.
 # scipy runs with OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE unset.
 set -euo pipefail
 
@@ -23,6 +25,7 @@ data="${LBSSD_DATA:-$root/../shared/data}"
 venv="${BENCH_VENV:-$root/target/bench-venv}"
 k="${BENCH_K:-300}"
 threads="${BENCH_THREADS:-1 2}"
+read -r -a extra <<<"${BENCH_ARGS:-}"
 
 if [ "$#" -gt 0 ]; then
   meshes=("$@")
@@ -46,19 +49,19 @@ fi
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 
-echo "| mesh | #V | threads | operators (s) | lbssd $k pairs (s) | slices | scipy eigsh (s) | ratio | max rel. λ diff | lbssd max residual | lbssd peak RSS (MiB) | load before |"
+echo "| mesh | #V | threads | operators (s) | lbssd $k pairs (s) | slices × operator | scipy eigsh (s) | ratio | max rel. λ diff | lbssd max residual | lbssd peak RSS (MiB) | load before |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
 for m in "${meshes[@]}"; do
   name="$(basename "$m" .off)"
   for t in $threads; do
     load="$(cut -d' ' -f1 /proc/loadavg)"
-    out="$(/usr/bin/time -f "%M" -o "$tmp/rss" "$bin" spectrum "$m" -k "$k" --threads "$t" -o "$tmp/$name.spec" --npz "$tmp/$name.npz" 2>/dev/null)"
+    out="$(/usr/bin/time -f "%M" -o "$tmp/rss" "$bin" spectrum "$m" -k "$k" --threads "$t" "${extra[@]}" -o "$tmp/$name.spec" --npz "$tmp/$name.npz" 2>/dev/null)"
     rss="$(awk '{ printf "%.0f", $1 / 1024 }' "$tmp/rss")"
     nv="$(sed -n 's/^mesh: .* (\([0-9]*\) vertices.*/\1/p' <<<"$out")"
     ops="$(sed -n 's/^operators: \([0-9.]*\) s$/\1/p' <<<"$out")"
     eig="$(sed -n 's/^eigenpairs: [0-9]* in \([0-9.]*\) s .*/\1/p' <<<"$out")"
     res="$(sed -n 's/^eigenpairs: .*max residual \([0-9.e+-]*\),.*/\1/p' <<<"$out")"
-    sl="$(sed -n 's/^eigenpairs: .*slices \([0-9]*\))$/\1/p' <<<"$out")"
+    sl="$(sed -n 's/^eigenpairs: .*slices \([0-9]*\), power \([0-9]*\),.*/\1 × T^\2/p' <<<"$out")"
     sp="$(env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE OPENBLAS_NUM_THREADS="$t" "$venv/bin/python" "$root/scripts/bench_spectrum.py" "$tmp/$name.npz" "$k")"
     st="$(sed -n 's/.*scipy_seconds=\([0-9.]*\).*/\1/p' <<<"$sp")"
     rel="$(sed -n 's/.*max_rel_diff=\([0-9.e+-]*\).*/\1/p' <<<"$sp")"

@@ -153,3 +153,47 @@ fn power_above_two_is_rejected() {
     );
     assert!(matches!(r, Err(EigenError::BadParams(_))), "{r:?}");
 }
+
+#[test]
+fn two_threads_and_slices_give_the_same_pairs() {
+    // The plain squared solve on two threads (rows of the products and columns of the solves
+    // split between the threads), and spectrum slicing whose bottom run is squared, against the
+    // sequential plain solve with power 1.
+    let ops = torus();
+    let k = 160;
+    let base = EigenParams {
+        k,
+        power: 1,
+        slices: 1,
+        ..Default::default()
+    };
+    let reference = solve(&ops, base.clone()).unwrap();
+    let parallel = solve(
+        &ops,
+        EigenParams {
+            threads: 2,
+            power: 0,
+            ..base.clone()
+        },
+    )
+    .unwrap();
+    assert_eq!((parallel.stats.power, parallel.stats.slices), (2, 1));
+    assert!(max_value_diff(&reference, &parallel) < 1e-10);
+    for power in [0, 1] {
+        let sliced = solve(
+            &ops,
+            EigenParams {
+                threads: 2,
+                slices: 2,
+                power,
+                ..base.clone()
+            },
+        )
+        .unwrap();
+        assert_eq!(sliced.stats.slices, 2, "power {power}: slicing fell back");
+        assert_eq!(sliced.stats.power, if power == 0 { 2 } else { 1 });
+        let diff = max_value_diff(&reference, &sliced);
+        assert!(diff < 1e-9, "power {power}: {diff:.2e}");
+        assert!(sliced.max_residual < 1e-8 && sliced.orthogonality_error < 1e-8);
+    }
+}

@@ -18,6 +18,7 @@ use super::{EigenError, EigenParams, SolveStats, SpdFactor};
 use faer::linalg::matmul::matmul;
 use faer::prelude::{IntoConst, Reborrow, ReborrowMut};
 use faer::{Accum, Mat, MatMut, MatRef, Par};
+use rayon::prelude::*;
 use sprs::CsMat;
 
 /// See [`expand`]: when the full re-orthogonalisation pass removes more than this fraction of
@@ -28,7 +29,7 @@ use sprs::CsMat;
 const REORTH_DROP: f64 = 1.0;
 
 /// `(L − σM)⁻¹` applied in place to a block of columns.
-pub(super) trait Inverse {
+pub(super) trait Inverse: Sync {
     /// `x ← (L − σM)⁻¹ x`.
     fn solve(&self, x: MatMut<'_, f64>, par: Par);
 }
@@ -112,10 +113,20 @@ impl ShiftInvert<'_> {
         }
     }
 
-    /// `x ← T x`.
+    /// `x ← T x`. On several threads the columns are split between them, each solving its
+    /// share sequentially (the triangular solves of one block scale poorly inside faer).
     fn apply_once(&mut self, mut x: MatMut<'_, f64>) {
         scale_rows(x.rb_mut(), self.sqrt_mass);
-        self.factor.solve(x.rb_mut(), self.par);
+        let threads = self.par.degree();
+        if threads > 1 && x.ncols() > 1 {
+            let width = x.ncols().div_ceil(threads);
+            let factor = self.factor;
+            x.rb_mut()
+                .par_col_chunks_mut(width)
+                .for_each(|chunk| factor.solve(chunk, Par::Seq));
+        } else {
+            self.factor.solve(x.rb_mut(), self.par);
+        }
         scale_rows(x.rb_mut(), self.sqrt_mass);
         self.columns += x.ncols();
     }
@@ -195,6 +206,12 @@ pub(super) fn run(
 ) -> Result<RunOutput, EigenError> {
     let n = mass.len();
     let b = params.block_size;
+    // The window of `target` is in units of θ; the Ritz values are θ^power.
+    let mut target = target;
+    if power != 1 {
+        target.cut_above = target.cut_above.powi(power as i32);
+        target.cut_below = target.cut_below.powi(power as i32);
+    }
     let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
     let mut op = ShiftInvert {
         factor: inverse,
@@ -455,7 +472,35 @@ fn project(
     par: Par,
 ) {
     let mut ct = ct.subcols_mut(0, basis.ncols());
-    matmul(ct.rb_mut(), Accum::Replace, w.transpose(), basis, 1.0, par);
+    let threads = par.degree();
+    if threads > 1 {
+        // Each thread takes a contiguous range of rows and its partial product; the partials
+        // are summed (faer's own parallel split of this shape scales poorly).
+        let rows = basis.nrows().div_ceil(threads);
+        let partials: Vec<Mat<f64>> = (0..threads)
+            .into_par_iter()
+            .map(|t| {
+                let r0 = (t * rows).min(basis.nrows());
+                let r = rows.min(basis.nrows() - r0);
+                let mut part = Mat::<f64>::zeros(w.ncols(), basis.ncols());
+                matmul(
+                    part.as_mut(),
+                    Accum::Replace,
+                    w.subrows(r0, r).transpose(),
+                    basis.subrows(r0, r),
+                    1.0,
+                    Par::Seq,
+                );
+                part
+            })
+            .collect();
+        ct.copy_from(&partials[0]);
+        for part in &partials[1..] {
+            ct += part;
+        }
+    } else {
+        matmul(ct.rb_mut(), Accum::Replace, w.transpose(), basis, 1.0, par);
+    }
     c.copy_from(ct.rb().transpose());
 }
 
@@ -477,8 +522,17 @@ fn product_by_rows(
     alpha: f64,
     par: Par,
 ) {
-    if !matches!(par, Par::Seq) {
-        matmul(dst, accum, a, b, alpha, par);
+    let threads = par.degree();
+    if threads > 1 {
+        // Contiguous row ranges, one per thread, each in sequential chunks.
+        let rows = dst.nrows().div_ceil(threads).max(1);
+        dst.par_row_chunks_mut(rows)
+            .enumerate()
+            .for_each(|(t, chunk)| {
+                let r0 = t * rows;
+                let r = chunk.nrows();
+                product_by_rows(chunk, accum, a.subrows(r0, r), b, alpha, Par::Seq);
+            });
         return;
     }
     let n = dst.nrows();

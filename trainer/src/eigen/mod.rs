@@ -89,8 +89,8 @@ pub struct EigenParams {
     /// bit-identical output on the same machine and thread count.
     pub seed: u64,
     /// Threads (1 = sequential). Default 1. With spectrum slicing the slices run in parallel,
-    /// one per thread, each sequential inside; the plain solve uses them for faer's dense
-    /// products and solves instead.
+    /// one per thread, each sequential inside; the plain solve splits the rows of its basis
+    /// products and the columns of each block's triangular solves between them instead.
     pub threads: usize,
     /// Spectrum slicing: the number of independent shift-invert runs the `k` pairs are split
     /// into (see the module docs). `0` (the default) chooses automatically: 1 below `k = 120`,
