@@ -68,7 +68,10 @@ fn apply(cfg: &mut TrainConfig, spec: &str) -> Result<(), Error> {
             "epochs" => cfg.epochs = v.parse()?,
             "lr" => cfg.lr = v.parse()?,
             "batch" => cfg.batch = v.parse()?,
-            "decorrelation" => cfg.decorrelation = v.parse()?,
+            "decorrelation" => {
+                cfg.decorrelation = v.parse()?;
+                cfg.wide_decorrelation = cfg.decorrelation;
+            }
             "margin" => {
                 cfg.margin_scale = v.parse()?;
                 cfg.wide_margin_scale = cfg.margin_scale;

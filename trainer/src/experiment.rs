@@ -183,8 +183,13 @@ pub struct TrainConfig {
     pub batch: usize,
     /// Initial learning rate.
     pub lr: f64,
-    /// Output decorrelation weight (0 = off).
+    /// Output decorrelation weight below 64 bits (0 = off).
     pub decorrelation: f64,
+    /// The decorrelation weight used instead of `decorrelation` at 64 bits and more (the default
+    /// recipe: 0.05, which helped SCAPE at 64 bits; TOSCA's: 8; the paper's: 0). A separate
+    /// field, like [`TrainConfig::wide_margin_scale`], so that one configuration serves every
+    /// bit count.
+    pub wide_decorrelation: f64,
     /// The hinge margin on negatives is `margin_scale · √r` (default recipe only; 1 gives m² = r,
     /// the prototype; the default is 1.4).
     pub margin_scale: f64,
@@ -223,7 +228,8 @@ impl TrainConfig {
             epochs: 8,
             batch: 2048,
             lr: 3e-3,
-            decorrelation: if bits >= 64 { 0.05 } else { 0.0 },
+            decorrelation: 0.0,
+            wide_decorrelation: 0.05,
             margin_scale: 1.4,
             wide_margin_scale: 1.4,
             wks_energies: crate::features::DEFAULT_WKS_ENERGIES,
@@ -246,7 +252,10 @@ impl TrainConfig {
     /// At 64 bits and more the hinge margin is `1.2·√r` instead of `1.4·√r`
     /// ([`TrainConfig::wide_margin_scale`]; the same validation
     /// split at 64 bits: hit@1% / hit@5% on dog0–2 49.0 / 78.8 → 52.1 / 79.3, on horse7–15
-    /// 52.1 / 77.2 → 55.1 / 78.9; WKS-LSH-64 50.5 / 78.4 and 49.0 / 80.2).
+    /// 52.1 / 77.2 → 55.1 / 78.9; WKS-LSH-64 50.5 / 78.4 and 49.0 / 80.2), and the output
+    /// decorrelation weight is 8 instead of 0.05 ([`TrainConfig::wide_decorrelation`]; same
+    /// split, means over seeds 1–3, hit@1% / hit@5% / Fig5: dog0–2 51.0 / 79.1 / 40.2 → 54.0 /
+    /// 80.3 / 44.0, horse7–15 53.7 / 78.0 / 43.7 → 56.1 / 79.6 / 47.3).
     pub fn tosca_recipe(bits: usize) -> Self {
         TrainConfig {
             bases: 4,
@@ -254,6 +263,7 @@ impl TrainConfig {
             near_factor: 5.0,
             epochs: 2,
             wide_margin_scale: 1.2,
+            wide_decorrelation: 8.0,
             ..TrainConfig::default_recipe(bits)
         }
     }
@@ -266,6 +276,7 @@ impl TrainConfig {
             epochs: 80,
             lr: 0.05,
             decorrelation: 0.0,
+            wide_decorrelation: 0.0,
             wks_energies: 0,
             ..TrainConfig::default_recipe(bits)
         }
@@ -286,7 +297,11 @@ impl TrainConfig {
                 },
                 Recipe::Paper => NegativeLoss::Paper,
             },
-            decorrelation: self.decorrelation,
+            decorrelation: if self.bits >= 64 {
+                self.wide_decorrelation
+            } else {
+                self.decorrelation
+            },
         }
     }
 }
@@ -582,11 +597,6 @@ pub fn fit_method(
         MethodKind::Lbssd => {
             let cfg = TrainConfig {
                 bits,
-                decorrelation: if bits >= 64 && cfg.recipe == Recipe::Default {
-                    cfg.decorrelation.max(0.05)
-                } else {
-                    cfg.decorrelation
-                },
                 ..cfg.clone()
             };
             Fitted::Lbssd(train_lbssd(data, &cfg, report).0)
@@ -888,4 +898,55 @@ pub struct Benchmark {
     pub results: Vec<PairResult>,
     /// The fitted methods with their widths, in the order run.
     pub fitted: Vec<(Fitted, usize)>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn margin(p: &LossParams) -> f64 {
+        match p.negative {
+            NegativeLoss::Hinge { margin } => margin,
+            NegativeLoss::Paper => f64::NAN,
+        }
+    }
+
+    #[test]
+    fn wide_fields_apply_from_64_bits_on_one_config() {
+        // One configuration serves every width of an evaluation: the width is set per fit.
+        let cfg = TrainConfig {
+            decorrelation: 0.01,
+            wide_decorrelation: 0.3,
+            margin_scale: 1.4,
+            wide_margin_scale: 1.2,
+            ..TrainConfig::default_recipe(16)
+        };
+        let at = |bits| {
+            TrainConfig {
+                bits,
+                ..cfg.clone()
+            }
+            .loss()
+        };
+        for bits in [16, 32] {
+            assert_eq!(at(bits).decorrelation, 0.01);
+            assert!((margin(&at(bits)) - 1.4 * (bits as f64).sqrt()).abs() < 1e-12);
+        }
+        for bits in [64, 128] {
+            assert_eq!(at(bits).decorrelation, 0.3);
+            assert!((margin(&at(bits)) - 1.2 * (bits as f64).sqrt()).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn recipes_keep_their_decorrelation_weights() {
+        // Default: off below 64 bits, 0.05 from 64 (what fit_method used to force); paper: off.
+        for bits in [16, 32, 64] {
+            let d = TrainConfig::default_recipe(32);
+            let w = TrainConfig { bits, ..d }.loss().decorrelation;
+            assert_eq!(w, if bits >= 64 { 0.05 } else { 0.0 });
+            let p = TrainConfig::paper_recipe(32);
+            assert_eq!(TrainConfig { bits, ..p }.loss().decorrelation, 0.0);
+        }
+    }
 }

@@ -89,7 +89,6 @@ pub fn run(
                 .map_err(JobError::from)?;
             let cfg = TrainConfig {
                 bits: opts.bits,
-                decorrelation: TrainConfig::default_recipe(opts.bits).decorrelation,
                 ..demo.train_config
             };
             ("worm demo (8 poses, 1,682 vertices)", shapes, cfg)
