@@ -13,7 +13,9 @@
 //! columns of `Q` form the pending block whose image has not been computed yet.
 
 use super::factor::LdltFactor;
-use super::sparse_ops::{cholesky_lower, col_slice, scale_rows, spmm, sym_eigen, SplitMix64};
+use super::sparse_ops::{
+    cholesky_lower, col_slice, scale_rows, spmm_scaled, sym_eigen, SplitMix64,
+};
 use super::{EigenError, EigenParams, SolveStats, SpdFactor};
 use faer::linalg::matmul::matmul;
 use faer::prelude::{IntoConst, Reborrow, ReborrowMut};
@@ -173,7 +175,8 @@ pub(super) fn solve(
     stats.factor_nnz = factor.factor_nnz();
     stats.shift = shift;
     let values = out.values[..k].to_vec();
-    let vectors = out.vectors.subcols(0, k).to_owned();
+    let mut vectors = out.vectors;
+    vectors.truncate(mass.len(), k);
     Ok((values, vectors, stats))
 }
 
@@ -850,11 +853,7 @@ fn refine(
     // Gram matrix S = ZᵀZ and projected stiffness G = Zᵀ C Z, C = D⁻¹ L D⁻¹.
     let s = symmetric_product(z.as_ref(), z.as_ref(), par);
     let inv_sqrt: Vec<f64> = sqrt_mass.iter().map(|d| 1.0 / d).collect();
-    let mut zs = z.clone();
-    scale_rows(zs.as_mut(), &inv_sqrt);
-    let mut cz = spmm(l, zs.as_ref(), params.threads > 1);
-    drop(zs);
-    scale_rows(cz.as_mut(), &inv_sqrt);
+    let cz = spmm_scaled(l, &inv_sqrt, z.as_ref(), params.threads > 1);
     let g = symmetric_product(z.as_ref(), cz.as_ref(), par);
     drop(cz);
     // S = LLᵀ; G' = L⁻¹ G L⁻ᵀ; G' = V Λ Vᵀ; Φ-coefficients W = L⁻ᵀ V.

@@ -563,19 +563,48 @@ pub fn apply_sign_rule(v: &mut [f64]) {
 
 /// `max |ΦᵀMΦ − I|` for an `n × k` block `phi` and a diagonal mass.
 pub fn m_orthogonality_error(phi: MatRef<'_, f64>, mass: &[f64], threads: usize) -> f64 {
+    use faer::linalg::matmul::triangular::{self, BlockStructure};
     let sq: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
-    let mut y = phi.to_owned();
-    sparse_ops::scale_rows(y.as_mut(), &sq);
-    let k = y.ncols();
+    let (n, k) = (phi.nrows(), phi.ncols());
     let par = if threads > 1 {
         faer::Par::rayon(threads)
     } else {
         faer::Par::Seq
     };
-    let g = lanczos::symmetric_product(y.as_ref(), y.as_ref(), par);
+    // ΦᵀMΦ = Σ over row chunks of (DΦ_chunk)ᵀ(DΦ_chunk), D = M^½: a chunk-sized scaled copy
+    // instead of an n × k one; only the lower triangle is formed.
+    const CHUNK: usize = 512;
+    let mut g = Mat::<f64>::zeros(k, k);
+    let mut y = Mat::<f64>::zeros(CHUNK.min(n), k);
+    let mut r0 = 0;
+    while r0 < n {
+        let rows = CHUNK.min(n - r0);
+        for j in 0..k {
+            for i in 0..rows {
+                y[(i, j)] = phi[(r0 + i, j)] * sq[r0 + i];
+            }
+        }
+        let yc = y.as_ref().subrows(0, rows);
+        triangular::matmul(
+            g.as_mut(),
+            BlockStructure::TriangularLower,
+            if r0 == 0 {
+                faer::Accum::Replace
+            } else {
+                faer::Accum::Add
+            },
+            yc.transpose(),
+            BlockStructure::Rectangular,
+            yc,
+            BlockStructure::Rectangular,
+            1.0,
+            par,
+        );
+        r0 += rows;
+    }
     let mut err = 0.0f64;
     for j in 0..k {
-        for i in 0..k {
+        for i in j..k {
             let e = g[(i, j)] - if i == j { 1.0 } else { 0.0 };
             err = err.max(e.abs());
         }

@@ -5,10 +5,56 @@ use faer::{Mat, MatMut, MatRef};
 use rayon::prelude::*;
 use sprs::CsMat;
 
-/// `y = A x` for a sparse `A` (CSR or CSC, used as stored, not assumed symmetric) and a dense
-/// column-major block `x`. Columns are processed in parallel when `parallel` is true.
-pub(crate) fn spmm(a: &CsMat<f64>, x: MatRef<'_, f64>, parallel: bool) -> Mat<f64> {
-    spmm_with(a, x, parallel, |v| v)
+/// `y = D A D x` with `D = diag(d)`, for a sparse `A` (CSR or CSC, used as stored, not assumed
+/// symmetric) and a dense column-major block `x`, without a scaled copy of `x`. Columns are
+/// processed in parallel when `parallel` is true.
+pub(crate) fn spmm_scaled(
+    a: &CsMat<f64>,
+    d: &[f64],
+    x: MatRef<'_, f64>,
+    parallel: bool,
+) -> Mat<f64> {
+    let mut y = Mat::<f64>::zeros(a.rows(), x.ncols());
+    let indptr = a.indptr();
+    let (indices, data) = (a.indices(), a.data());
+    let kernel = |j: usize, yj: &mut [f64]| {
+        let xj = x
+            .col(j)
+            .try_as_col_major()
+            .expect("column-major")
+            .as_slice();
+        if a.is_csr() {
+            for (o, yo) in yj.iter_mut().enumerate() {
+                let mut s = 0.0;
+                for p in indptr.outer_inds_sz(o) {
+                    let i = indices[p];
+                    s += data[p] * d[i] * xj[i];
+                }
+                *yo = d[o] * s;
+            }
+        } else {
+            for o in 0..a.outer_dims() {
+                let xo = d[o] * xj[o];
+                for p in indptr.outer_inds_sz(o) {
+                    yj[indices[p]] += data[p] * xo;
+                }
+            }
+            for (yo, s) in yj.iter_mut().zip(d) {
+                *yo *= s;
+            }
+        }
+    };
+    if parallel {
+        y.as_mut()
+            .par_col_chunks_mut(1)
+            .enumerate()
+            .for_each(|(j, mut col)| kernel(j, col_slice(col.as_mut(), 0)));
+    } else {
+        for j in 0..x.ncols() {
+            kernel(j, col_slice(y.as_mut(), j));
+        }
+    }
+    y
 }
 
 /// Per-column sums of squares for the residual of the pairs `(values[j], x[:, j])` of the pencil
@@ -60,48 +106,6 @@ pub(crate) fn residual_sums(
     } else {
         (0..x.ncols()).map(column).collect()
     }
-}
-
-fn spmm_with(
-    a: &CsMat<f64>,
-    x: MatRef<'_, f64>,
-    parallel: bool,
-    f: impl Fn(f64) -> f64 + Sync,
-) -> Mat<f64> {
-    let mut y = Mat::<f64>::zeros(a.rows(), x.ncols());
-    let kernel = |j: usize, yj: &mut [f64]| {
-        let xj = x.col(j);
-        let indptr = a.indptr();
-        let indices = a.indices();
-        let data = a.data();
-        if a.is_csr() {
-            for (o, yo) in yj.iter_mut().enumerate() {
-                let mut s = 0.0;
-                for p in indptr.outer_inds_sz(o) {
-                    s += f(data[p]) * xj[indices[p]];
-                }
-                *yo = s;
-            }
-        } else {
-            for o in 0..a.outer_dims() {
-                let xo = xj[o];
-                for p in indptr.outer_inds_sz(o) {
-                    yj[indices[p]] += f(data[p]) * xo;
-                }
-            }
-        }
-    };
-    if parallel {
-        y.as_mut()
-            .par_col_chunks_mut(1)
-            .enumerate()
-            .for_each(|(j, mut col)| kernel(j, col_slice(col.as_mut(), 0)));
-    } else {
-        for j in 0..x.ncols() {
-            kernel(j, col_slice(y.as_mut(), j));
-        }
-    }
-    y
 }
 
 /// The contiguous slice of column `j` of a column-major `MatMut` (every matrix this crate makes
