@@ -89,29 +89,16 @@ pub(super) fn solve(
         .build()
         .map_err(|_| EigenError::BadParams("could not start the worker threads"))?;
 
-    // Bottom shift: L − σ₀M must be positive definite (no eigenvalue below σ₀). Unless power 1
-    // is asked for, the bottom run uses the squared operator at min(σ, −4π/area) (see
-    // `EigenParams::power`) and, being about twice as cheap per pair, takes a double share.
-    let area: f64 = mass.iter().sum();
-    let bottom_power = if params.power == 1 { 1 } else { 2 };
-    let bottom_shift = if bottom_power == 2 {
-        params.shift.min(-4.0 * std::f64::consts::PI / area)
-    } else {
-        params.shift
-    };
-    let Some(bottom) = pencil.factor(bottom_shift)? else {
+    // Bottom shift: L − σ₀M must be positive definite (no eigenvalue below σ₀).
+    let Some(bottom) = pencil.factor(params.shift)? else {
         return Ok(None);
     };
     if bottom.negative_pivots() != 0 {
         return Ok(None);
     }
-    // Boundaries (pair indices) between the runs: bottom[i] for i = 1..S, the bottom run's share
-    // counted `bottom_power` times.
-    let unit = k as f64 / (s_count - 1 + bottom_power) as f64;
-    let boundary = |i: usize| unit * (bottom_power + i - 1) as f64;
-    let targets: Vec<f64> = (1..s_count)
-        .map(|i| 0.5 * (boundary(i) + boundary(i + 1)))
-        .collect();
+    let per = k as f64 / s_count as f64;
+    let targets: Vec<f64> = (1..s_count).map(|i| per * (i as f64 + 0.5)).collect();
+    let area: f64 = mass.iter().sum();
     let mut sigmas: Vec<f64> = targets
         .iter()
         .map(|t| 4.0 * std::f64::consts::PI * t / area)
@@ -147,7 +134,7 @@ pub(super) fn solve(
             *s *= ratio;
         }
         let sorted = sigmas.windows(2).all(|w| w[1] > w[0]);
-        if !sorted || sigmas.iter().any(|s| !(s.is_finite() && *s > bottom_shift)) {
+        if !sorted || sigmas.iter().any(|s| !(s.is_finite() && *s > params.shift)) {
             return Ok(None);
         }
     }
@@ -155,7 +142,7 @@ pub(super) fn solve(
         return Ok(None);
     };
     // All shifts with their counts, bottom first.
-    let mut shift: Vec<f64> = vec![bottom_shift];
+    let mut shift: Vec<f64> = vec![params.shift];
     shift.extend(upper.iter().map(|f| f.shift()));
     let mut count: Vec<usize> = vec![0];
     count.extend(upper.iter().map(|f| f.negative_pivots()));
@@ -169,7 +156,7 @@ pub(super) fn solve(
     for i in 1..s_count {
         let (a, c) = (shift[i - 1], shift[i]);
         let (na, nc) = (count[i - 1] as f64, count[i] as f64);
-        let frac = ((boundary(i) - na) / (nc - na).max(1.0)).clamp(0.3, 0.7);
+        let frac = ((per * i as f64 - na) / (nc - na).max(1.0)).clamp(0.3, 0.7);
         split[i] = a + frac * (c - a);
         ov[i] = OVERLAP * (c - a);
     }
@@ -248,7 +235,7 @@ pub(super) fn solve(
                     &r.factor,
                     r.target,
                     r.subspace,
-                    if i == 0 { bottom_power } else { 1 },
+                    1,
                     params,
                     seed,
                     Par::Seq,
@@ -353,8 +340,8 @@ pub(super) fn solve(
     }
     let mut stats = SolveStats {
         slices: s_count,
-        power: bottom_power,
-        shift: bottom_shift,
+        power: 1,
+        shift: params.shift,
         ..Default::default()
     };
     for (o, r) in outs.iter().zip(&runs) {
