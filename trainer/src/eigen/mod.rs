@@ -27,7 +27,7 @@
 //!
 //! By default ([`EigenParams::power`]) the plain solve runs this Lanczos on `T²` instead of `T`,
 //! at the shift `min(σ, −4π/area)`: squaring doubles the relative gaps at the end of the wanted
-//! spectrum, so the basis shrinks from about 3.1k to 2.4k columns (the re-orthogonalisation,
+//! spectrum, so the basis shrinks from about 3.2k to 2.5k columns (the re-orthogonalisation,
 //! which dominates, shrinks with its square) for one more pair of triangular solves per column;
 //! the shift keeps the spread of `T²` near `k²` instead of `(λ_k/0.01)²`. The refinement uses
 //! `T` itself. If that run does not converge within a few restarts or fails the final checks,
@@ -104,7 +104,7 @@ pub struct EigenParams {
     /// Power `p` of the operator the plain (single-shift) Lanczos runs on, `T^p`: `0` (the
     /// default) = automatic, `1` or `2`. Squaring doubles the relative gaps at the end of the
     /// wanted part of the spectrum (`θ_k² − θ_{k+1}² ≈ 2θ_k(θ_k − θ_{k+1})`), so the `k` pairs
-    /// converge in a smaller basis (about 2.4k instead of 3.1k columns for 300 pairs of a
+    /// converge in a smaller basis (about 2.5k instead of 3.2k columns for 300 pairs of a
     /// SCAPE pose) for twice the triangular solves per column, which are cheap next to the
     /// re-orthogonalisation. It also squares the spread `θ_max/θ_k` of the operator, which must
     /// stay far from `1/ε`: with `p = 2` the run uses the shift `min(shift, −4π/Σmass)` (Weyl's
@@ -292,7 +292,8 @@ const NULL_FLOOR: f64 = 1e-6;
 /// - `mass`: the lumped mass diagonal, `#V` positive entries.
 ///
 /// Memory: about `8·#V·(subspace + 2·block)` bytes for the Krylov basis plus the Cholesky
-/// factor and a few `#V × k` blocks (peak RSS 1.0 GiB measured for 52,565 vertices, `k = 300`).
+/// factor and a few `#V × k` blocks (peak RSS of `lbssd spectrum` 671 MiB measured for 52,565 vertices,
+/// `k = 300`, one thread; 761 MiB with two slices at once).
 ///
 /// ```
 /// // Path graph with 5 vertices and unit masses: λ_j = 2 − 2cos(πj/5).
@@ -456,7 +457,7 @@ pub fn solve(
 const SQUARED_MAX_RESTARTS: usize = 4;
 
 /// First convergence test of the squared run at this many columns per wanted pair (plus a
-/// block): 300 pairs of a SCAPE pose converge at about 2.4 per pair.
+/// block): 300 pairs of a SCAPE pose converge at about 2.5 per pair.
 const SQUARED_FIRST_CHECK: f64 = 2.2;
 
 /// Krylov basis size of the plain solve with operator power `power`: `params.subspace_dim`, or
