@@ -9,7 +9,7 @@ use std::time::Instant;
 /// Additions per timed run.
 const ADDS: u64 = 200_000_000;
 
-/// The measured clock in Hz (the best of `runs` timings of [`ADDS`] dependent additions), or
+/// The measured clock in Hz (the best of `runs` timings of a fixed number of dependent additions), or
 /// `None` on targets without the timing loop (then the nominal clock is the only figure).
 pub fn measured_hz(runs: usize) -> Option<f64> {
     #[cfg(target_arch = "x86_64")]
