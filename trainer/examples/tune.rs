@@ -22,14 +22,21 @@
 //! list, e.g. `256,128`), `decorrelation`, `margin`, `references`, `seed`, `batch`, `wks`
 //! (energies, 0 = off), `bases` (spline bases m), `radius` (ball radius / mean diameter),
 //! `near` (near negatives per side), `nearfactor` (their outer radius in ball radii), `pooled` (true: one σ per input block), `method` (`lbssd`, `ossd-lsh`, `wks-lsh`, …; default `lbssd`);
-//! `default` alone is the recipe as is. Prints hit@1%, hit@5% and the Figure-5 count per variant
-//! and validation group.
+//! `default` alone is the recipe as is. Prints hit@1%, hit@5% and the Figure-5 count (ties at the
+//! minimum distance expected, as `lbssd eval` counts it) per variant and validation group, and
+//! for binary methods a line of tie diagnostics: the Figure-5 count with the lowest-index tie
+//! rule and with ties expected (first 100 samples), both as % of all 1,000 evaluation samples,
+//! the mean number of candidates at the minimum distance, and the % of samples whose
+//! lowest-index match is more than 30% of the diameter off (mostly symmetric flips).
 
+use lbssd_trainer::codes::Codes;
 use lbssd_trainer::dataset::{load_class, Dataset, SCAPE_CLASS};
+use lbssd_trainer::experiment::EvalGeodesics;
 use lbssd_trainer::experiment::{
     describe_all, eval_geodesics, evaluate_pair, fit_method, prepare, training_data, PreparedShape,
     TrainConfig,
 };
+use lbssd_trainer::methods::Descriptors;
 use lbssd_trainer::methods::MethodKind;
 use std::path::Path;
 use std::time::Instant;
@@ -195,6 +202,7 @@ fn main() -> Result<(), Error> {
         let descs = describe_all(&fitted, &split.val)?;
         for (group, pairs) in &split.groups {
             let (mut h1, mut h5, mut f5) = (0.0, 0.0, 0.0);
+            let mut diag = [0.0f64; 6];
             let n = pairs.len() as f64;
             for &(i, j) in pairs {
                 let r = evaluate_pair(
@@ -206,12 +214,56 @@ fn main() -> Result<(), Error> {
                 )?;
                 h1 += 100.0 * r.cmc[2] / n;
                 h5 += 100.0 * r.cmc[3] / n;
-                f5 += r.fig5 as f64 / n;
+                f5 += r.fig5 / n;
+                if let (Descriptors::Binary(ca), Descriptors::Binary(cb)) = (&descs[i], &descs[j]) {
+                    let d = tie_diagnostics(ca, cb, &geo[j]);
+                    for k in 0..6 {
+                        diag[k] += d[k] / n;
+                    }
+                }
             }
             println!(
                 "{bits} bits [{spec}] {group}: hit@1% {h1:.1}  hit@5% {h5:.1}  Fig5 {f5:.1}  (fit {secs:.0} s)"
             );
+            println!(
+                "    ties: Fig5 lowest-index {:.1} / expected {:.1} (100 samples); of 1000: lowest {:.1} / expected {:.1} %; mean tied at min {:.2}; gross (>30%) {:.1} %",
+                diag[0], diag[1], diag[2], diag[3], diag[4], diag[5]
+            );
         }
     }
     Ok(())
+}
+
+/// Tie diagnostics of the sampled top-1 matches: Fig5 with the lowest index among the minima,
+/// Fig5 expected under random tie-breaking (100 samples), the same two over all samples (%),
+/// the mean number of candidates at the minimum distance, and the % of gross errors (> 30 %).
+fn tie_diagnostics(a: &Codes, b: &Codes, geo: &EvalGeodesics) -> [f64; 6] {
+    fn run<C: lbssd_core::Code>(a: &[C], b: &[C], geo: &EvalGeodesics) -> [f64; 6] {
+        let mut out = [0.0; 6];
+        let ns = geo.samples.len() as f64;
+        for (j, &s) in geo.samples.iter().enumerate() {
+            let q = &a[s as usize];
+            let d: Vec<u32> = b.iter().map(|c| q.distance(c)).collect();
+            let m = *d.iter().min().expect("non-empty");
+            let tied: Vec<usize> = (0..d.len()).filter(|&i| d[i] == m).collect();
+            let err = |i: usize| f64::from(geo.fields[(i, j)]) / geo.diameter;
+            let low = f64::from(u8::from(err(tied[0]) < 0.1));
+            let exp = tied.iter().filter(|&&i| err(i) < 0.1).count() as f64 / tied.len() as f64;
+            if j < 100 {
+                out[0] += low;
+                out[1] += exp;
+            }
+            out[2] += 100.0 * low / ns;
+            out[3] += 100.0 * exp / ns;
+            out[4] += tied.len() as f64 / ns;
+            out[5] += 100.0 * f64::from(u8::from(err(tied[0]) > 0.3)) / ns;
+        }
+        out
+    }
+    match (a, b) {
+        (Codes::B16(a), Codes::B16(b)) => run(a, b, geo),
+        (Codes::B32(a), Codes::B32(b)) => run(a, b, geo),
+        (Codes::B64(a), Codes::B64(b)) => run(a, b, geo),
+        _ => [f64::NAN; 6],
+    }
 }

@@ -242,6 +242,24 @@ impl Codes {
         }
     }
 
+    /// Every entry of `db` at the minimum Hamming distance from code `q` of `self`
+    /// ([`crate::eval::tied_minima_binary`]); empty when the widths differ or `db` is empty.
+    ///
+    /// # Panics
+    /// When `q` is out of range.
+    pub fn tied_minima_in(&self, q: usize, db: &Codes) -> Vec<u32> {
+        use crate::eval::tied_minima_binary as run;
+        match (self, db) {
+            (Codes::B16(a), Codes::B16(d)) => run(&a[q], d),
+            (Codes::B32(a), Codes::B32(d)) => run(&a[q], d),
+            (Codes::B64(a), Codes::B64(d)) => run(&a[q], d),
+            (Codes::B128(a), Codes::B128(d)) => run(&a[q], d),
+            (Codes::B192(a), Codes::B192(d)) => run(&a[q], d),
+            (Codes::B256(a), Codes::B256(d)) => run(&a[q], d),
+            _ => Vec::new(),
+        }
+    }
+
     /// The `.codes` file bytes.
     pub fn to_bytes(&self) -> Vec<u8> {
         let payload: Vec<u8> = with_codes!(self, v => {

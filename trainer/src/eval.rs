@@ -5,6 +5,15 @@
 //! rank under random tie-breaking**, `closer + 1 + tied / 2` (see [`lbssd_core::Rank`]): a query
 //! whose true match ties with 9 others at the best distance gets rank 5.5, not 1. Real-valued
 //! distances are ranked the same way (ties are then rare).
+//!
+//! Top-1 matches used for geodesic errors (the error curve and the Figure-5 count) follow the same
+//! convention: every candidate tied at the minimum distance is found ([`tied_minima_binary`],
+//! [`tied_minima_real`]) and the error statistics are **expected over a uniformly random choice
+//! among them** ([`expected_error_curve`]). Taking the lowest index instead (what
+//! [`Ranks::top1`] and `lbssd match` do) makes the result depend on the vertex order: on the
+//! TOSCA validation split at 64 bits about 7–19 candidates tie per query for LBSSD and WKS-LSH
+//! (90–200 for HKS-LSH), and the lowest-index rule moved the share of the 1,000 samples within
+//! 10% by up to ±18 points either way against the expectation.
 
 use lbssd_core::Code;
 use nalgebra::DMatrix;
@@ -111,6 +120,71 @@ impl Ranks {
     }
 }
 
+/// Every entry of `b` at the minimum Hamming distance from `query` (the candidates a top-1 match
+/// ties between), in index order; empty only when `b` is empty.
+pub fn tied_minima_binary<C: Code>(query: &C, b: &[C]) -> Vec<u32> {
+    let d: Vec<u32> = b.iter().map(|c| query.distance(c)).collect();
+    let Some(&m) = d.iter().min() else {
+        return Vec::new();
+    };
+    (0..b.len() as u32)
+        .filter(|&i| d[i as usize] == m)
+        .collect()
+}
+
+/// Every column of `b` (`dim × #B`) at the minimum Euclidean distance from `query` (`dim`), in
+/// index order, with distances computed as [`ranks_real`] does (`‖x‖² + ‖y‖² − 2 xᵀy` in `f32`,
+/// so the minima agree with its top-1); empty only when `b` has no columns.
+///
+/// # Panics
+/// When the dimensions disagree.
+pub fn tied_minima_real(query: &[f32], b: &DMatrix<f32>) -> Vec<u32> {
+    assert_eq!(query.len(), b.nrows(), "descriptor dimensions differ");
+    let qn: f32 = query.iter().map(|x| x * x).sum();
+    let d: Vec<f32> = b
+        .column_iter()
+        .map(|c| {
+            let dot: f32 = c.iter().zip(query).map(|(x, y)| x * y).sum();
+            (c.norm_squared() + qn - 2.0 * dot).max(0.0)
+        })
+        .collect();
+    let m = d.iter().copied().fold(f32::INFINITY, f32::min);
+    (0..d.len() as u32)
+        .filter(|&i| d[i as usize] == m)
+        .collect()
+}
+
+/// The expected geodesic-error curve of top-1 matches broken **uniformly at random among ties**:
+/// `tied_errors[q]` holds the errors (fractions of the diameter) of every candidate tied at
+/// query `q`'s minimum distance, and query `q` contributes the fraction of them at or below each
+/// threshold. With one candidate per query this is [`error_curve`]. Queries with no candidate
+/// count as misses.
+pub fn expected_error_curve(tied_errors: &[Vec<f64>], thresholds: &[f64]) -> Vec<f64> {
+    let n = tied_errors.len().max(1) as f64;
+    thresholds
+        .iter()
+        .map(|t| {
+            tied_errors
+                .iter()
+                .map(|e| fraction_below(e, *t, true))
+                .sum::<f64>()
+                / n
+        })
+        .collect()
+}
+
+/// The fraction of `errors` below `t` (`inclusive`: at or below); 0 for no errors.
+pub fn fraction_below(errors: &[f64], t: f64, inclusive: bool) -> f64 {
+    if errors.is_empty() {
+        return 0.0;
+    }
+    let hits = errors
+        .iter()
+        .filter(|e| if inclusive { **e <= t } else { **e < t })
+        .count();
+    hits as f64 / errors.len() as f64
+}
+
 /// The fraction of `errors` at or below each threshold (the geodesic-error curve: errors are
 /// geodesic distances between matched and true vertex divided by the shape's diameter).
 pub fn error_curve(errors: &[f64], thresholds: &[f64]) -> Vec<f64> {
@@ -165,6 +239,32 @@ mod tests {
         // Identical descriptors: every query ranks its own copy first.
         let same = ranks_real(&a, &a, &(0..700).collect::<Vec<u32>>());
         assert!(same.hit_rate(0.0) > 0.99);
+    }
+
+    #[test]
+    fn tied_minima_and_expected_curve() {
+        let b = [0b0000u16, 0b0001, 0b0000, 0b1111, 0b0000];
+        assert_eq!(tied_minima_binary(&0b0000u16, &b), vec![0, 2, 4]);
+        assert_eq!(tied_minima_binary(&0b0111u16, &b), vec![3]);
+        assert_eq!(tied_minima_binary(&0b1000u16, &b), vec![0, 2, 4]);
+        assert!(tied_minima_binary::<u16>(&0, &[]).is_empty());
+        let m = DMatrix::from_column_slice(2, 4, &[0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 2.0, 2.0]);
+        assert_eq!(tied_minima_real(&[0.5, 0.5], &m), vec![0, 1, 2]);
+        assert_eq!(tied_minima_real(&[2.0, 1.9], &m), vec![3]);
+        // Query 0 ties between errors 0.0 and 0.2 (half a hit at 0.1), query 1 is exact.
+        let tied = vec![vec![0.0, 0.2], vec![0.05]];
+        assert_eq!(
+            expected_error_curve(&tied, &[0.0, 0.1, 0.2]),
+            vec![0.25, 0.75, 1.0]
+        );
+        // One candidate per query: the plain curve.
+        let one: Vec<Vec<f64>> = [0.0, 0.05, 0.5].iter().map(|e| vec![*e]).collect();
+        assert_eq!(
+            expected_error_curve(&one, &[0.1]),
+            error_curve(&[0.0, 0.05, 0.5], &[0.1])
+        );
+        assert_eq!(fraction_below(&[0.1, 0.05], 0.1, false), 0.5);
+        assert_eq!(fraction_below(&[], 0.1, false), 0.0);
     }
 
     #[test]

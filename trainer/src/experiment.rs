@@ -4,7 +4,7 @@
 
 use crate::descriptors::{fit_spline, Lsh};
 use crate::eigen::EigenParams;
-use crate::eval::{error_curve, ranks_real, Ranks};
+use crate::eval::{expected_error_curve, fraction_below, ranks_real, tied_minima_real, Ranks};
 use crate::export::TrainedModel;
 use crate::features::InputSpec;
 use crate::geodesic::HeatGeodesics;
@@ -713,11 +713,18 @@ pub struct PairResult {
     pub cmc: Vec<f64>,
     /// A dense CMC curve: hit rate at 0, 0.5, …, 25 % of the candidates.
     pub cmc_curve: Vec<f64>,
-    /// Error curve of the sampled top-1 matches at [`error_thresholds`].
+    /// Error curve of the sampled top-1 matches at [`error_thresholds`], ties at the minimum
+    /// distance broken uniformly at random (each sample contributes the fraction of its tied
+    /// candidates within a threshold; see [`crate::eval::expected_error_curve`]).
     pub errors: Vec<f64>,
-    /// The paper's Figure-5 count: of the first 100 samples on A, matches with geodesic error
-    /// below 10% of B's diameter.
-    pub fig5: usize,
+    /// The paper's Figure-5 count: of the first 100 samples on A, top-1 matches with geodesic
+    /// error below 10% of B's diameter, **expected under uniform random tie-breaking** (a sample
+    /// whose minimum distance is shared by k candidates, j of them within 10%, counts j/k), the
+    /// convention the CMC ranks use. Fractional for binary codes; real-valued distances rarely tie.
+    pub fig5: f64,
+    /// The same count with the lowest-index candidate among the ties taken as the match (the rule
+    /// before 2026-12-12; biased by the vertex order, kept for comparison with older tables).
+    pub fig5_lowest_index: usize,
     /// Seconds to match every vertex of A against B (top-1), descriptors given.
     pub match_seconds: f64,
 }
@@ -784,16 +791,42 @@ pub fn evaluate_pair(
         }
         _ => t.elapsed().as_secs_f64(),
     };
-    let errors: Vec<f64> = geo_b
+    // Every candidate tied at each sample's minimum distance, and their errors.
+    let tied: Vec<Vec<u32>> = geo_b
+        .samples
+        .par_iter()
+        .map(|&s| match (da, db) {
+            (Descriptors::Binary(ca), Descriptors::Binary(cb)) => ca.tied_minima_in(s as usize, cb),
+            (Descriptors::Real(ra), Descriptors::Real(rb)) => {
+                tied_minima_real(ra.column(s as usize).as_slice(), rb)
+            }
+            _ => unreachable!("both shapes are described by the same method"),
+        })
+        .collect();
+    let tied_errors: Vec<Vec<f64>> = tied
+        .iter()
+        .enumerate()
+        .map(|(j, c)| {
+            c.iter()
+                .map(|&m| f64::from(geo_b.fields[(m as usize, j)]) / geo_b.diameter)
+                .collect()
+        })
+        .collect();
+    let fig5 = tied_errors
+        .iter()
+        .take(100)
+        .map(|e| fraction_below(e, 0.1, false))
+        .sum();
+    let fig5_lowest_index = geo_b
         .samples
         .iter()
         .enumerate()
-        .map(|(j, &s)| {
+        .take(100)
+        .filter(|(j, &s)| {
             let m = ranks.top1[s as usize] as usize;
-            f64::from(geo_b.fields[(m, j)]) / geo_b.diameter
+            f64::from(geo_b.fields[(m, *j)]) / geo_b.diameter < 0.1
         })
-        .collect();
-    let fig5 = errors.iter().take(100).filter(|e| **e < 0.1).count();
+        .count();
     let curve_points: Vec<f64> = (0..=50).map(|i| i as f64 * 0.5).collect();
     Ok(PairResult {
         method,
@@ -801,8 +834,9 @@ pub fn evaluate_pair(
         pair: (a.name.clone(), b.name.clone()),
         cmc: ranks.cmc(&CMC_PERCENTS),
         cmc_curve: ranks.cmc(&curve_points),
-        errors: error_curve(&errors, &error_thresholds()),
+        errors: expected_error_curve(&tied_errors, &error_thresholds()),
         fig5,
+        fig5_lowest_index,
         match_seconds,
     })
 }
@@ -879,7 +913,7 @@ pub fn run_benchmark(
                 100.0 * mean(&|r| r.cmc[0]),
                 100.0 * mean(&|r| r.cmc[2]),
                 100.0 * mean(&|r| r.cmc[3]),
-                mean(&|r| r.fig5 as f64),
+                mean(&|r| r.fig5),
                 fit_seconds
             ));
             fitted_all.push((fitted, w));

@@ -24,8 +24,10 @@ pub struct Summary {
     pub cmc_curve: Vec<f64>,
     /// Mean error curve at [`error_thresholds`].
     pub errors: Vec<f64>,
-    /// Mean Figure-5 count.
+    /// Mean Figure-5 count (ties expected, [`PairResult::fig5`]).
     pub fig5: f64,
+    /// Mean Figure-5 count with the lowest-index tie rule ([`PairResult::fig5_lowest_index`]).
+    pub fig5_lowest_index: f64,
     /// Storage bytes per vertex.
     pub bytes_per_vertex: usize,
     /// Mean seconds to match all vertices of A against B (top-1).
@@ -54,7 +56,9 @@ pub fn summarise(results: &[PairResult]) -> Vec<Summary> {
             cmc: mean_vec(&rows, |r| &r.cmc),
             cmc_curve: mean_vec(&rows, |r| &r.cmc_curve),
             errors: mean_vec(&rows, |r| &r.errors),
-            fig5: rows.iter().map(|r| r.fig5 as f64).sum::<f64>() / rows.len() as f64,
+            fig5: rows.iter().map(|r| r.fig5).sum::<f64>() / rows.len() as f64,
+            fig5_lowest_index: rows.iter().map(|r| r.fig5_lowest_index as f64).sum::<f64>()
+                / rows.len() as f64,
             bytes_per_vertex: method.bytes_per_vertex(bits),
             match_seconds: rows.iter().map(|r| r.match_seconds).sum::<f64>() / rows.len() as f64,
         })
@@ -75,9 +79,9 @@ pub fn markdown(title: &str, summaries: &[Summary]) -> String {
     let _ = writeln!(md, "## {title}\n");
     let _ = writeln!(
         md,
-        "| method | bytes/vertex | top-1 % | hit@0.1% | hit@1% | hit@5% | hit@10% | hit@25% | Fig5 (of 100) | error<5% | match s |"
+        "| method | bytes/vertex | top-1 % | hit@0.1% | hit@1% | hit@5% | hit@10% | hit@25% | Fig5 (of 100) | error<5% | match s | Fig5 lowest-index |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
     let at = error_thresholds()
         .iter()
         .position(|t| (*t - 0.05).abs() < 1e-9)
@@ -89,10 +93,11 @@ pub fn markdown(title: &str, summaries: &[Summary]) -> String {
         }
         let _ = writeln!(
             md,
-            " {:.1} | {:.1} | {:.4} |",
+            " {:.1} | {:.1} | {:.4} | {:.1} |",
             s.fig5,
             100.0 * s.errors.get(at).copied().unwrap_or(0.0),
-            s.match_seconds
+            s.match_seconds,
+            s.fig5_lowest_index
         );
     }
     md
@@ -103,7 +108,7 @@ fn csv_per_pair(results: &[PairResult]) -> String {
     for p in CMC_PERCENTS {
         let _ = write!(out, ",hit_at_{p}pct");
     }
-    out.push_str(",fig5,match_seconds\n");
+    out.push_str(",fig5,match_seconds,fig5_lowest_index\n");
     for r in results {
         let _ = write!(
             out,
@@ -116,7 +121,11 @@ fn csv_per_pair(results: &[PairResult]) -> String {
         for v in &r.cmc {
             let _ = write!(out, ",{v:.6}");
         }
-        let _ = writeln!(out, ",{},{:.6}", r.fig5, r.match_seconds);
+        let _ = writeln!(
+            out,
+            ",{:.3},{:.6},{}",
+            r.fig5, r.match_seconds, r.fig5_lowest_index
+        );
     }
     out
 }
@@ -126,7 +135,7 @@ fn csv_summary(summaries: &[Summary]) -> String {
     for p in CMC_PERCENTS {
         let _ = write!(out, ",hit_at_{p}pct");
     }
-    out.push_str(",fig5,match_seconds\n");
+    out.push_str(",fig5,match_seconds,fig5_lowest_index\n");
     for s in summaries {
         let _ = write!(
             out,
@@ -139,7 +148,11 @@ fn csv_summary(summaries: &[Summary]) -> String {
         for v in &s.cmc {
             let _ = write!(out, ",{v:.6}");
         }
-        let _ = writeln!(out, ",{:.3},{:.6}", s.fig5, s.match_seconds);
+        let _ = writeln!(
+            out,
+            ",{:.3},{:.6},{:.3}",
+            s.fig5, s.match_seconds, s.fig5_lowest_index
+        );
     }
     out
 }
@@ -336,7 +349,8 @@ mod tests {
             cmc: vec![hit; CMC_PERCENTS.len()],
             cmc_curve: vec![hit; 51],
             errors: vec![hit; error_thresholds().len()],
-            fig5: (hit * 100.0) as usize,
+            fig5: hit * 100.0,
+            fig5_lowest_index: (hit * 100.0) as usize,
             match_seconds: 0.01,
         }
     }
