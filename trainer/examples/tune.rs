@@ -225,6 +225,10 @@ fn main() -> Result<(), Error> {
             println!(
                 "{bits} bits [{spec}] {group}: hit@1% {h1:.1}  hit@5% {h5:.1}  Fig5 {f5:.1}  (fit {secs:.0} s)"
             );
+            // Real-valued methods have no tie diagnostics (their distances rarely tie).
+            if !method.is_binary() {
+                continue;
+            }
             println!(
                 "    ties: Fig5 lowest-index {:.1} / expected {:.1} (100 samples); of 1000: lowest {:.1} / expected {:.1} %; mean tied at min {:.2}; gross (>30%) {:.1} %",
                 diag[0], diag[1], diag[2], diag[3], diag[4], diag[5]
