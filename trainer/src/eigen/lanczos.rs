@@ -209,12 +209,9 @@ pub(super) fn run(
 ) -> Result<RunOutput, EigenError> {
     let n = mass.len();
     let b = params.block_size;
-    // The window of `target` is in units of θ; the Ritz values are θ^power.
-    let mut target = target;
-    if power != 1 {
-        target.cut_above = target.cut_above.powi(power as i32);
-        target.cut_below = target.cut_below.powi(power as i32);
-    }
+    // The windows of `target` are in units of θ while the Ritz values are θ^power: only the
+    // plain solve (no windows) squares the operator.
+    debug_assert!(power == 1 || (target.cut_above.is_infinite() && target.cut_below.is_infinite()));
     let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
     let mut op = ShiftInvert {
         factor: inverse,
