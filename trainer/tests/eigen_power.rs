@@ -157,8 +157,8 @@ fn power_above_two_is_rejected() {
 #[test]
 fn two_threads_and_slices_give_the_same_pairs() {
     // The plain squared solve on two threads (rows of the products and columns of the solves
-    // split between the threads), and spectrum slicing (on T whatever the power asked for),
-    // against the sequential plain solve with power 1.
+    // split between the threads), and spectrum slicing (the bottom run on T² unless power 1
+    // is asked for), against the sequential plain solve with power 1.
     let ops = torus();
     let k = 160;
     let base = EigenParams {
@@ -191,7 +191,8 @@ fn two_threads_and_slices_give_the_same_pairs() {
         )
         .unwrap();
         assert_eq!(sliced.stats.slices, 2, "power {power}: slicing fell back");
-        assert_eq!(sliced.stats.power, 1, "slices run on T");
+        let bottom = if power == 1 { 1 } else { 2 };
+        assert_eq!(sliced.stats.power, bottom, "power of the bottom run");
         let diff = max_value_diff(&reference, &sliced);
         assert!(diff < 1e-9, "power {power}: {diff:.2e}");
         assert!(sliced.max_residual < 1e-8 && sliced.orthogonality_error < 1e-8);

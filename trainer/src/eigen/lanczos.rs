@@ -209,9 +209,17 @@ pub(super) fn run(
 ) -> Result<RunOutput, EigenError> {
     let n = mass.len();
     let b = params.block_size;
-    // The windows of `target` are in units of θ while the Ritz values are θ^power: only the
-    // plain solve (no windows) squares the operator.
-    debug_assert!(power == 1 || (target.cut_above.is_infinite() && target.cut_below.is_infinite()));
+    // The windows of `target` are in units of θ while the Ritz values are θ^power: with the
+    // squared operator (T positive definite, no window below σ) the upper cut is squared.
+    debug_assert!(power == 1 || target.cut_below.is_infinite());
+    let target = if power == 2 {
+        Target {
+            cut_above: target.cut_above * target.cut_above,
+            ..target
+        }
+    } else {
+        target
+    };
     let sqrt_mass: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
     let mut op = ShiftInvert {
         factor: inverse,
@@ -278,7 +286,7 @@ pub(super) fn run(
 
         // Ritz pairs of the symmetrised projection H[..m, ..m] (upper triangle is authoritative).
         let hs = Mat::from_fn(m, m, |i, j| if i <= j { h[(i, j)] } else { h[(j, i)] });
-        let (s, u) = sym_eigen(hs.as_ref(), par).ok_or(EigenError::DenseEigen)?;
+        let (s, u) = sym_eigen(hs.as_ref(), dense_par(m, par)).ok_or(EigenError::DenseEigen)?;
         // Ranked by |θ| descending (ties: larger θ first, then lower index; deterministic).
         let mut order: Vec<usize> = (0..m).collect();
         order.sort_by(|&a, &c| {
@@ -394,6 +402,20 @@ pub(super) fn run(
         m = p;
         fresh = true;
         next_check = mmax;
+    }
+}
+
+/// Projections smaller than this are diagonalised on one thread: faer's parallel
+/// `self_adjoint_eigen` was measured slower than the sequential one on two threads at the sizes
+/// of a 300-pair solve (688 and 752 columns of SCAPE mesh018: 0.2 s against 0.09 s each).
+const DENSE_PARALLEL_MIN: usize = 1536;
+
+/// Parallelism for a dense eigensolve of order `m`, see [`DENSE_PARALLEL_MIN`].
+fn dense_par(m: usize, par: Par) -> Par {
+    if m < DENSE_PARALLEL_MIN {
+        Par::Seq
+    } else {
+        par
     }
 }
 
@@ -620,7 +642,9 @@ fn expand(
             h[(i, m + j)] = c[(i, j)] + c2[(i, j)];
         }
     }
-    if !cholesky_qr2(w.as_mut(), r.as_mut(), par) {
+    // One thread: the n × b Gram products and b × b factorisations are too small to split
+    // (measured slower on two threads, 0.05–0.1 s against 0.04 s per SCAPE solve).
+    if !cholesky_qr2(w.as_mut(), r.as_mut(), Par::Seq) {
         orthonormalize_block(basis, w.as_mut(), r.as_mut(), &norms, rng, par);
     }
     q.rb_mut().subcols_mut(m + b, b).copy_from(&*w);

@@ -39,7 +39,9 @@
 //! shift. Every shift is factored as `LDLᵀ`, whose negative pivots count the eigenvalues below it
 //! (Sylvester's law of inertia); the merged result is accepted only if every interval between two
 //! shifts holds exactly that many eigenvalues and one more factorisation just past `λ_{k−1}`
-//! counts `k` below it, else the plain solve runs. See `slicing.rs` for the details.
+//! counts `k` below it, else the plain solve runs. Unless power 1 is asked for, the bottom run
+//! (below the first interior shift, a one-sided window) uses `T²` at `min(σ, −4π/area)` like the
+//! plain solve and takes a larger share of the pairs. See `slicing.rs` for the details.
 //!
 //! # Tolerances
 //! A solve fails with [`EigenError::ResidualTooLarge`] when its max relative residual exceeds
@@ -93,8 +95,9 @@ pub struct EigenParams {
     /// products and the columns of each block's triangular solves between them instead.
     pub threads: usize,
     /// Spectrum slicing: the number of independent shift-invert runs the `k` pairs are split
-    /// into (see the module docs). `0` (the default) chooses automatically: 1 below `k = 120`,
-    /// else about one per 75 pairs (4 for `k = 300`), at most 8. `1` forces the plain
+    /// into (see the module docs). `0` (the default) chooses automatically: 1 on one thread or
+    /// below `k = 120`, else one per thread but no more than one per about 75 pairs (2 on two
+    /// threads, 4 for `k = 300` on four or more), at most 8. `1` forces the plain
     /// single-shift solve. When slicing cannot be completed and verified (shift placement or a
     /// count check fails) the plain solve runs instead and [`SolveStats::slices`] is 1.
     pub slices: usize,
@@ -110,8 +113,9 @@ pub struct EigenParams {
     /// stay far from `1/ε`: with `p = 2` the run uses the shift `min(shift, −4π/Σmass)` (Weyl's
     /// law puts `λ_j` near `4πj/area` on a surface, so the spread is then about `k`) instead of
     /// `shift`. Automatic: `p = 2` for the plain solve, falling back to `p = 1` at `shift` when
-    /// that run does not converge within 4 restarts or fails the final checks. Spectrum slices
-    /// always use `p = 1` (their shifted operators are indefinite).
+    /// that run does not converge within 4 restarts or fails the final checks. With spectrum
+    /// slices, automatic and `2` square the bottom run's operator only (at the same shift);
+    /// the interior runs use `p = 1` (their shifted operators are indefinite).
     pub power: usize,
 }
 
@@ -155,7 +159,7 @@ pub struct SolveStats {
     /// are summed and `factor_nnz` is the largest factor.
     pub slices: usize,
     /// Power of the Lanczos operator of the run that produced the pairs (see
-    /// [`EigenParams::power`]; 1 with slices, 0 for the dense path).
+    /// [`EigenParams::power`]; with slices, the bottom run's; 0 for the dense path).
     pub power: usize,
     /// Shift σ that run factored `L − σM` at (the bottom shift with slices, 0 for the dense
     /// path).
@@ -509,7 +513,19 @@ fn finish(
         let col = sparse_ops::col_slice(vectors.as_mut(), j);
         apply_sign_rule(col);
     }
-    let sums = sparse_ops::residual_sums(l, mass, &values, vectors.as_ref(), params.threads > 1);
+    // The two checks are independent: on several threads they run side by side (each alone
+    // scales poorly at these sizes).
+    let (sums, orthogonality_error) = if params.threads > 1 {
+        rayon::join(
+            || sparse_ops::residual_sums(l, mass, &values, vectors.as_ref(), true),
+            || m_orthogonality_error(vectors.as_ref(), mass, params.threads),
+        )
+    } else {
+        (
+            sparse_ops::residual_sums(l, mass, &values, vectors.as_ref(), false),
+            m_orthogonality_error(vectors.as_ref(), mass, 1),
+        )
+    };
     let residuals: Vec<f64> = values
         .iter()
         .zip(&sums)
@@ -528,7 +544,6 @@ fn finish(
         })
         .collect();
     let max_residual = residuals.iter().fold(0.0f64, |a, &r| a.max(r));
-    let orthogonality_error = m_orthogonality_error(vectors.as_ref(), mass, params.threads);
     if max_residual.is_nan() || max_residual > params.residual_tolerance {
         return Err(EigenError::ResidualTooLarge {
             max_residual,

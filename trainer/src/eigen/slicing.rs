@@ -7,9 +7,14 @@
 //! the same). The runs are independent and run in parallel on `params.threads` threads.
 //!
 //! # Shifts and counts
-//! Shifts `σ₀ = params.shift < σ₁ < … < σ_{S−1}` are placed so that about `(i + ½)·k/S`
-//! eigenvalues lie below `σ_i`: first from Weyl's law for surfaces (`λ_j ≈ 4π j / area`, area =
-//! `Σ M`), then corrected with the exact counts. The count `ν(σ)` of eigenvalues below σ comes
+//! The bottom run takes `β` shares of the pairs and every other run one (`β` =
+//! `BOTTOM_SHARE_SQUARED` = 1.4 when the bottom run uses the squared operator, else
+//! `BOTTOM_SHARE` = 1.15: its window is one-sided and converges fastest; measured so that both
+//! runs of a two-slice SCAPE or TOSCA solve finish within about 10% of each other). The bottom
+//! shift is `σ₀ = params.shift`, or `min(params.shift, −4π/area)` when the bottom run squares
+//! its operator (automatic power, see `EigenParams::power`). Shifts `σ₁ < … < σ_{S−1}` are
+//! placed in the middle of their runs' shares of the eigenvalue indices: first from Weyl's law
+//! for surfaces (`λ_j ≈ 4π j / area`, area = `Σ M`), then corrected with the exact counts. The count `ν(σ)` of eigenvalues below σ comes
 //! for free from the `LDLᵀ` factorisation of `L − σM` that the run at σ needs anyway: by
 //! Sylvester's law of inertia it is the number of negative pivots.
 //!
@@ -39,20 +44,28 @@ const OVERLAP: f64 = 0.1;
 /// gap (`τ` between two of them).
 const TOP_GUARDS: usize = 4;
 
+/// Share of the pairs given to the bottom run relative to each of the others.
+const BOTTOM_SHARE: f64 = 1.15;
+
+/// [`BOTTOM_SHARE`] when the bottom run uses the squared operator.
+const BOTTOM_SHARE_SQUARED: f64 = 1.4;
+
 /// Attempts at placing the shifts before giving up.
 const PLACEMENT_ATTEMPTS: usize = 5;
 
 /// Number of slices chosen automatically for `k` pairs on `threads` threads
 /// (`EigenParams::slices == 0`): 1 (the plain solve) on one thread or below `k = 120`, else one
-/// per about 75 pairs, between 2 and 8. On one thread slicing saves no time (measured: 4 slices
-/// of SCAPE mesh018 take the same CPU time as the plain solve, the smaller bases being offset by
-/// the overlaps, the extra factorisations and the per-slice refinements), so it only pays when
-/// the slices run in parallel.
+/// per thread but at most one per about 75 pairs, between 2 and 8. On one thread slicing saves
+/// no time (measured: 4 slices of SCAPE mesh018 take the same CPU time as the plain solve, the
+/// smaller bases being offset by the overlaps, the extra factorisations and the per-slice
+/// refinements), so it only pays when the slices run in parallel; and more slices than threads
+/// only add that overhead (two threads, 300 pairs: 2 slices 1.2–1.35 s against 1.3–1.6 s for 4
+/// on SCAPE mesh018, 5.4–6.4 s against 6.4–7.2 s on TOSCA michael0).
 pub(super) fn auto_slices(k: usize, threads: usize) -> usize {
     if k < 120 || threads < 2 {
         1
     } else {
-        ((k as f64 / 75.0).round() as usize).clamp(2, 8)
+        threads.min((k as f64 / 75.0).round() as usize).clamp(2, 8)
     }
 }
 
@@ -89,31 +102,74 @@ pub(super) fn solve(
         .build()
         .map_err(|_| EigenError::BadParams("could not start the worker threads"))?;
 
-    // Bottom shift: L − σ₀M must be positive definite (no eigenvalue below σ₀).
-    let Some(bottom) = pencil.factor(params.shift)? else {
-        return Ok(None);
-    };
-    if bottom.negative_pivots() != 0 {
-        return Ok(None);
-    }
-    let per = k as f64 / s_count as f64;
-    let targets: Vec<f64> = (1..s_count).map(|i| per * (i as f64 + 0.5)).collect();
+    // Boundary i (between run i−1 and run i) at `edge[i]` eigenvalues; the bottom run, whose
+    // window is one-sided and converges fastest, takes `BOTTOM_SHARE` times a plain share.
+    // Unless power 1 is asked for, the bottom run uses the squared operator at
+    // min(σ, −4π/area) (see `EigenParams::power`), cheaper per pair, and a larger share.
     let area: f64 = mass.iter().sum();
+    let bottom_power = if params.power == 1 { 1 } else { 2 };
+    let (bottom_shift, bottom_share) = if bottom_power == 2 {
+        (
+            params.shift.min(-4.0 * std::f64::consts::PI / area),
+            BOTTOM_SHARE_SQUARED,
+        )
+    } else {
+        (params.shift, BOTTOM_SHARE)
+    };
+    let plain = k as f64 / (s_count as f64 - 1.0 + bottom_share);
+    let edge: Vec<f64> = (0..=s_count)
+        .map(|i| {
+            if i == 0 {
+                0.0
+            } else {
+                plain * (bottom_share + (i - 1) as f64)
+            }
+        })
+        .collect();
+    // Each upper shift in the middle of its run's share.
+    let targets: Vec<f64> = (1..s_count)
+        .map(|i| 0.5 * (edge[i] + edge[i + 1]))
+        .collect();
     let mut sigmas: Vec<f64> = targets
         .iter()
         .map(|t| 4.0 * std::f64::consts::PI * t / area)
         .collect();
     let mut placed: Option<Vec<LdltFactor<'_>>> = None;
+    // The bottom factorisation runs alongside the first attempt's; L − σ₀M must be positive
+    // definite (no eigenvalue below σ₀).
+    let mut bottom: Option<LdltFactor<'_>> = None;
     for _ in 0..PLACEMENT_ATTEMPTS {
+        let first = bottom.is_none();
+        let shifts: Vec<f64> = if first {
+            std::iter::once(bottom_shift)
+                .chain(sigmas.iter().copied())
+                .collect()
+        } else {
+            sigmas.clone()
+        };
         let factors: Vec<Option<LdltFactor<'_>>> = pool.install(|| {
-            sigmas
+            shifts
                 .par_iter()
-                .map(|&s| factor_near(&pencil, s))
+                .enumerate()
+                .map(|(i, &s)| {
+                    if first && i == 0 {
+                        pencil.factor(s).map_err(EigenError::from)
+                    } else {
+                        factor_near(&pencil, s)
+                    }
+                })
                 .collect::<Result<Vec<_>, _>>()
         })?;
-        let Some(factors) = factors.into_iter().collect::<Option<Vec<_>>>() else {
+        let Some(mut factors) = factors.into_iter().collect::<Option<Vec<_>>>() else {
             return Ok(None);
         };
+        if first {
+            let b0 = factors.remove(0);
+            if b0.negative_pivots() != 0 {
+                return Ok(None);
+            }
+            bottom = Some(b0);
+        }
         let counts: Vec<usize> = factors.iter().map(|f| f.negative_pivots()).collect();
         let good = counts.iter().zip(&targets).all(|(&c, &t)| {
             let c = c as f64;
@@ -134,15 +190,15 @@ pub(super) fn solve(
             *s *= ratio;
         }
         let sorted = sigmas.windows(2).all(|w| w[1] > w[0]);
-        if !sorted || sigmas.iter().any(|s| !(s.is_finite() && *s > params.shift)) {
+        if !sorted || sigmas.iter().any(|s| !(s.is_finite() && *s > bottom_shift)) {
             return Ok(None);
         }
     }
-    let Some(upper) = placed else {
+    let (Some(upper), Some(bottom)) = (placed, bottom) else {
         return Ok(None);
     };
     // All shifts with their counts, bottom first.
-    let mut shift: Vec<f64> = vec![params.shift];
+    let mut shift: Vec<f64> = vec![bottom_shift];
     shift.extend(upper.iter().map(|f| f.shift()));
     let mut count: Vec<usize> = vec![0];
     count.extend(upper.iter().map(|f| f.negative_pivots()));
@@ -156,7 +212,7 @@ pub(super) fn solve(
     for i in 1..s_count {
         let (a, c) = (shift[i - 1], shift[i]);
         let (na, nc) = (count[i - 1] as f64, count[i] as f64);
-        let frac = ((per * i as f64 - na) / (nc - na).max(1.0)).clamp(0.3, 0.7);
+        let frac = ((edge[i] - na) / (nc - na).max(1.0)).clamp(0.3, 0.8);
         split[i] = a + frac * (c - a);
         ov[i] = OVERLAP * (c - a);
     }
@@ -216,7 +272,16 @@ pub(super) fn solve(
                 } else {
                     f64::INFINITY
                 },
-                min_dim: expected + b,
+                // First test a little before the measured basis size (2.6 j + 180): earlier
+                // tests cannot succeed and each costs a dense eigensolve of the projection.
+                // With the squared operator (bottom run) pairs converge sooner, about 2.4
+                // columns per pair (a 300-pair plain solve of a SCAPE pose: 752 columns).
+                min_dim: if i == 0 && bottom_power == 2 {
+                    (11 * expected).div_ceil(5) + b
+                } else {
+                    (13 * expected).div_ceil(5) + 100
+                }
+                .min(subspace),
             },
             subspace,
         });
@@ -235,7 +300,7 @@ pub(super) fn solve(
                     &r.factor,
                     r.target,
                     r.subspace,
-                    1,
+                    if i == 0 { bottom_power } else { 1 },
                     params,
                     seed,
                     Par::Seq,
@@ -340,8 +405,8 @@ pub(super) fn solve(
     }
     let mut stats = SolveStats {
         slices: s_count,
-        power: 1,
-        shift: params.shift,
+        power: bottom_power,
+        shift: bottom_shift,
         ..Default::default()
     };
     for (o, r) in outs.iter().zip(&runs) {
