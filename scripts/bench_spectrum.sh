@@ -16,6 +16,9 @@
 #                    default on this 2-core machine is 2), so both sides get the same cores.
 #   BENCH_ARGS       extra arguments for `lbssd spectrum` (e.g. "--power 1" or "--slices 1"), to
 #                    compare solver settings against scipy in the same run.
+#   BENCH_REPEATS    runs of each side per mesh and thread count (default 3), alternating lbssd
+#                    and scipy so that a slow phase of the machine hits both; the table shows
+#                    the median of each side (and the lbssd range), the ratio of the medians.
 # scipy runs with OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE unset.
 set -euo pipefail
 
@@ -25,6 +28,7 @@ data="${LBSSD_DATA:-$root/../shared/data}"
 venv="${BENCH_VENV:-$root/target/bench-venv}"
 k="${BENCH_K:-300}"
 threads="${BENCH_THREADS:-1 2}"
+repeats="${BENCH_REPEATS:-3}"
 read -r -a extra <<<"${BENCH_ARGS:-}"
 
 if [ "$#" -gt 0 ]; then
@@ -49,25 +53,38 @@ fi
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 
-echo "| mesh | #V | threads | operators (s) | lbssd $k pairs (s) | slices × operator | scipy eigsh (s) | ratio | max rel. λ diff | lbssd max residual | lbssd peak RSS (MiB) | load before |"
+# Median of the numbers on standard input.
+median() { sort -g | awk '{ v[NR] = $1 } END { if (NR % 2) print v[(NR + 1) / 2]; else printf "%.3f\n", (v[NR / 2] + v[NR / 2 + 1]) / 2 }'; }
+
+echo "| mesh | #V | threads | operators (s) | lbssd $k pairs (s), median [range] | slices × operator | scipy eigsh (s), median | ratio | max rel. λ diff | lbssd max residual | lbssd peak RSS (MiB) | load before |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
 for m in "${meshes[@]}"; do
   name="$(basename "$m" .off)"
   for t in $threads; do
     load="$(cut -d' ' -f1 /proc/loadavg)"
-    out="$(/usr/bin/time -f "%M" -o "$tmp/rss" "$bin" spectrum "$m" -k "$k" --threads "$t" "${extra[@]}" -o "$tmp/$name.spec" --npz "$tmp/$name.npz" 2>/dev/null)"
-    rss="$(awk '{ printf "%.0f", $1 / 1024 }' "$tmp/rss")"
-    nv="$(sed -n 's/^mesh: .* (\([0-9]*\) vertices.*/\1/p' <<<"$out")"
-    ops="$(sed -n 's/^operators: \([0-9.]*\) s$/\1/p' <<<"$out")"
-    eig="$(sed -n 's/^eigenpairs: [0-9]* in \([0-9.]*\) s .*/\1/p' <<<"$out")"
-    res="$(sed -n 's/^eigenpairs: .*max residual \([0-9.e+-]*\),.*/\1/p' <<<"$out")"
-    sl="$(sed -n 's/^eigenpairs: .*slices \([0-9]*\), power \([0-9]*\),.*/\1 × T^\2/p' <<<"$out")"
-    sp="$(env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE OPENBLAS_NUM_THREADS="$t" "$venv/bin/python" "$root/scripts/bench_spectrum.py" "$tmp/$name.npz" "$k")"
-    st="$(sed -n 's/.*scipy_seconds=\([0-9.]*\).*/\1/p' <<<"$sp")"
-    rel="$(sed -n 's/.*max_rel_diff=\([0-9.e+-]*\).*/\1/p' <<<"$sp")"
+    : >"$tmp/eig"
+    : >"$tmp/scipy"
+    rss=0
+    for _ in $(seq "$repeats"); do
+      out="$(/usr/bin/time -f "%M" -o "$tmp/rss" "$bin" spectrum "$m" -k "$k" --threads "$t" "${extra[@]}" -o "$tmp/$name.spec" --npz "$tmp/$name.npz" 2>/dev/null)"
+      rss="$(awk -v a="$rss" '{ r = $1 / 1024; printf "%.0f", (r > a ? r : a) }' "$tmp/rss")"
+      nv="$(sed -n 's/^mesh: .* (\([0-9]*\) vertices.*/\1/p' <<<"$out")"
+      ops="$(sed -n 's/^operators: \([0-9.]*\) s$/\1/p' <<<"$out")"
+      sed -n 's/^eigenpairs: [0-9]* in \([0-9.]*\) s .*/\1/p' <<<"$out" >>"$tmp/eig"
+      res="$(sed -n 's/^eigenpairs: .*max residual \([0-9.e+-]*\),.*/\1/p' <<<"$out")"
+      sl="$(sed -n 's/^eigenpairs: .*slices \([0-9]*\), power \([0-9]*\),.*/\1 × T^\2/p' <<<"$out")"
+      sp="$(env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE OPENBLAS_NUM_THREADS="$t" "$venv/bin/python" "$root/scripts/bench_spectrum.py" "$tmp/$name.npz" "$k")"
+      sed -n 's/.*scipy_seconds=\([0-9.]*\).*/\1/p' <<<"$sp" >>"$tmp/scipy"
+      rel="$(sed -n 's/.*max_rel_diff=\([0-9.e+-]*\).*/\1/p' <<<"$sp")"
+      rm -f "$tmp/$name.npz" "$tmp/$name.spec"
+    done
+    eig="$(median <"$tmp/eig")"
+    range="$(sort -g "$tmp/eig" | awk 'NR == 1 { lo = $1 } { hi = $1 } END { printf "%s–%s", lo, hi }')"
+    st="$(median <"$tmp/scipy")"
     ratio="$(awk -v a="$eig" -v b="$st" 'BEGIN { printf "%.2f", a / b }')"
-    echo "| $name | $nv | $t | $ops | $eig | $sl | $st | $ratio | $rel | $res | $rss | $load |"
-    rm -f "$tmp/$name.npz" "$tmp/$name.spec"
+    # With slices, the power is the bottom run's (the others run on T).
+    case "$sl" in 1\ *) ;; *) sl="$sl (bottom)" ;; esac
+    echo "| $name | $nv | $t | $ops | $eig [$range] | $sl | $st | $ratio | $rel | $res | $rss | $load |"
   done
 done
 echo
