@@ -75,12 +75,13 @@ enum Command {
         /// Krylov subspace dimension before a restart (default: chosen from k).
         #[arg(long)]
         subspace: Option<usize>,
-        /// Spectrum slices run in parallel (0 = automatic: 1 on one thread, about k/75 on
-        /// more; 1 = the plain single-shift solve).
+        /// Spectrum slices run in parallel (0 = automatic: 1 on one thread, else one per
+        /// thread but at most about k/75; 1 = the plain single-shift solve).
         #[arg(long, default_value_t = 0)]
         slices: usize,
-        /// Power of the plain solve's Lanczos operator (0 = automatic: the squared operator at
-        /// the shift min(σ, −4π/area), falling back to power 1 at σ; 1; 2).
+        /// Power of the Lanczos operator of the plain solve and of the bottom spectrum slice
+        /// (0 = automatic: the squared operator at the shift min(σ, −4π/area), falling back
+        /// to power 1 at σ; 1; 2).
         #[arg(long, default_value_t = 0)]
         power: usize,
     },
