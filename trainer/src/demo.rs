@@ -109,6 +109,7 @@ pub fn run(
         &cfg.methods,
         &cfg.bits,
         &cfg.train_config,
+        1,
         cfg.samples,
         log,
         &mut |_| {},

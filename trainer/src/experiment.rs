@@ -727,6 +727,10 @@ pub struct PairResult {
     pub fig5_lowest_index: usize,
     /// Seconds to match every vertex of A against B (top-1), descriptors given.
     pub match_seconds: f64,
+    /// The seed the method was trained or fitted with ([`TrainConfig::seed`]: LBSSD's training,
+    /// the LSH hyperplanes; see [`run_benchmark`]); `None` for the deterministic real-valued
+    /// methods (HKS, WKS).
+    pub seed: Option<u64>,
 }
 
 /// Describes every shape with a fitted method (in parallel), once, for all the pairs it is in.
@@ -838,6 +842,7 @@ pub fn evaluate_pair(
         fig5,
         fig5_lowest_index,
         match_seconds,
+        seed: None,
     })
 }
 
@@ -845,10 +850,19 @@ pub fn evaluate_pair(
 /// (indices into `test`; A queries, B candidates) with identity ground truth. Evaluation
 /// samples are `samples` geodesic farthest points of the first test shape of each class (its shapes share vertex
 /// ids, so the same ids serve every test shape). Returns the per-pair results and the fitted
-/// methods in the order run. `log` receives one summary line per method and width.
+/// methods in the order run. `log` receives one summary line per method, width and seed.
+///
+/// Every randomised method (the binary ones: LBSSD's training, OSSD's training and LSH
+/// hyperplanes, HKS-/WKS-LSH's hyperplanes) is fitted `seeds` times, with
+/// [`TrainConfig::seed`] = `cfg.seed`, `cfg.seed + 1`, …, `cfg.seed + seeds − 1`, on the same
+/// training data, test pairs and evaluation samples; each result carries its seed
+/// ([`PairResult::seed`]). The real-valued HKS and WKS are deterministic and run once (seed
+/// `None`). `seeds = 1` is the single-seed evaluation (the results of seed `cfg.seed` do not
+/// depend on `seeds`). [`Benchmark::fitted`] keeps the fits of the first seed only.
 ///
 /// # Errors
-/// Any pipeline error, naming the shape.
+/// [`ExperimentError::Config`] for `seeds = 0` or no test shapes; any pipeline error, naming
+/// the shape.
 #[allow(clippy::too_many_arguments)]
 pub fn run_benchmark(
     train: &[PreparedShape],
@@ -857,12 +871,19 @@ pub fn run_benchmark(
     methods: &[MethodKind],
     bits: &[usize],
     cfg: &TrainConfig,
+    seeds: usize,
     samples: usize,
     log: &mut dyn FnMut(&str),
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<Benchmark, ExperimentError> {
     if test.is_empty() {
         return Err(ExperimentError::Config("no test shapes".into()));
+    }
+    if seeds == 0 {
+        return Err(ExperimentError::Config(
+            "seeds: must be at least 1 (the number of seeds each randomised method is fitted with)"
+                .into(),
+        ));
     }
     let t = Instant::now();
     let data = training_data(train, cfg)?;
@@ -884,39 +905,59 @@ pub fn run_benchmark(
         } else {
             vec![0]
         };
+        // The seeds this method is fitted with (None: deterministic, fitted once).
+        let method_seeds: Vec<Option<u64>> = if method.is_binary() {
+            (0..seeds as u64).map(|k| Some(cfg.seed + k)).collect()
+        } else {
+            vec![None]
+        };
         for w in widths {
-            let t = Instant::now();
-            let fitted = fit_method(method, w.max(16), train, &data, cfg, progress);
-            // Training stops early when interrupted: never evaluate (or save) such a model.
-            crate::interrupt::check()?;
-            let fit_seconds = t.elapsed().as_secs_f64();
-            let start = results.len();
-            let descs = describe_all(&fitted, test)?;
-            for &(i, j) in pairs {
+            for (k, &seed) in method_seeds.iter().enumerate() {
+                let cfg = TrainConfig {
+                    seed: seed.unwrap_or(cfg.seed),
+                    ..cfg.clone()
+                };
+                let t = Instant::now();
+                let fitted = fit_method(method, w.max(16), train, &data, &cfg, progress);
+                // Training stops early when interrupted: never evaluate (or save) such a model.
                 crate::interrupt::check()?;
-                results.push(evaluate_pair(
-                    method,
+                let fit_seconds = t.elapsed().as_secs_f64();
+                let start = results.len();
+                let descs = describe_all(&fitted, test)?;
+                for &(i, j) in pairs {
+                    crate::interrupt::check()?;
+                    let mut r = evaluate_pair(
+                        method,
+                        w,
+                        (&test[i], &descs[i]),
+                        (&test[j], &descs[j]),
+                        &geo[j],
+                    )?;
+                    r.seed = seed;
+                    results.push(r);
+                }
+                let rows = &results[start..];
+                let mean = |f: &dyn Fn(&PairResult) -> f64| {
+                    rows.iter().map(f).sum::<f64>() / rows.len().max(1) as f64
+                };
+                let seed_note = match seed {
+                    Some(s) if seeds > 1 => format!(" seed {s}"),
+                    _ => String::new(),
+                };
+                log(&format!(
+                    "{:>9} {:>3} bits{seed_note}: top-1 {:5.1}%  hit@1% {:5.1}%  hit@5% {:5.1}%  Fig5 {:5.1}  (fit {:.1} s)",
+                    method.name(),
                     w,
-                    (&test[i], &descs[i]),
-                    (&test[j], &descs[j]),
-                    &geo[j],
-                )?);
+                    100.0 * mean(&|r| r.cmc[0]),
+                    100.0 * mean(&|r| r.cmc[2]),
+                    100.0 * mean(&|r| r.cmc[3]),
+                    mean(&|r| r.fig5),
+                    fit_seconds
+                ));
+                if k == 0 {
+                    fitted_all.push((fitted, w));
+                }
             }
-            let rows = &results[start..];
-            let mean = |f: &dyn Fn(&PairResult) -> f64| {
-                rows.iter().map(f).sum::<f64>() / rows.len().max(1) as f64
-            };
-            log(&format!(
-                "{:>9} {:>3} bits: top-1 {:5.1}%  hit@1% {:5.1}%  hit@5% {:5.1}%  Fig5 {:5.1}  (fit {:.1} s)",
-                method.name(),
-                w,
-                100.0 * mean(&|r| r.cmc[0]),
-                100.0 * mean(&|r| r.cmc[2]),
-                100.0 * mean(&|r| r.cmc[3]),
-                mean(&|r| r.fig5),
-                fit_seconds
-            ));
-            fitted_all.push((fitted, w));
         }
     }
     Ok(Benchmark {
@@ -928,9 +969,9 @@ pub fn run_benchmark(
 /// What [`run_benchmark`] returns.
 #[derive(Clone, Debug)]
 pub struct Benchmark {
-    /// One entry per (method, width, test pair).
+    /// One entry per (method, width, seed, test pair), in that order.
     pub results: Vec<PairResult>,
-    /// The fitted methods with their widths, in the order run.
+    /// The fitted methods with their widths, in the order run; of several seeds, the first's.
     pub fitted: Vec<(Fitted, usize)>,
 }
 

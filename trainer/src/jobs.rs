@@ -269,6 +269,7 @@ pub fn demo(
                 recipe: Recipe::Default,
                 pairs: None,
                 epochs: None,
+                seeds: 1,
                 command: "lbssd demo --data DIR".into(),
             };
             let scape = eval(&options("scape"), outputs, log, progress)?;
@@ -397,6 +398,10 @@ pub struct EvalOptions {
     pub pairs: Option<usize>,
     /// Override the number of epochs.
     pub epochs: Option<usize>,
+    /// Seeds per randomised method (≥ 1): each is fitted with seeds `s₀ … s₀ + seeds − 1`,
+    /// `s₀` the recipe's [`TrainConfig::seed`]; the report gives means over seeds and their
+    /// min–max ([`crate::experiment::run_benchmark`], [`crate::report::write_report`]).
+    pub seeds: usize,
     /// The command line to quote in the report.
     pub command: String,
 }
@@ -407,7 +412,8 @@ pub struct EvalOptions {
 /// an output: it is written as it fills.
 ///
 /// # Errors
-/// Any [`JobError`]; [`JobError::Usage`] for an unsupported dataset or width.
+/// Any [`JobError`]; [`JobError::Usage`] for an unsupported dataset or width, or
+/// `opts.seeds = 0`.
 pub fn eval(
     opts: &EvalOptions,
     outputs: &mut Transaction,
@@ -415,6 +421,12 @@ pub fn eval(
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<DemoOutputs, JobError> {
     let dataset = Protocol::parse(&opts.dataset)?;
+    if opts.seeds == 0 {
+        return Err(JobError::Usage(
+            "--seeds 0: must be at least 1 (each randomised method is fitted once per seed)"
+                .into(),
+        ));
+    }
     if let Some(b) = opts
         .bits
         .iter()
@@ -446,12 +458,24 @@ pub fn eval(
         &opts.methods,
         &opts.bits,
         &cfg,
+        opts.seeds,
         1000,
         log,
         progress,
     )?;
+    let seeds = if opts.seeds > 1 {
+        format!(
+            "; every randomised method fitted with seeds {}–{}, the real-valued ones once; \
+             models and the correspondence are seed {}'s",
+            cfg.seed,
+            cfg.seed + opts.seeds as u64 - 1,
+            cfg.seed
+        )
+    } else {
+        String::new()
+    };
     let preamble = format!(
-        "Produced by `{}` ({}; {:?} recipe, {} training pairs, {} epochs).",
+        "Produced by `{}` ({}; {:?} recipe, {} training pairs, {} epochs{seeds}).",
         opts.command,
         dataset.describe(&split),
         opts.recipe,

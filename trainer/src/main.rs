@@ -158,6 +158,11 @@ enum Command {
         /// Epochs (default: the recipe's).
         #[arg(long)]
         epochs: Option<usize>,
+        /// Seeds per randomised method (LBSSD, OSSD-LSH, HKS-LSH, WKS-LSH): each is trained or
+        /// fitted with seeds 1 … N in the same run; the report gives the mean over seeds and the
+        /// min–max, `<dataset>_seeds.csv` one row per seed. HKS/WKS run once.
+        #[arg(long, default_value_t = 1)]
+        seeds: usize,
         /// Output folder.
         #[arg(long, default_value = "out/eval")]
         out: PathBuf,
@@ -378,6 +383,7 @@ fn main() -> ExitCode {
             recipe: r,
             pairs,
             epochs,
+            seeds,
             out,
             ui,
         } => parse_methods(&methods).and_then(|methods| {
@@ -393,6 +399,7 @@ fn main() -> ExitCode {
                         recipe: recipe(&r),
                         pairs,
                         epochs,
+                        seeds,
                         command,
                     },
                     outputs,

@@ -32,37 +32,139 @@ pub struct Summary {
     pub bytes_per_vertex: usize,
     /// Mean seconds to match all vertices of A against B (top-1).
     pub match_seconds: f64,
+    /// The seeds averaged ([`PairResult::seed`]), ascending: one for a single-seed run or a
+    /// [`summarise_per_seed`] row, none for a deterministic (real-valued) method.
+    pub seeds: Vec<u64>,
 }
 
-fn mean_vec(rows: &[&PairResult], f: impl Fn(&PairResult) -> &Vec<f64>) -> Vec<f64> {
+fn mean_vec<T>(rows: &[&T], f: impl Fn(&T) -> &Vec<f64>) -> Vec<f64> {
     let len = rows.first().map_or(0, |r| f(r).len());
     (0..len)
         .map(|i| rows.iter().map(|r| f(r)[i]).sum::<f64>() / rows.len() as f64)
         .collect()
 }
 
-/// Averages per-pair results by (method, bits), in method then bit order.
-pub fn summarise(results: &[PairResult]) -> Vec<Summary> {
-    let mut groups: BTreeMap<(MethodKind, usize), Vec<&PairResult>> = BTreeMap::new();
+fn mean_of<T>(rows: &[&T], f: impl Fn(&T) -> f64) -> f64 {
+    rows.iter().map(|r| f(r)).sum::<f64>() / rows.len() as f64
+}
+
+/// Averages per-pair results by (method, bits, seed), in method, bit then seed order: one row
+/// per seed of each randomised method (`seeds` holds that seed), one per deterministic method.
+pub fn summarise_per_seed(results: &[PairResult]) -> Vec<Summary> {
+    let mut groups: BTreeMap<(MethodKind, usize, Option<u64>), Vec<&PairResult>> =
+        BTreeMap::new();
     for r in results {
-        groups.entry((r.method, r.bits)).or_default().push(r);
+        groups.entry((r.method, r.bits, r.seed)).or_default().push(r);
     }
     groups
         .into_iter()
-        .map(|((method, bits), rows)| Summary {
+        .map(|((method, bits, seed), rows)| Summary {
             method,
             bits,
             pairs: rows.len(),
             cmc: mean_vec(&rows, |r| &r.cmc),
             cmc_curve: mean_vec(&rows, |r| &r.cmc_curve),
             errors: mean_vec(&rows, |r| &r.errors),
-            fig5: rows.iter().map(|r| r.fig5).sum::<f64>() / rows.len() as f64,
-            fig5_lowest_index: rows.iter().map(|r| r.fig5_lowest_index as f64).sum::<f64>()
-                / rows.len() as f64,
+            fig5: mean_of(&rows, |r| r.fig5),
+            fig5_lowest_index: mean_of(&rows, |r| r.fig5_lowest_index as f64),
             bytes_per_vertex: method.bytes_per_vertex(bits),
-            match_seconds: rows.iter().map(|r| r.match_seconds).sum::<f64>() / rows.len() as f64,
+            match_seconds: mean_of(&rows, |r| r.match_seconds),
+            seeds: seed.into_iter().collect(),
         })
         .collect()
+}
+
+/// Averages per-pair results by (method, bits), in method then bit order: each metric is the
+/// mean over the seeds of the per-seed means over the test pairs ([`summarise_per_seed`]; every
+/// seed has the same pairs, so this is also the mean over all (seed, pair) rows). `pairs` is the
+/// number of test pairs (per seed). With one seed per method these are the per-seed rows.
+pub fn summarise(results: &[PairResult]) -> Vec<Summary> {
+    let mut groups: BTreeMap<(MethodKind, usize), Vec<Summary>> = BTreeMap::new();
+    for s in summarise_per_seed(results) {
+        groups.entry((s.method, s.bits)).or_default().push(s);
+    }
+    groups
+        .into_iter()
+        .map(|((method, bits), per_seed)| {
+            let rows: Vec<&Summary> = per_seed.iter().collect();
+            Summary {
+                method,
+                bits,
+                pairs: rows.iter().map(|r| r.pairs).max().unwrap_or(0),
+                cmc: mean_vec(&rows, |r| &r.cmc),
+                cmc_curve: mean_vec(&rows, |r| &r.cmc_curve),
+                errors: mean_vec(&rows, |r| &r.errors),
+                fig5: mean_of(&rows, |r| r.fig5),
+                fig5_lowest_index: mean_of(&rows, |r| r.fig5_lowest_index),
+                bytes_per_vertex: method.bytes_per_vertex(bits),
+                match_seconds: mean_of(&rows, |r| r.match_seconds),
+                seeds: rows.iter().flat_map(|r| r.seeds.iter().copied()).collect(),
+            }
+        })
+        .collect()
+}
+
+/// The seed-spread table of a multi-seed run: per method and width, the mean over seeds and
+/// the min–max of the per-seed values of top-1, hit@1%, hit@5% and Fig5 (`per_seed` as from
+/// [`summarise_per_seed`]).
+pub fn markdown_seeds(per_seed: &[Summary]) -> String {
+    let mut groups: BTreeMap<(MethodKind, usize), Vec<&Summary>> = BTreeMap::new();
+    for s in per_seed {
+        groups.entry((s.method, s.bits)).or_default().push(s);
+    }
+    let mut seeds: Vec<u64> = per_seed.iter().flat_map(|s| s.seeds.clone()).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "### Over seeds {}: mean (min–max of the per-seed means)\n",
+        seeds
+            .iter()
+            .map(u64::to_string)
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let _ = writeln!(
+        md,
+        "| method | seeds | top-1 % | hit@1% | hit@5% | Fig5 (of 100) |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|");
+    for ((method, bits), rows) in groups {
+        let name = if method.is_binary() {
+            format!("{}-{bits}", method.name())
+        } else {
+            format!("{} (f32x100)", method.name())
+        };
+        let seeds = if method.is_binary() {
+            rows.len().to_string()
+        } else {
+            "— (deterministic)".into()
+        };
+        let _ = write!(md, "| {name} | {seeds} |");
+        let cells: [&dyn Fn(&Summary) -> f64; 4] = [
+            &|s| 100.0 * s.cmc[0],
+            &|s| 100.0 * s.cmc[2],
+            &|s| 100.0 * s.cmc[3],
+            &|s| s.fig5,
+        ];
+        for f in cells {
+            let v: Vec<f64> = rows.iter().map(|s| f(s)).collect();
+            let mean = v.iter().sum::<f64>() / v.len() as f64;
+            let (lo, hi) = v
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+                    (l.min(*x), h.max(*x))
+                });
+            if v.len() > 1 {
+                let _ = write!(md, " {mean:.1} ({lo:.1}–{hi:.1}) |");
+            } else {
+                let _ = write!(md, " {mean:.1} |");
+            }
+        }
+        md.push('\n');
+    }
+    md
 }
 
 fn label(s: &Summary) -> String {
@@ -108,7 +210,7 @@ fn csv_per_pair(results: &[PairResult]) -> String {
     for p in CMC_PERCENTS {
         let _ = write!(out, ",hit_at_{p}pct");
     }
-    out.push_str(",fig5,match_seconds,fig5_lowest_index\n");
+    out.push_str(",fig5,match_seconds,fig5_lowest_index,seed\n");
     for r in results {
         let _ = write!(
             out,
@@ -123,36 +225,69 @@ fn csv_per_pair(results: &[PairResult]) -> String {
         }
         let _ = writeln!(
             out,
-            ",{:.3},{:.6},{}",
-            r.fig5, r.match_seconds, r.fig5_lowest_index
+            ",{:.3},{:.6},{},{}",
+            r.fig5,
+            r.match_seconds,
+            r.fig5_lowest_index,
+            r.seed.map_or(String::new(), |s| s.to_string())
         );
     }
     out
 }
 
-fn csv_summary(summaries: &[Summary]) -> String {
-    let mut out = String::from("method,bits,pairs,bytes_per_vertex");
+/// One summary CSV row after `lead` (the leading columns, comma-terminated).
+fn csv_summary_row(out: &mut String, lead: &str, s: &Summary) {
+    let _ = write!(
+        out,
+        "{},{},{lead}{},{}",
+        s.method.name(),
+        s.bits,
+        s.pairs,
+        s.bytes_per_vertex
+    );
+    for v in &s.cmc {
+        let _ = write!(out, ",{v:.6}");
+    }
+    let _ = writeln!(
+        out,
+        ",{:.3},{:.6},{:.3}",
+        s.fig5, s.match_seconds, s.fig5_lowest_index
+    );
+}
+
+fn csv_header(lead: &str) -> String {
+    let mut out = format!("method,bits,{lead}pairs,bytes_per_vertex");
     for p in CMC_PERCENTS {
         let _ = write!(out, ",hit_at_{p}pct");
     }
     out.push_str(",fig5,match_seconds,fig5_lowest_index\n");
+    out
+}
+
+fn csv_summary(summaries: &[Summary]) -> String {
+    let mut out = csv_header("");
     for s in summaries {
-        let _ = write!(
-            out,
-            "{},{},{},{}",
-            s.method.name(),
-            s.bits,
-            s.pairs,
-            s.bytes_per_vertex
-        );
-        for v in &s.cmc {
-            let _ = write!(out, ",{v:.6}");
+        csv_summary_row(&mut out, "", s);
+    }
+    out
+}
+
+/// The per-seed CSV of a multi-seed run: the summary columns with `seed` third; for each
+/// randomised method and width one row per seed, then a `mean` row (the [`summarise`] values);
+/// deterministic methods one row with an empty seed.
+fn csv_seeds(per_seed: &[Summary], means: &[Summary]) -> String {
+    let mut out = csv_header("seed,");
+    for m in means {
+        for s in per_seed
+            .iter()
+            .filter(|s| s.method == m.method && s.bits == m.bits)
+        {
+            let seed = s.seeds.first().map_or(String::new(), |v| v.to_string());
+            csv_summary_row(&mut out, &format!("{seed},"), s);
         }
-        let _ = writeln!(
-            out,
-            ",{:.3},{:.6},{:.3}",
-            s.fig5, s.match_seconds, s.fig5_lowest_index
-        );
+        if m.method.is_binary() {
+            csv_summary_row(&mut out, "mean,", m);
+        }
     }
     out
 }
@@ -241,6 +376,18 @@ fn write_text(
 /// `<stem>_cmc_<r>.svg` and `<stem>_errors_<r>.svg` (real-valued methods appear in every plot as
 /// references). `preamble` goes at the top of the markdown (the command that produced it, …).
 ///
+/// CSV columns: `method`, `bits` (0 for real-valued methods), then in `_pairs.csv` `shape_a`,
+/// `shape_b` and in `_summary.csv` `pairs` (test pairs averaged) and `bytes_per_vertex`; then
+/// `hit_at_<p>pct` for each of [`CMC_PERCENTS`] (fractions), `fig5` (of 100, ties expected),
+/// `match_seconds`, `fig5_lowest_index`; `_pairs.csv` ends with `seed` ([`PairResult::seed`],
+/// empty for deterministic methods).
+///
+/// When the results hold more than one seed ([`crate::experiment::run_benchmark`] with
+/// `seeds > 1`), `_summary.csv`, the markdown table and the plots give the **mean over seeds**
+/// ([`summarise`]); `<stem>_seeds.csv` (the summary columns with `seed` after `bits`: one row per
+/// seed, then a `mean` row) is added, and the markdown gets the min–max table of
+/// [`markdown_seeds`].
+///
 /// All files appear together or none does (a [`Transaction`]).
 ///
 /// # Errors
@@ -274,6 +421,8 @@ pub fn stage_report(
 ) -> std::io::Result<ReportFiles> {
     tx.create_dir_all(dir)?;
     let summaries = summarise(results);
+    let per_seed = summarise_per_seed(results);
+    let multi_seed = summaries.iter().any(|s| s.seeds.len() > 1);
     let mut files = ReportFiles::default();
     write_text(
         tx,
@@ -288,6 +437,20 @@ pub fn stage_report(
         &mut files,
     )?;
     let mut md = format!("{preamble}\n\n{}", markdown(title, &summaries));
+    if multi_seed {
+        write_text(
+            tx,
+            &dir.join(format!("{stem}_seeds.csv")),
+            &csv_seeds(&per_seed, &summaries),
+            &mut files,
+        )?;
+        let _ = write!(
+            md,
+            "\nEach randomised method's row above is the mean over seeds (and the test pairs); \
+             so are the plots below. Per seed: `{stem}_seeds.csv`.\n\n{}",
+            markdown_seeds(&per_seed)
+        );
+    }
     let mut widths: Vec<usize> = summaries
         .iter()
         .filter(|s| s.bits > 0)
@@ -352,6 +515,7 @@ mod tests {
             fig5: hit * 100.0,
             fig5_lowest_index: (hit * 100.0) as usize,
             match_seconds: 0.01,
+            seed: method.is_binary().then_some(1),
         }
     }
 
