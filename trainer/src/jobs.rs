@@ -423,8 +423,7 @@ pub fn eval(
     let dataset = Protocol::parse(&opts.dataset)?;
     if opts.seeds == 0 {
         return Err(JobError::Usage(
-            "--seeds 0: must be at least 1 (each randomised method is fitted once per seed)"
-                .into(),
+            "--seeds 0: must be at least 1 (each randomised method is fitted once per seed)".into(),
         ));
     }
     if let Some(b) = opts

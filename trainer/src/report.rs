@@ -51,10 +51,12 @@ fn mean_of<T>(rows: &[&T], f: impl Fn(&T) -> f64) -> f64 {
 /// Averages per-pair results by (method, bits, seed), in method, bit then seed order: one row
 /// per seed of each randomised method (`seeds` holds that seed), one per deterministic method.
 pub fn summarise_per_seed(results: &[PairResult]) -> Vec<Summary> {
-    let mut groups: BTreeMap<(MethodKind, usize, Option<u64>), Vec<&PairResult>> =
-        BTreeMap::new();
+    let mut groups: BTreeMap<(MethodKind, usize, Option<u64>), Vec<&PairResult>> = BTreeMap::new();
     for r in results {
-        groups.entry((r.method, r.bits, r.seed)).or_default().push(r);
+        groups
+            .entry((r.method, r.bits, r.seed))
+            .or_default()
+            .push(r);
     }
     groups
         .into_iter()

@@ -122,6 +122,14 @@ fn bad_arguments_and_files_give_clear_errors_and_exit_codes() {
     let out = lbssd(&["eval", "--data", s(&d), "--methods", "lbssd,sift"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("sift"));
+    // Zero seeds: refused before anything is read.
+    let out = lbssd(&["eval", "--data", s(&d), "--seeds", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--seeds 0") && err.contains("at least 1"),
+        "{err}"
+    );
     // Not a dataset folder.
     let out = lbssd(&["eval", "--data", s(&d), "--out", s(&d.join("o"))]);
     assert_eq!(out.status.code(), Some(1));
