@@ -412,9 +412,7 @@ pub fn solve(
             }
         }
         if params.power != 1 {
-            // The squared operator at a shift near λ₁'s scale (see `EigenParams::power`).
-            let area: f64 = mass.iter().sum();
-            let shift = params.shift.min(-4.0 * std::f64::consts::PI / area);
+            let shift = squared_shift(params.shift, mass);
             let mut p = params.clone();
             if params.power == 0 {
                 p.max_restarts = p.max_restarts.min(SQUARED_MAX_RESTARTS);
@@ -455,6 +453,13 @@ pub fn solve(
         }
     };
     finish(stiffness, mass, values, vectors, stats, params)
+}
+
+/// The shift of a run on the squared operator `T²`: `min(shift, −4π/Σmass)`, near λ₁'s scale
+/// by Weyl's law, so that the spread of `T²` stays near `k²` (see [`EigenParams::power`]).
+pub(super) fn squared_shift(shift: f64, mass: &[f64]) -> f64 {
+    let area: f64 = mass.iter().sum();
+    shift.min(-4.0 * std::f64::consts::PI / area)
 }
 
 /// Restarts allowed to the automatic squared run before it gives way to the plain one.

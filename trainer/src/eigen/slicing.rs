@@ -110,7 +110,7 @@ pub(super) fn solve(
     let bottom_power = if params.power == 1 { 1 } else { 2 };
     let (bottom_shift, bottom_share) = if bottom_power == 2 {
         (
-            params.shift.min(-4.0 * std::f64::consts::PI / area),
+            super::squared_shift(params.shift, mass),
             BOTTOM_SHARE_SQUARED,
         )
     } else {
@@ -139,37 +139,27 @@ pub(super) fn solve(
     // definite (no eigenvalue below σ₀).
     let mut bottom: Option<LdltFactor<'_>> = None;
     for _ in 0..PLACEMENT_ATTEMPTS {
-        let first = bottom.is_none();
-        let shifts: Vec<f64> = if first {
-            std::iter::once(bottom_shift)
-                .chain(sigmas.iter().copied())
-                .collect()
-        } else {
-            sigmas.clone()
-        };
-        let factors: Vec<Option<LdltFactor<'_>>> = pool.install(|| {
-            shifts
-                .par_iter()
-                .enumerate()
-                .map(|(i, &s)| {
-                    if first && i == 0 {
-                        pencil.factor(s).map_err(EigenError::from)
-                    } else {
-                        factor_near(&pencil, s)
-                    }
-                })
-                .collect::<Result<Vec<_>, _>>()
-        })?;
-        let Some(mut factors) = factors.into_iter().collect::<Option<Vec<_>>>() else {
+        let need_bottom = bottom.is_none();
+        let (b0, factors) = pool.install(|| {
+            rayon::join(
+                || need_bottom.then(|| pencil.factor(bottom_shift)),
+                || {
+                    sigmas
+                        .par_iter()
+                        .map(|&s| factor_near(&pencil, s))
+                        .collect::<Result<Vec<_>, _>>()
+                },
+            )
+        });
+        if let Some(b0) = b0 {
+            match b0? {
+                Some(f) if f.negative_pivots() == 0 => bottom = Some(f),
+                _ => return Ok(None),
+            }
+        }
+        let Some(factors) = factors?.into_iter().collect::<Option<Vec<_>>>() else {
             return Ok(None);
         };
-        if first {
-            let b0 = factors.remove(0);
-            if b0.negative_pivots() != 0 {
-                return Ok(None);
-            }
-            bottom = Some(b0);
-        }
         let counts: Vec<usize> = factors.iter().map(|f| f.negative_pivots()).collect();
         let good = counts.iter().zip(&targets).all(|(&c, &t)| {
             let c = c as f64;
