@@ -81,27 +81,29 @@ pub fn summarise_per_seed(results: &[PairResult]) -> Vec<Summary> {
 /// seed has the same pairs, so this is also the mean over all (seed, pair) rows). `pairs` is the
 /// number of test pairs (per seed). With one seed per method these are the per-seed rows.
 pub fn summarise(results: &[PairResult]) -> Vec<Summary> {
-    let mut groups: BTreeMap<(MethodKind, usize), Vec<Summary>> = BTreeMap::new();
-    for s in summarise_per_seed(results) {
+    summarise_seeds(&summarise_per_seed(results))
+}
+
+/// [`summarise`] from the per-seed rows of [`summarise_per_seed`].
+fn summarise_seeds(per_seed: &[Summary]) -> Vec<Summary> {
+    let mut groups: BTreeMap<(MethodKind, usize), Vec<&Summary>> = BTreeMap::new();
+    for s in per_seed {
         groups.entry((s.method, s.bits)).or_default().push(s);
     }
     groups
         .into_iter()
-        .map(|((method, bits), per_seed)| {
-            let rows: Vec<&Summary> = per_seed.iter().collect();
-            Summary {
-                method,
-                bits,
-                pairs: rows.iter().map(|r| r.pairs).max().unwrap_or(0),
-                cmc: mean_vec(&rows, |r| &r.cmc),
-                cmc_curve: mean_vec(&rows, |r| &r.cmc_curve),
-                errors: mean_vec(&rows, |r| &r.errors),
-                fig5: mean_of(&rows, |r| r.fig5),
-                fig5_lowest_index: mean_of(&rows, |r| r.fig5_lowest_index),
-                bytes_per_vertex: method.bytes_per_vertex(bits),
-                match_seconds: mean_of(&rows, |r| r.match_seconds),
-                seeds: rows.iter().flat_map(|r| r.seeds.iter().copied()).collect(),
-            }
+        .map(|((method, bits), rows)| Summary {
+            method,
+            bits,
+            pairs: rows.iter().map(|r| r.pairs).max().unwrap_or(0),
+            cmc: mean_vec(&rows, |r| &r.cmc),
+            cmc_curve: mean_vec(&rows, |r| &r.cmc_curve),
+            errors: mean_vec(&rows, |r| &r.errors),
+            fig5: mean_of(&rows, |r| r.fig5),
+            fig5_lowest_index: mean_of(&rows, |r| r.fig5_lowest_index),
+            bytes_per_vertex: method.bytes_per_vertex(bits),
+            match_seconds: mean_of(&rows, |r| r.match_seconds),
+            seeds: rows.iter().flat_map(|r| r.seeds.iter().copied()).collect(),
         })
         .collect()
 }
@@ -422,8 +424,8 @@ pub fn stage_report(
     results: &[PairResult],
 ) -> std::io::Result<ReportFiles> {
     tx.create_dir_all(dir)?;
-    let summaries = summarise(results);
     let per_seed = summarise_per_seed(results);
+    let summaries = summarise_seeds(&per_seed);
     let multi_seed = summaries.iter().any(|s| s.seeds.len() > 1);
     let mut files = ReportFiles::default();
     write_text(
