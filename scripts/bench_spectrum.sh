@@ -18,7 +18,9 @@
 #                    compare solver settings against scipy in the same run.
 #   BENCH_REPEATS    runs of each side per mesh and thread count (default 3), alternating lbssd
 #                    and scipy so that a slow phase of the machine hits both; the table shows
-#                    the median of each side (and the lbssd range), the ratio of the medians.
+#                    the median time of each side (and the lbssd range), the ratio of the
+#                    medians, the largest peak RSS; operators, λ diff and residual are the last
+#                    run's.
 # scipy runs with OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE unset.
 set -euo pipefail
 
