@@ -407,7 +407,8 @@ pub(super) fn run(
 
 /// Projections smaller than this are diagonalised on one thread: faer's parallel
 /// `self_adjoint_eigen` was measured slower than the sequential one on two threads at the sizes
-/// of a 300-pair solve (688 and 752 columns of SCAPE mesh018: 0.2 s against 0.09 s each).
+/// of a 300-pair solve (SCAPE mesh018, checks at 688 and 752 columns: 0.23–0.42 s for the two
+/// in parallel against 0.18–0.19 s sequential).
 const DENSE_PARALLEL_MIN: usize = 1536;
 
 /// Parallelism for a dense eigensolve of order `m`, see [`DENSE_PARALLEL_MIN`].
@@ -643,7 +644,7 @@ fn expand(
         }
     }
     // One thread: the n × b Gram products and b × b factorisations are too small to split
-    // (measured slower on two threads, 0.05–0.1 s against 0.04 s per SCAPE solve).
+    // (measured slower on two threads: 0.06–0.10 s per SCAPE solve against 0.04–0.05 s).
     if !cholesky_qr2(w.as_mut(), r.as_mut(), Par::Seq) {
         orthonormalize_block(basis, w.as_mut(), r.as_mut(), &norms, rng, par);
     }

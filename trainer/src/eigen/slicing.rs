@@ -10,7 +10,8 @@
 //! The bottom run takes `β` shares of the pairs and every other run one (`β` =
 //! `BOTTOM_SHARE_SQUARED` = 1.4 when the bottom run uses the squared operator, else
 //! `BOTTOM_SHARE` = 1.15: its window is one-sided and converges fastest; measured so that both
-//! runs of a two-slice SCAPE or TOSCA solve finish within about 10% of each other). The bottom
+//! runs of a two-slice solve finish within 5–18% of each other on SCAPE mesh018 and TOSCA
+//! horse5). The bottom
 //! shift is `σ₀ = params.shift`, or `min(params.shift, −4π/area)` when the bottom run squares
 //! its operator (automatic power, see `EigenParams::power`). Shifts `σ₁ < … < σ_{S−1}` are
 //! placed in the middle of their runs' shares of the eigenvalue indices: first from Weyl's law
@@ -59,7 +60,7 @@ const PLACEMENT_ATTEMPTS: usize = 5;
 /// no time (measured: 4 slices of SCAPE mesh018 take the same CPU time as the plain solve, the
 /// smaller bases being offset by the overlaps, the extra factorisations and the per-slice
 /// refinements), so it only pays when the slices run in parallel; and more slices than threads
-/// only add that overhead (two threads, 300 pairs: 2 slices 1.2–1.35 s against 1.3–1.6 s for 4
+/// only add that overhead (two threads, 300 pairs: 2 slices 1.32–1.35 s against 1.36–1.59 s for 4
 /// on SCAPE mesh018, 5.4–6.4 s against 6.4–7.2 s on TOSCA michael0).
 pub(super) fn auto_slices(k: usize, threads: usize) -> usize {
     if k < 120 || threads < 2 {
