@@ -15,6 +15,11 @@
 //! trains on the rest, and is evaluated on the 3 pairs among dog0–2 (a class never trained on,
 //! as wolf is in the test split) and on horse7–horse15 (a class with one training pose, horse0); michael0–michael1, two
 //! training shapes, is reported too, to separate generalisation from fit.
+//! Humans (`--humans`): trains on SCAPE's 12 training poses, as `lbssd eval --dataset
+//! scape-humans` does, and evaluates on the 6 pairs among gorilla1, 5, 8, 14 and the 6 among
+//! michael7–10 (TOSCA training shapes outside that protocol's test humans, decimated as in the
+//! TOSCA protocol): a validation split for recipes meant to transfer across datasets. `CACHE`
+//! must then hold both datasets' spectra (a directory of links to both caches will do).
 //! `CACHE` should be the eval command's `<out>/cache` so the spectra are computed once.
 //!
 //! Every vertex is matched against every vertex. Each `VARIANT` is a space-separated list of
@@ -113,6 +118,44 @@ fn scape_split(ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
     })
 }
 
+fn humans_split(ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
+    // Trains on what `--dataset scape-humans` trains on; validates on TOSCA humanoids that are
+    // not among that protocol's test shapes (david0–13 and michael0–6 are never kept).
+    let train = lbssd_trainer::protocol::scape(ds, 300, Some(cache))?.train;
+    let tosca = lbssd_trainer::protocol::tosca(ds, 300, Some(cache), None)?;
+    let keep = ["gorilla1", "gorilla5", "gorilla8", "gorilla14"]
+        .into_iter()
+        .chain(HUMANS_VALIDATION);
+    let val: Vec<PreparedShape> = keep
+        .map(|name| {
+            tosca
+                .train
+                .iter()
+                .find(|p| p.name == name)
+                .cloned()
+                .ok_or_else(|| format!("validation shape {name} missing"))
+        })
+        .collect::<Result<_, _>>()?;
+    let all = |range: std::ops::Range<usize>| {
+        let first = range.start;
+        lbssd_trainer::protocol::unordered_pairs(range.len())
+            .into_iter()
+            .map(|(i, j)| (first + i, first + j))
+            .collect::<Vec<_>>()
+    };
+    Ok(Validation {
+        groups: vec![
+            ("gorilla (humanoid, unseen)", all(0..4)),
+            ("michael7-10 (unseen person)", all(4..8)),
+        ],
+        train,
+        val,
+    })
+}
+
+/// Michael poses outside the humans protocol's test set (michael0–6), for `--humans`.
+const HUMANS_VALIDATION: [&str; 4] = ["michael7", "michael8", "michael9", "michael10"];
+
 fn tosca_split(ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
     // Only the protocol's training shapes are kept; its test shapes are dropped unseen.
     let split = lbssd_trainer::protocol::tosca(ds, 300, Some(cache), None)?;
@@ -148,20 +191,24 @@ fn tosca_split(ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
 
 fn main() -> Result<(), Error> {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
-    let tosca = args.first().is_some_and(|a| a == "--tosca");
-    if tosca {
-        args.remove(0);
-    }
+    let split_name = match args.first().map(String::as_str) {
+        Some(flag @ ("--tosca" | "--humans")) => {
+            let flag = flag.to_string();
+            args.remove(0);
+            flag
+        }
+        _ => String::new(),
+    };
     if args.len() < 4 {
-        return Err("usage: tune [--tosca] DATA CACHE BITS VARIANT...".into());
+        return Err("usage: tune [--tosca | --humans] DATA CACHE BITS VARIANT...".into());
     }
     let ds = Dataset::open(&args[0])?;
     let cache = Path::new(&args[1]);
     let bits: usize = args[2].parse()?;
-    let split = if tosca {
-        tosca_split(&ds, cache)?
-    } else {
-        scape_split(&ds, cache)?
+    let split = match split_name.as_str() {
+        "--tosca" => tosca_split(&ds, cache)?,
+        "--humans" => humans_split(&ds, cache)?,
+        _ => scape_split(&ds, cache)?,
     };
     println!(
         "{} training shapes, {} validation shapes",

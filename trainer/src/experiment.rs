@@ -268,6 +268,27 @@ impl TrainConfig {
         }
     }
 
+    /// The recipe for models meant to transfer to other people and triangulations (what `lbssd
+    /// train|eval --dataset scape-humans` use): [`TrainConfig::tosca_recipe`] with the default
+    /// recipe's 8 epochs — 4 spline bases, 10 near negatives per side, and at 64 bits the hinge
+    /// margin `1.2·√r` and decorrelation weight 8.
+    ///
+    /// Chosen on a validation split of shapes outside that protocol's test set
+    /// (`examples/tune.rs --humans`: trained on SCAPE's 12 training poses, evaluated on the 6
+    /// pairs among gorilla1, 5, 8, 14 and the 6 among michael7–10; means over seeds 1–3,
+    /// hit@1% / hit@5% / Fig5 at 64 bits, gorilla | michael): the default recipe 48.9 / 83.8 /
+    /// 44.9 | 61.2 / 94.0 / 59.6, the TOSCA recipe (2 epochs) 64.2 / 89.2 / 47.5 | 75.5 / 95.8 /
+    /// 55.5, this one 65.6 / 90.0 / 47.7 | 77.5 / 97.8 / 58.5, WKS-LSH-64 65.4 / 88.7 / 46.0 |
+    /// 71.4 / 93.5 / 51.8 (of eight variants tried, the only one above WKS-LSH on all three
+    /// in both groups). At 32 and 16 bits its hit@1% is above the default recipe's in both
+    /// groups too (32 bits: 54.3 | 68.3 against 44.7 | 55.8).
+    pub fn transfer_recipe(bits: usize) -> Self {
+        TrainConfig {
+            epochs: TrainConfig::default_recipe(bits).epochs,
+            ..TrainConfig::tosca_recipe(bits)
+        }
+    }
+
     /// The paper's setup at `bits` bits: Eq. 9, ~100k pairs, plain gradient descent.
     pub fn paper_recipe(bits: usize) -> Self {
         TrainConfig {
@@ -1022,6 +1043,33 @@ mod tests {
             assert_eq!(w, if bits >= 64 { 0.05 } else { 0.0 });
             let p = TrainConfig::paper_recipe(32);
             assert_eq!(TrainConfig { bits, ..p }.loss().decorrelation, 0.0);
+        }
+    }
+
+    #[test]
+    fn transfer_recipe_is_the_tosca_recipe_trained_for_eight_epochs() {
+        for bits in [16, 32, 64] {
+            let t = TrainConfig::transfer_recipe(bits);
+            assert_eq!(t.epochs, 8);
+            assert_eq!(t.epochs, TrainConfig::default_recipe(bits).epochs);
+            assert_eq!((t.bases, t.near_negatives), (4, 10));
+            assert_eq!(
+                TrainConfig {
+                    epochs: 2,
+                    ..t.clone()
+                },
+                TrainConfig::tosca_recipe(bits)
+            );
+            let loss = t.loss();
+            let (scale, decorrelation) = if bits >= 64 { (1.2, 8.0) } else { (1.4, 0.0) };
+            assert!((margin(&loss) - scale * (bits as f64).sqrt()).abs() < 1e-12);
+            assert_eq!(loss.decorrelation, decorrelation);
+            use crate::jobs::Protocol;
+            assert_eq!(Protocol::Humans.recipe(Recipe::Default, bits), t);
+            assert_eq!(
+                Protocol::Scape.recipe(Recipe::Default, bits),
+                TrainConfig::default_recipe(bits)
+            );
         }
     }
 }

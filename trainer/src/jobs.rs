@@ -346,12 +346,14 @@ impl Protocol {
         })
     }
     /// The training configuration of `recipe` on this protocol at `bits` bits: the default
-    /// recipe is [`TrainConfig::tosca_recipe`] on TOSCA and [`TrainConfig::default_recipe`]
-    /// elsewhere; the paper's recipe is the same everywhere.
+    /// recipe is [`TrainConfig::tosca_recipe`] on TOSCA, [`TrainConfig::transfer_recipe`] on
+    /// SCAPE → TOSCA humans and [`TrainConfig::default_recipe`] on SCAPE; the paper's recipe is
+    /// the same everywhere.
     pub fn recipe(self, recipe: Recipe, bits: usize) -> TrainConfig {
         match (recipe, self) {
             (Recipe::Default, Protocol::Tosca) => TrainConfig::tosca_recipe(bits),
-            (Recipe::Default, _) => TrainConfig::default_recipe(bits),
+            (Recipe::Default, Protocol::Humans) => TrainConfig::transfer_recipe(bits),
+            (Recipe::Default, Protocol::Scape) => TrainConfig::default_recipe(bits),
             (Recipe::Paper, _) => TrainConfig::paper_recipe(bits),
         }
     }
