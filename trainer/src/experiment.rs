@@ -2,7 +2,7 @@
 //! (unit-area spectra, cached), build training data (geometry vectors, geodesic balls, pairs),
 //! fit every method, and evaluate test pairs as the paper does.
 
-use crate::descriptors::{fit_spline, Lsh};
+use crate::descriptors::{fit_spline, geometry_vectors, Lsh};
 use crate::eigen::EigenParams;
 use crate::eval::{expected_error_curve, fraction_below, ranks_real, tied_minima_real, Ranks};
 use crate::export::TrainedModel;
@@ -336,8 +336,14 @@ pub struct TrainingData {
     pub spec: InputSpec,
     /// Raw (not z-scored) input vectors of every training vertex, stacked by shape:
     /// `(m + E) × Σ#V` ([`crate::features::input_vectors`]; rows `0..m` are the L2-normalised
-    /// geometry vectors, which OSSD uses alone).
+    /// geometry vectors).
     pub features: DMatrix<f32>,
+    /// OSSD's spline table: [`ossd_bases`] bases fitted on the same eigenvalues (equal to
+    /// `spline` when the LBSSD recipe uses that many).
+    pub ossd_spline: lbssd_core::SplineTable,
+    /// OSSD's raw geometry vectors, `ossd_bases × Σ#V`, when they differ from rows `0..m` of
+    /// `features` (the LBSSD recipe uses another `m`); `None` when those rows are OSSD's input.
+    pub ossd_geometry: Option<DMatrix<f32>>,
     /// Geodesic balls around the reference vertices.
     pub balls: Balls,
     /// Mean geodesic diameter of the training shapes (unit-area units).
@@ -384,6 +390,23 @@ pub fn training_data(
     let pooled: Vec<f64> = shapes.iter().flat_map(|p| p.values[..s].to_vec()).collect();
     let spline = fit_spline(&pooled, cfg.bases, 99.0);
     let spec = InputSpec::new(spline, s).with_wks(cfg.wks_energies);
+    let ossd_spline = fit_spline(&pooled, ossd_bases(cfg), 99.0);
+    let ossd_geometry = if ossd_spline == spline {
+        None
+    } else {
+        let blocks: Vec<DMatrix<f32>> = shapes
+            .par_iter()
+            .map(|p| {
+                geometry_vectors(&ossd_spline, &p.values[..s], p.vectors.subcols(0, s)).map_err(
+                    |e| ExperimentError::Codes {
+                        shape: p.name.clone(),
+                        source: e.into(),
+                    },
+                )
+            })
+            .collect::<Result<_, _>>()?;
+        Some(stack_columns(usize::from(ossd_spline.bases), &blocks))
+    };
     let feats: Vec<DMatrix<f32>> = shapes
         .par_iter()
         .map(|p| {
@@ -395,13 +418,7 @@ pub fn training_data(
             })
         })
         .collect::<Result<_, _>>()?;
-    let total: usize = feats.iter().map(|f| f.ncols()).sum();
-    let mut features = DMatrix::<f32>::zeros(spec.width(), total);
-    let mut col = 0;
-    for f in &feats {
-        features.columns_mut(col, f.ncols()).copy_from(f);
-        col += f.ncols();
-    }
+    let features = stack_columns(spec.width(), &feats);
     let geo_err = |shape: &str| {
         let shape = shape.to_string();
         move |source| ExperimentError::Geodesic { shape, source }
@@ -476,9 +493,23 @@ pub fn training_data(
             vertices,
             offsets,
         },
+        ossd_spline,
+        ossd_geometry,
         mean_diameter,
         eigenpairs: s,
     })
+}
+
+/// The blocks side by side (`rows × Σ cols`).
+fn stack_columns(rows: usize, blocks: &[DMatrix<f32>]) -> DMatrix<f32> {
+    let total: usize = blocks.iter().map(|f| f.ncols()).sum();
+    let mut out = DMatrix::<f32>::zeros(rows, total);
+    let mut col = 0;
+    for f in blocks {
+        out.columns_mut(col, f.ncols()).copy_from(f);
+        col += f.ncols();
+    }
+    out
 }
 
 /// Summary of one training run.
@@ -519,9 +550,21 @@ pub fn train_lbssd(
     fit_model(data, x, cfg, model, cfg.loss(), optimizer, report)
 }
 
-/// The geometry-vector rows (`m × Σ#V`) of the training inputs: OSSD's input.
+/// Spline bases of OSSD's geometry vectors under `cfg`: the recipe's `m`, but at least half the
+/// eigenpairs (the paper's ratio, `m = 150` for `s = 300`). The TOSCA and transfer recipes give
+/// LBSSD only 4 bases next to its WKS block; a 4-dimensional input would cripple OSSD, a linear
+/// map that sees nothing else. SCAPE (150 of 300) and the demo (50 of 50) keep the recipe's.
+pub fn ossd_bases(cfg: &TrainConfig) -> u16 {
+    let half = u16::try_from(cfg.eigenpairs / 2).unwrap_or(u16::MAX);
+    cfg.bases.max(half).max(4)
+}
+
+/// OSSD's raw input, the `ossd_bases × Σ#V` geometry vectors of the training shapes.
 fn geometry_rows(data: &TrainingData) -> DMatrix<f32> {
-    data.features.rows(0, data.spec.bases()).into_owned()
+    match &data.ossd_geometry {
+        Some(g) => g.clone(),
+        None => data.features.rows(0, data.spec.bases()).into_owned(),
+    }
 }
 
 /// Trains the OSSD map: geometry vectors (z-scored) through one linear layer to `dims`
@@ -536,7 +579,7 @@ pub fn train_ossd(
 ) -> (TrainedModel, TrainSummary) {
     let x = geometry_rows(data);
     let zscore = Some(zscore_stats(&x));
-    let mlp = Mlp::<f32>::new(&[data.spec.bases(), dims], Act::Identity, cfg.seed ^ 0x055d);
+    let mlp = Mlp::<f32>::new(&[x.nrows(), dims], Act::Identity, cfg.seed ^ 0x055d);
     let loss = LossParams {
         alpha: 0.25,
         lambda: 0.0,
@@ -546,7 +589,11 @@ pub fn train_ossd(
         },
         decorrelation: 0.0,
     };
-    let model = TrainedModel::new(InputSpec::new(data.spline, data.eigenpairs), zscore, mlp);
+    let model = TrainedModel::new(
+        InputSpec::new(data.ossd_spline, data.eigenpairs),
+        zscore,
+        mlp,
+    );
     fit_model(data, x, cfg, model, loss, Optimizer::Adam, report)
 }
 
@@ -1071,5 +1118,21 @@ mod tests {
                 TrainConfig::default_recipe(bits)
             );
         }
+    }
+
+    #[test]
+    fn ossd_keeps_the_papers_share_of_spline_bases() {
+        let at = |bases, eigenpairs| {
+            ossd_bases(&TrainConfig {
+                bases,
+                eigenpairs,
+                ..TrainConfig::default_recipe(32)
+            })
+        };
+        assert_eq!(at(4, 300), 150, "TOSCA recipe: OSSD still gets m = 150");
+        assert_eq!(at(150, 300), 150, "SCAPE recipe: unchanged");
+        assert_eq!(at(50, 50), 50, "demo: unchanged");
+        assert_eq!(at(200, 300), 200);
+        assert_eq!(at(4, 6), 4, "a cubic table needs 4 bases");
     }
 }
