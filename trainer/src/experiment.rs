@@ -279,7 +279,7 @@ impl TrainConfig {
     /// hit@1% / hit@5% / Fig5 at 64 bits, gorilla | michael): the default recipe 48.9 / 83.8 /
     /// 44.9 | 61.2 / 94.0 / 59.6, the TOSCA recipe (2 epochs) 64.2 / 89.2 / 47.5 | 75.5 / 95.8 /
     /// 55.5, this one 65.6 / 90.0 / 47.7 | 77.5 / 97.8 / 58.5, WKS-LSH-64 65.4 / 88.7 / 46.0 |
-    /// 71.4 / 93.5 / 51.8 (of eight variants tried, the only one above WKS-LSH on all three
+    /// 71.4 / 93.5 / 51.8 (of nine variants tried, the only one above WKS-LSH on all three
     /// in both groups). At 32 and 16 bits its hit@1% is above the default recipe's in both
     /// groups too (32 bits: 54.3 | 68.3 against 44.7 | 55.8).
     pub fn transfer_recipe(bits: usize) -> Self {
