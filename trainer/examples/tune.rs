@@ -120,7 +120,8 @@ fn scape_split(ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
 
 fn humans_split(ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
     // Trains on what `--dataset scape-humans` trains on; validates on TOSCA humanoids that are
-    // not among that protocol's test shapes (david0–13 and michael0–6 are never kept).
+    // not among that protocol's test shapes (every david pose and michael0–6 are test shapes
+    // there; the TOSCA split loads them, and they are dropped here unseen).
     let train = lbssd_trainer::protocol::scape(ds, 300, Some(cache))?.train;
     let tosca = lbssd_trainer::protocol::tosca(ds, 300, Some(cache), None)?;
     let keep = ["gorilla1", "gorilla5", "gorilla8", "gorilla14"]
