@@ -270,8 +270,8 @@ impl TrainConfig {
 
     /// The recipe for models meant to transfer to other people and triangulations (what `lbssd
     /// train|eval --dataset scape-humans` use): [`TrainConfig::tosca_recipe`] with the default
-    /// recipe's 8 epochs — 4 spline bases, 10 near negatives per side, and at 64 bits the hinge
-    /// margin `1.2·√r` and decorrelation weight 8.
+    /// recipe's 8 epochs and its decorrelation weight 8 at every width — 4 spline bases, 10 near
+    /// negatives per side, at 64 bits the hinge margin `1.2·√r`.
     ///
     /// Chosen on a validation split of shapes outside that protocol's test set
     /// (`examples/tune.rs --humans`: trained on SCAPE's 12 training poses, evaluated on the 6
@@ -280,12 +280,18 @@ impl TrainConfig {
     /// 44.9 | 61.2 / 94.0 / 59.6, the TOSCA recipe (2 epochs) 64.2 / 89.2 / 47.5 | 75.5 / 95.8 /
     /// 55.5, this one 65.6 / 90.0 / 47.7 | 77.5 / 97.8 / 58.5, WKS-LSH-64 65.4 / 88.7 / 46.0 |
     /// 71.4 / 93.5 / 51.8 (of nine variants tried, the only one above WKS-LSH on all three
-    /// in both groups). At 32 and 16 bits its hit@1% is above the default recipe's in both
-    /// groups too (32 bits: 54.3 | 68.3 against 44.7 | 55.8).
+    /// in both groups). Below 64 bits the decorrelation weight 8 is used too: without it, 16
+    /// bits gave 44.2 / 80.4 / 36.4 | 56.8 / 89.9 / 45.0 and 32 bits 54.3 / 85.7 / 39.3 | 68.3
+    /// / 94.3 / 51.2; with it 52.9 / 83.0 / 43.4 | 66.6 / 92.7 / 52.7 and 61.7 / 88.4 / 46.8 |
+    /// 74.7 / 96.5 / 55.1 (WKS-LSH-16 41.1 / 79.3 / 36.7 | 45.7 / 83.3 / 46.2, WKS-LSH-32 58.9
+    /// / 86.5 / 43.6 | 63.2 / 90.4 / 51.7); the default recipe's 16/32-bit hit@1% is lower
+    /// still (36.8 | 45.5, 44.7 | 55.8).
     pub fn transfer_recipe(bits: usize) -> Self {
+        let tosca = TrainConfig::tosca_recipe(bits);
         TrainConfig {
             epochs: TrainConfig::default_recipe(bits).epochs,
-            ..TrainConfig::tosca_recipe(bits)
+            decorrelation: tosca.wide_decorrelation,
+            ..tosca
         }
     }
 
@@ -1094,7 +1100,7 @@ mod tests {
     }
 
     #[test]
-    fn transfer_recipe_is_the_tosca_recipe_trained_for_eight_epochs() {
+    fn transfer_recipe_is_the_tosca_recipe_for_eight_epochs_decorrelated_at_every_width() {
         for bits in [16, 32, 64] {
             let t = TrainConfig::transfer_recipe(bits);
             assert_eq!(t.epochs, 8);
@@ -1103,14 +1109,15 @@ mod tests {
             assert_eq!(
                 TrainConfig {
                     epochs: 2,
+                    decorrelation: 0.0,
                     ..t.clone()
                 },
                 TrainConfig::tosca_recipe(bits)
             );
             let loss = t.loss();
-            let (scale, decorrelation) = if bits >= 64 { (1.2, 8.0) } else { (1.4, 0.0) };
+            let scale = if bits >= 64 { 1.2 } else { 1.4 };
             assert!((margin(&loss) - scale * (bits as f64).sqrt()).abs() < 1e-12);
-            assert_eq!(loss.decorrelation, decorrelation);
+            assert_eq!(loss.decorrelation, 8.0);
             use crate::jobs::Protocol;
             assert_eq!(Protocol::Humans.recipe(Recipe::Default, bits), t);
             assert_eq!(
