@@ -553,7 +553,8 @@ pub fn train_lbssd(
         Recipe::Paper => Optimizer::Sgd,
     };
     let model = TrainedModel::new(data.spec, zscore, mlp);
-    fit_model(data, x, cfg, model, cfg.loss(), optimizer, report)
+    let (model, summary, _) = fit_model(data, x, cfg, model, cfg.loss(), optimizer, report);
+    (model, summary)
 }
 
 /// Spline bases of OSSD's geometry vectors under `cfg`: the recipe's `m`, but at least half the
@@ -583,6 +584,19 @@ pub fn train_ossd(
     dims: usize,
     report: &mut dyn FnMut(&Progress),
 ) -> (TrainedModel, TrainSummary) {
+    let (model, summary, _) = fit_ossd(data, cfg, dims, report);
+    (model, summary)
+}
+
+/// [`train_ossd`], also returning its z-scored training inputs (`ossd_bases × Σ#V`), so that
+/// fitting the LSH on the map's outputs does not copy the geometry vectors a second time
+/// (about 330 MB each on TOSCA).
+fn fit_ossd(
+    data: &TrainingData,
+    cfg: &TrainConfig,
+    dims: usize,
+    report: &mut dyn FnMut(&Progress),
+) -> (TrainedModel, TrainSummary, DMatrix<f32>) {
     let x = geometry_rows(data);
     let zscore = Some(zscore_stats(&x));
     let mlp = Mlp::<f32>::new(&[x.nrows(), dims], Act::Identity, cfg.seed ^ 0x055d);
@@ -604,7 +618,7 @@ pub fn train_ossd(
 }
 
 /// Trains `model`'s network on the columns of `x` (raw inputs; normalised here with the
-/// model's z-score).
+/// model's z-score). Returns the trained model, its summary and `x` normalised.
 fn fit_model(
     data: &TrainingData,
     mut x: DMatrix<f32>,
@@ -613,7 +627,7 @@ fn fit_model(
     loss: LossParams,
     optimizer: Optimizer,
     report: &mut dyn FnMut(&Progress),
-) -> (TrainedModel, TrainSummary) {
+) -> (TrainedModel, TrainSummary, DMatrix<f32>) {
     model.normalise(&mut x);
     let mut mlp = model.mlp.clone();
     let mix = PairMix {
@@ -642,6 +656,7 @@ fn fit_model(
             final_loss,
             seconds: t.elapsed().as_secs_f64(),
         },
+        x,
     )
 }
 
@@ -677,9 +692,7 @@ pub fn fit_method(
         }
         MethodKind::OssdLsh => {
             let dims = bits.max(32);
-            let (map, _) = train_ossd(data, cfg, dims, report);
-            let mut x = geometry_rows(data);
-            map.normalise(&mut x);
+            let (map, _, x) = fit_ossd(data, cfg, dims, report);
             let out = map.mlp.output(x);
             Fitted::OssdLsh(map, fit_lsh(&[out], bits, cfg.seed ^ 0x15))
         }
