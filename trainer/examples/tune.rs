@@ -26,7 +26,7 @@
 //! `key=value` overrides of the default recipe: `pairs`, `epochs`, `lr`, `hidden` (comma
 //! list, e.g. `256,128`), `decorrelation`, `margin`, `references`, `seed`, `batch`, `wks`
 //! (energies, 0 = off), `bases` (spline bases m), `radius` (ball radius / mean diameter),
-//! `near` (near negatives per side), `nearfactor` (their outer radius in ball radii), `pooled` (true: one σ per input block), `method` (`lbssd`, `ossd-lsh`, `wks-lsh`, …; default `lbssd`);
+//! `near` (near negatives per side), `nearfactor` (their outer radius in ball radii), `hard` (hard negatives per side) and `hardpool` (their pool per reference), `pooled` (true: one σ per input block), `method` (`lbssd`, `ossd-lsh`, `wks-lsh`, …; default `lbssd`);
 //! `default` alone is the recipe as is. Prints hit@1%, hit@5% and the Figure-5 count (ties at the
 //! minimum distance expected, as `lbssd eval` counts it) per variant and validation group, and
 //! for binary methods a line of tie diagnostics: the Figure-5 count with the lowest-index tie
@@ -89,6 +89,8 @@ fn apply(cfg: &mut TrainConfig, spec: &str) -> Result<(), Error> {
                 cfg.wide_margin_scale = cfg.margin_scale;
             }
             "references" => cfg.references = v.parse()?,
+            "hard" => cfg.hard_negatives = v.parse()?,
+            "hardpool" => cfg.hard_pool = v.parse()?,
             "seed" => cfg.seed = v.parse()?,
             "wks" => cfg.wks_energies = v.parse()?,
             "bases" => cfg.bases = v.parse()?,
@@ -217,9 +219,9 @@ fn main() -> Result<(), Error> {
         split.val.len()
     );
     let base = TrainConfig::default_recipe(bits);
-    // Training data depends on `references`, `wks`, `bases` and `radius` only here; rebuilt
-    // when one of them changes.
-    type DataKey = (usize, u16, u16, u64, u64);
+    // Training data depends on `references`, `wks`, `bases`, `radius`, `nearfactor` and the
+    // hard-negative pool size only here; rebuilt when one of them changes.
+    type DataKey = (usize, u16, u16, u64, u64, usize);
     let mut data_for: Option<(DataKey, lbssd_trainer::experiment::TrainingData)> = None;
     let geo = eval_geodesics(&split.val, 1000)?;
     for spec in &args[3..] {
@@ -239,6 +241,12 @@ fn main() -> Result<(), Error> {
             cfg.bases,
             cfg.radius_fraction.to_bits(),
             cfg.near_factor.to_bits(),
+            // Hard-negative pools are part of the data (none when unused).
+            if cfg.hard_negatives > 0 {
+                cfg.hard_pool
+            } else {
+                0
+            },
         );
         if data_for.as_ref().is_none_or(|(k, _)| *k != key) {
             data_for = Some((key, training_data(&split.train, &cfg)?));

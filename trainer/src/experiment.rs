@@ -206,6 +206,14 @@ pub struct TrainConfig {
     pub near_negatives: usize,
     /// Outer radius of the near-negative annulus, in ball radii (≥ 1).
     pub near_factor: f64,
+    /// Of the 25 negatives per side, how many (after the near ones) are "hard negatives":
+    /// drawn from the `hard_pool` vertices outside the near annulus whose z-scored inputs are
+    /// closest to the reference's own on that shape ([`crate::pairs::hard_pool`]), the places
+    /// an input-space nearest neighbour would wrongly match (the mirror side, a twin limb).
+    /// 0 = none.
+    pub hard_negatives: usize,
+    /// Size of each reference's hard-negative pool (per shape).
+    pub hard_pool: usize,
     /// Scale the geometry-vector block and the WKS block by one pooled σ each instead of one σ
     /// per dimension ([`crate::train::pool_scales`]; default recipe only).
     pub pooled_zscore: bool,
@@ -235,6 +243,8 @@ impl TrainConfig {
             wks_energies: crate::features::DEFAULT_WKS_ENERGIES,
             near_negatives: 0,
             near_factor: 5.0,
+            hard_negatives: 0,
+            hard_pool: 32,
             pooled_zscore: false,
             seed: 1,
         }
@@ -484,6 +494,19 @@ pub fn training_data(
         offsets.push(acc);
         acc += n;
     }
+    let hard = if cfg.hard_negatives > 0 {
+        hard_pools(
+            &features,
+            &offsets,
+            &vertices,
+            &class_of,
+            &refs,
+            &near,
+            cfg.hard_pool,
+        )
+    } else {
+        Vec::new()
+    };
     Ok(TrainingData {
         spline,
         spec,
@@ -496,6 +519,7 @@ pub fn training_data(
             class_of,
             members,
             near,
+            hard,
             vertices,
             offsets,
         },
@@ -504,6 +528,45 @@ pub fn training_data(
         mean_diameter,
         eigenpairs: s,
     })
+}
+
+/// Every shape's hard-negative pools ([`Balls::hard`]): inputs z-scored with the statistics of
+/// all of `features`, then per reference the `k` vertices outside its near set closest to it.
+fn hard_pools(
+    features: &DMatrix<f32>,
+    offsets: &[usize],
+    vertices: &[usize],
+    class_of: &[usize],
+    refs: &[Vec<usize>],
+    near: &[Vec<Vec<u32>>],
+    k: usize,
+) -> Vec<Vec<Vec<u32>>> {
+    let (mean, inv) = zscore_stats(features);
+    (0..vertices.len())
+        .into_par_iter()
+        .map(|s| {
+            let mut z = features.columns(offsets[s], vertices[s]).into_owned();
+            for (i, mut row) in z.row_iter_mut().enumerate() {
+                row.apply(|x| *x = (*x - mean[i]) * inv[i]);
+            }
+            let norms: Vec<f32> = z.column_iter().map(|c| c.norm_squared()).collect();
+            let r = &refs[class_of[s]];
+            let q = DMatrix::from_fn(z.nrows(), r.len(), |i, j| z[(i, r[j])]);
+            // gram[(j, v)] = q_j · z_v
+            let gram = q.tr_mul(&z);
+            (0..r.len())
+                .map(|j| {
+                    let qn = norms[r[j]];
+                    crate::pairs::hard_pool(
+                        vertices[s],
+                        |v| qn + norms[v] - 2.0 * gram[(j, v)],
+                        &near[s][j],
+                        k,
+                    )
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// The blocks side by side (`rows × Σ cols`).
@@ -632,6 +695,7 @@ fn fit_model(
     let mut mlp = model.mlp.clone();
     let mix = PairMix {
         near_negatives: cfg.near_negatives,
+        hard_negatives: cfg.hard_negatives,
         ..PairMix::PAPER
     };
     let pairs: Vec<Pair> = sample_pairs(&data.balls, cfg.pairs, mix, cfg.seed);

@@ -24,6 +24,10 @@ pub struct Balls {
     /// annulus around the same reference (a superset of `members[shape][r]`; equal to it when
     /// no annulus is used). Near negatives are `near \ members`.
     pub near: Vec<Vec<Vec<u32>>>,
+    /// `hard[shape][r]`: "hard negative" candidates of reference `r` on `shape` — vertices
+    /// outside `near[shape][r]` whose inputs are closest to the reference's own
+    /// ([`hard_pool`]). Empty when no hard negatives are used.
+    pub hard: Vec<Vec<Vec<u32>>>,
     /// Vertex count of each shape.
     pub vertices: Vec<usize>,
     /// Column of each shape's vertex 0 in the training feature matrix (shapes are stacked).
@@ -62,6 +66,7 @@ impl Balls {
             refs: vec![refs],
             members,
             near,
+            hard: Vec::new(),
             vertices,
             offsets,
         }
@@ -97,6 +102,26 @@ pub fn within(
     (ball, near)
 }
 
+/// The `k` vertices of one shape outside `exclude` (sorted) whose input vectors are nearest, in
+/// squared Euclidean distance, to the reference vertex's own: `sq_dist(v)` gives that
+/// distance for every vertex `v < n`. Sorted ascending by vertex id; fewer than `k` when fewer
+/// vertices lie outside `exclude`. Ties are broken by the lower vertex id.
+pub fn hard_pool(n: usize, sq_dist: impl Fn(usize) -> f32, exclude: &[u32], k: usize) -> Vec<u32> {
+    let mut cand: Vec<(f32, u32)> = (0..n as u32)
+        .filter(|v| exclude.binary_search(v).is_err())
+        .map(|v| (sq_dist(v as usize), v))
+        .collect();
+    let k = k.min(cand.len());
+    if k == 0 {
+        return Vec::new();
+    }
+    let order = |a: &(f32, u32), b: &(f32, u32)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+    cand.select_nth_unstable_by(k - 1, order);
+    let mut out: Vec<u32> = cand[..k].iter().map(|c| c.1).collect();
+    out.sort_unstable();
+    out
+}
+
 /// How many pairs of each kind one (shape pair, reference) draw contributes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PairMix {
@@ -112,6 +137,9 @@ pub struct PairMix {
     /// ([`Balls::near`] minus the ball) instead of the whole rest of the shape (fewer when the
     /// annulus is empty: then they come from the rest of the shape).
     pub near_negatives: usize,
+    /// Of each side's negatives, how many (after the near ones) are drawn from the hard
+    /// candidates [`Balls::hard`] (fewer when a shape has none: then uniform).
+    pub hard_negatives: usize,
 }
 
 impl PairMix {
@@ -122,6 +150,7 @@ impl PairMix {
         negative_same: 25,
         negative_cross: 25,
         near_negatives: 0,
+        hard_negatives: 0,
     };
 
     /// Pairs per draw.
@@ -186,13 +215,19 @@ pub fn sample_pairs(balls: &Balls, count: usize, mix: PairMix, seed: u64) -> Vec
                 continue; // the ball covers the shape: no negatives exist
             }
             let annulus = near.len() > ball.len();
+            let hard: &[u32] = balls.hard.get(shape).map_or(&[], |h| &h[r]);
             for i in 0..n_neg {
                 // Rejection sampling: the ball is a small part of the shape (and of a near
                 // annulus at least twice its radius).
                 let from_near = annulus && i < mix.near_negatives;
+                let from_hard = !from_near
+                    && !hard.is_empty()
+                    && (mix.near_negatives..mix.near_negatives + mix.hard_negatives).contains(&i);
                 let v = loop {
                     let v = if from_near {
                         near[rng.below(near.len())]
+                    } else if from_hard {
+                        hard[rng.below(hard.len())]
                     } else {
                         rng.below(n) as u32
                     };
@@ -270,6 +305,59 @@ mod tests {
         // Without near negatives only the uniform share (about 1,250) lands there: 10 of 25
         // draws moved into the annulus add about 2,000 × 3/4.
         assert!(near >= plain_near + 1_000, "{near} vs {plain_near}");
+    }
+
+    /// The pool is the `k` nearest by the given distance among the vertices outside `exclude`,
+    /// sorted by id, ties to the lower id.
+    #[test]
+    fn hard_pool_picks_the_nearest_outside_the_exclusion() {
+        // Distances of 10 vertices to a reference: v and 9 − v look alike (a mirror).
+        let d = |v: usize| (v.min(9 - v) as f32 - 1.0).abs();
+        // Excluded: the reference's surroundings 0..=3.
+        let pool = hard_pool(10, d, &[0, 1, 2, 3], 3);
+        // Outside: 4..=9 with distances 3, 3, 2, 1, 0, 1 → nearest 8 (0), then 7 and 9 (1).
+        assert_eq!(pool, vec![7, 8, 9]);
+        // k larger than what is left; nothing left.
+        assert_eq!(hard_pool(10, d, &[0, 1, 2, 3], 50).len(), 6);
+        assert!(hard_pool(3, d, &[0, 1, 2], 5).is_empty());
+        // Equal distances: the lower id wins.
+        assert_eq!(hard_pool(6, |_| 1.0, &[], 2), vec![0, 1]);
+    }
+
+    /// Hard negatives come from the pool, in the requested number per side after the near ones;
+    /// without pools the draws are exactly the plain ones.
+    #[test]
+    fn hard_negatives_come_from_the_pools() {
+        let mut b = balls();
+        let mix = PairMix {
+            near_negatives: 10,
+            hard_negatives: 5,
+            ..PairMix::PAPER
+        };
+        let near_only = PairMix {
+            hard_negatives: 0,
+            ..mix
+        };
+        assert_eq!(
+            sample_pairs(&b, 5_000, mix, 3),
+            sample_pairs(&b, 5_000, near_only, 3),
+            "no pools: hard negatives fall back to uniform draws, the same stream"
+        );
+        // Pools: two vertices far outside each reference's annulus (references 10, 50, 90).
+        let far = [vec![60, 61], vec![0, 1], vec![30, 31]];
+        b.hard = (0..3).map(|_| far.to_vec()).collect();
+        let pairs = sample_pairs(&b, 10_000, mix, 3);
+        let (mut hard, mut negatives) = (0, 0);
+        for p in pairs.iter().filter(|p| !p.positive) {
+            let (sb, va, vb) = (p.b as usize / 100, p.a % 100, p.b % 100);
+            let r = b.refs[0].iter().position(|&x| x == va).unwrap();
+            assert!(!b.members[sb][r].contains(&vb), "{p:?}");
+            hard += usize::from(b.hard[sb][r].contains(&vb));
+            negatives += 1;
+        }
+        assert_eq!(negatives, 5_000);
+        // 5 of every 25 by construction (1,000), plus rare uniform hits on the two pool vertices.
+        assert!((1_000..1_100).contains(&hard), "{hard}");
     }
 
     #[test]
