@@ -1137,6 +1137,45 @@ mod tests {
         }
     }
 
+    /// The pools equal a brute-force nearest search in z-scored input space, per shape, with
+    /// each shape's own reference columns and exclusions.
+    #[test]
+    fn hard_pools_match_a_brute_force_search() {
+        let (dim, n) = (5, [30usize, 24]);
+        let mut rng = crate::nn::SplitMix(7);
+        let features = DMatrix::<f32>::from_fn(dim, n[0] + n[1], |i, _| {
+            (rng.uniform() as f32 - 0.5) * (1.0 + i as f32)
+        });
+        let offsets = [0, n[0]];
+        let refs = vec![vec![3, 17], vec![0, 9, 20]];
+        let class_of = [0, 1];
+        let near = vec![
+            vec![vec![2, 3, 4], vec![17]],
+            vec![vec![0, 1], vec![8, 9, 10, 11], vec![20]],
+        ];
+        let pools = hard_pools(&features, &offsets, &n, &class_of, &refs, &near, 4);
+        let (mean, inv) = zscore_stats(&features);
+        let z = |c: usize, i: usize| (features[(i, c)] - mean[i]) * inv[i];
+        for s in 0..2 {
+            assert_eq!(pools[s].len(), refs[s].len());
+            for (j, &r) in refs[s].iter().enumerate() {
+                let d = |v: usize| {
+                    (0..dim)
+                        .map(|i| (z(offsets[s] + v, i) - z(offsets[s] + r, i)).powi(2))
+                        .sum::<f32>()
+                };
+                let mut want: Vec<(f32, u32)> = (0..n[s] as u32)
+                    .filter(|v| !near[s][j].contains(v))
+                    .map(|v| (d(v as usize), v))
+                    .collect();
+                want.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let mut want: Vec<u32> = want[..4].iter().map(|w| w.1).collect();
+                want.sort_unstable();
+                assert_eq!(pools[s][j], want, "shape {s} reference {r}");
+            }
+        }
+    }
+
     #[test]
     fn wide_fields_apply_from_64_bits_on_one_config() {
         // One configuration serves every width of an evaluation: the width is set per fit.
