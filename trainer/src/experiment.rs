@@ -724,17 +724,10 @@ fn fit_model(
     )
 }
 
-/// LSH fitted on the training shapes' spectral descriptors (HKS or WKS) or OSSD outputs.
+/// LSH fitted on the training shapes' descriptors (`dim × #V` each), stacked in shape order.
 pub fn fit_lsh(training: &[DMatrix<f32>], bits: usize, seed: u64) -> Lsh {
-    let total: usize = training.iter().map(|m| m.ncols()).sum();
     let dim = training.first().map_or(0, |m| m.nrows());
-    let mut all = DMatrix::<f32>::zeros(dim, total);
-    let mut c = 0;
-    for m in training {
-        all.columns_mut(c, m.ncols()).copy_from(m);
-        c += m.ncols();
-    }
-    Lsh::fit(&all, bits, seed)
+    Lsh::fit(&stack_columns(dim, training), bits, seed)
 }
 
 /// Fits a method for `bits` bits (the bit count is ignored by the real-valued methods).
@@ -758,7 +751,8 @@ pub fn fit_method(
             let dims = bits.max(32);
             let (map, _, x) = fit_ossd(data, cfg, dims, report);
             let out = map.mlp.output(x);
-            Fitted::OssdLsh(map, fit_lsh(&[out], bits, cfg.seed ^ 0x15))
+            // One block already: no stacking copy.
+            Fitted::OssdLsh(map, Lsh::fit(&out, bits, cfg.seed ^ 0x15))
         }
         MethodKind::HksLsh | MethodKind::WksLsh => {
             let descs: Vec<DMatrix<f32>> = shapes
