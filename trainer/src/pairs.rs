@@ -271,6 +271,24 @@ mod tests {
         assert_eq!(b.near[0][0], (0..=30).collect::<Vec<u32>>());
     }
 
+    /// Checks that every negative of `pairs` on the fixture lies outside its ball; returns the
+    /// number of negatives and how many of them are in `set(shape, reference)`.
+    fn negatives_in<'a>(
+        b: &'a Balls,
+        pairs: &[Pair],
+        set: impl Fn(usize, usize) -> &'a [u32],
+    ) -> (usize, usize) {
+        let (mut inside, mut negatives) = (0, 0);
+        for p in pairs.iter().filter(|p| !p.positive) {
+            let (sb, va, vb) = (p.b as usize / 100, p.a % 100, p.b % 100);
+            let r = b.refs[0].iter().position(|&x| x == va).unwrap();
+            assert!(!b.members[sb][r].contains(&vb), "{p:?}");
+            inside += usize::from(set(sb, r).contains(&vb));
+            negatives += 1;
+        }
+        (negatives, inside)
+    }
+
     /// Near negatives lie in the annulus (outside the ball, inside the outer radius), in the
     /// requested number per side; the other negatives and all positives are as before.
     #[test]
@@ -281,14 +299,7 @@ mod tests {
             ..PairMix::PAPER
         };
         let pairs = sample_pairs(&b, 10_000, mix, 4);
-        let (mut near, mut negatives) = (0, 0);
-        for p in pairs.iter().filter(|p| !p.positive) {
-            let (sb, va, vb) = (p.b as usize / 100, p.a % 100, p.b % 100);
-            let r = b.refs[0].iter().position(|&x| x == va).unwrap();
-            assert!(!b.members[sb][r].contains(&vb), "{p:?}");
-            near += usize::from(b.near[sb][r].contains(&vb));
-            negatives += 1;
-        }
+        let (negatives, near) = negatives_in(&b, &pairs, |s, r| &b.near[s][r]);
         assert_eq!(negatives, 5_000);
         // 10 of every 25 by construction (2,000), plus the uniform draws that land in the
         // annulus (about a quarter of these 100-vertex paths).
@@ -347,14 +358,7 @@ mod tests {
         let far = [vec![60, 61], vec![0, 1], vec![30, 31]];
         b.hard = (0..3).map(|_| far.to_vec()).collect();
         let pairs = sample_pairs(&b, 10_000, mix, 3);
-        let (mut hard, mut negatives) = (0, 0);
-        for p in pairs.iter().filter(|p| !p.positive) {
-            let (sb, va, vb) = (p.b as usize / 100, p.a % 100, p.b % 100);
-            let r = b.refs[0].iter().position(|&x| x == va).unwrap();
-            assert!(!b.members[sb][r].contains(&vb), "{p:?}");
-            hard += usize::from(b.hard[sb][r].contains(&vb));
-            negatives += 1;
-        }
+        let (negatives, hard) = negatives_in(&b, &pairs, |s, r| &b.hard[s][r]);
         assert_eq!(negatives, 5_000);
         // 5 of every 25 by construction (1,000), plus rare uniform hits on the two pool vertices.
         assert!((1_000..1_100).contains(&hard), "{hard}");
