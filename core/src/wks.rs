@@ -1,7 +1,7 @@
 //! The wave kernel signature (WKS) input block of format version 2.
 //!
 //! A model may append `E` WKS values to the geometry vector (Aubry et al. 2011, with the pyFM
-//! conventions of the trainer's `lbssd_trainer::descriptors::wks`, which this module reproduces):
+//! conventions of the trainer's `lbssd_trainer::encoding::descriptors::wks`, which this module reproduces):
 //!
 //! - of the shape's `s` eigenvalues (those the model consumes, unit-area shape), the ones
 //!   `> `[`WKS_MIN_EIGENVALUE`] are used (the zero eigenvalue and numerical noise around it are

@@ -95,7 +95,7 @@ fn the_int8_model_is_lbssd_quantize_of_the_f32_model() {
     // The same bytes `lbssd quantize` writes (the trainer's export), format v2, all int8.
     assert_eq!(
         d.model_int8,
-        lbssd_trainer::export::quantize_bytes(&d.model).unwrap()
+        lbssd_trainer::formats::model::quantize_bytes(&d.model).unwrap()
     );
     let m = lbssd_core::Model::from_bytes(&d.model_int8).unwrap();
     assert_eq!(m.format_version(), 2);

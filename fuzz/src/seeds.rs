@@ -2,12 +2,12 @@
 //! (procedural shapes, synthetic models and spectra; never the licensed data).
 
 use lbssd_core::SplitMix64;
-use lbssd_trainer::codes::Codes;
-use lbssd_trainer::export::TrainedModel;
-use lbssd_trainer::mesh::Mesh;
-use lbssd_trainer::nn::{Act, Mlp};
-use lbssd_trainer::shapes;
-use lbssd_trainer::spectrum_file::{Precision, SpectrumRecord};
+use lbssd_trainer::encoding::codes::Codes;
+use lbssd_trainer::geometry::mesh::Mesh;
+use lbssd_trainer::geometry::shapes;
+use lbssd_trainer::geometry::spectrum::{Precision, SpectrumRecord};
+use lbssd_trainer::learning::model::TrainedModel;
+use lbssd_trainer::learning::nn::{Act, Mlp};
 
 /// A named seed input.
 pub type Seed = (String, Vec<u8>);

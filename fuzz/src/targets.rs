@@ -1,16 +1,16 @@
 //! The fuzz targets. Each takes arbitrary bytes and panics only on a bug (see the crate docs).
 
 use lbssd_core::{Code, Match, Model, SplineTap};
-use lbssd_trainer::codes::Codes;
-use lbssd_trainer::eigen::EigenParams;
-use lbssd_trainer::export::TrainedModel;
-use lbssd_trainer::mesh::{self, Format, LoadedMesh};
-use lbssd_trainer::spectrum_file::{self, SpectrumRecord};
+use lbssd_trainer::encoding::codes::Codes;
+use lbssd_trainer::geometry::eigen::EigenParams;
+use lbssd_trainer::geometry::mesh::{self, Format, LoadedMesh};
+use lbssd_trainer::geometry::spectrum::{self, file as spectrum_file, SpectrumRecord};
+use lbssd_trainer::learning::model::TrainedModel;
 use std::path::Path;
 
 const CRC64: crc::Crc<u64> = crc::Crc::<u64>::new(&crc::CRC_64_XZ);
 
-/// ASCII OFF through `lbssd_trainer::mesh::parse`, then the operators (and, for tiny meshes, the
+/// ASCII OFF through `lbssd_trainer::geometry::mesh::parse`, then the operators (and, for tiny meshes, the
 /// eigensolver) on whatever it accepts.
 pub fn mesh_off(data: &[u8]) {
     mesh_target(data, Format::Off, "fuzz.off");
@@ -59,13 +59,13 @@ fn check_mesh(m: &LoadedMesh) {
         m.report.boundary_edges
     );
     let _ = m.report.warnings();
-    let _ = spectrum_file::mesh_checksum(&m.mesh);
+    let _ = spectrum::mesh_checksum(&m.mesh);
     // Hostile geometry past the parser: degenerate, duplicate, isolated and non-manifold
     // elements all reach the operator builder; tiny meshes go on to the eigensolver.
     if v.len() > 400 || f.len() > 2000 {
         return;
     }
-    let Ok(ops) = lbssd_trainer::operators::build(&m.mesh) else {
+    let Ok(ops) = lbssd_trainer::geometry::operators::build(&m.mesh) else {
         return;
     };
     assert!(
@@ -82,7 +82,7 @@ fn check_mesh(m: &LoadedMesh) {
             block_size: 4,
             ..EigenParams::default()
         };
-        if let Ok(s) = lbssd_trainer::eigen::solve(&ops.stiffness, &ops.mass, &params) {
+        if let Ok(s) = lbssd_trainer::geometry::eigen::solve(&ops.stiffness, &ops.mass, &params) {
             assert_eq!(s.values.len(), params.k);
             assert!(
                 s.values.windows(2).all(|w| w[0] <= w[1]),
@@ -612,14 +612,14 @@ pub fn encode_depth(data: &[u8]) -> (EncodeDepth, EncodeKind) {
     let vectors = faer::Mat::from_fn(n, k, |i, j| {
         rows.get(i * s + j).copied().map_or(0.0, f64::from)
     });
-    let host = Codes::encode(&file, &values, vectors.as_ref());
+    let host = Codes::encode_exact(&file, &values, vectors.as_ref());
     if let (Ok(c), Ok(bytes), 0) = (&host, &batch, skew) {
         assert!(
             c.to_bytes()[20..] == bytes[..],
             "trainer and core encodings differ"
         );
     }
-    let batched = lbssd_trainer::batch_encode::BatchEncoder::from_bytes(&file)
+    let batched = lbssd_trainer::encoding::batch::BatchEncoder::from_bytes(&file)
         .expect("a written model decodes")
         .encode(&values, vectors.as_ref());
     if let Ok(c) = batched {

@@ -17,9 +17,11 @@
 //! `OUT/scape64-int8.lbssd`; `firmware-sim/int8-study.sh` then runs the f32 model and its int8
 //! twin under QEMU for the instruction counts.
 
-use lbssd_trainer::codes::Codes;
-use lbssd_trainer::dataset::Dataset;
-use lbssd_trainer::experiment::{train_lbssd, training_data, TrainConfig};
+use lbssd_trainer::encoding::codes::Codes;
+use lbssd_trainer::evaluation::dataset::Dataset;
+use lbssd_trainer::learning::data::training_data;
+use lbssd_trainer::learning::fit::train_lbssd;
+use lbssd_trainer::learning::recipe::TrainConfig;
 use std::path::Path;
 use std::time::Instant;
 
@@ -64,7 +66,7 @@ fn main() -> Result<(), Error> {
             cfg.epochs = e.parse()?;
         }
     }
-    let split = lbssd_trainer::protocol::scape(&ds, 300, Some(cache))?;
+    let split = lbssd_trainer::evaluation::protocol::scape(&ds, 300, Some(cache))?;
     let f32_bytes = match given {
         Some(path) => {
             println!("model: {path}");
@@ -84,13 +86,13 @@ fn main() -> Result<(), Error> {
             model.to_bytes()?
         }
     };
-    let int8_bytes = lbssd_trainer::export::quantize_bytes(&f32_bytes)?;
+    let int8_bytes = lbssd_trainer::formats::model::quantize_bytes(&f32_bytes)?;
     std::fs::create_dir_all(out)?;
     for (name, bytes) in [
         ("scape64.lbssd", &f32_bytes),
         ("scape64-int8.lbssd", &int8_bytes),
     ] {
-        lbssd_trainer::atomic::write_bytes_atomic(&out.join(name), bytes)?;
+        lbssd_trainer::formats::atomic::write_bytes_atomic(&out.join(name), bytes)?;
     }
     let summary_line = lbssd_core::Model::from_bytes(&f32_bytes)?
         .summary()
@@ -101,7 +103,7 @@ fn main() -> Result<(), Error> {
         split
             .test
             .iter()
-            .map(|s| Ok(Codes::encode(bytes, &s.values, s.vectors.as_ref())?))
+            .map(|s| Ok(Codes::encode_exact(bytes, &s.values, s.vectors.as_ref())?))
             .collect()
     };
     let (cf, ci) = (encode(&f32_bytes)?, encode(&int8_bytes)?);

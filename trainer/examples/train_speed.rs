@@ -11,8 +11,10 @@
 //! produced bit-identical weights. The default recipe trains 8 epochs over 1M pairs, so its time
 //! is about `8 · 2^20 / (pairs per second)`.
 
-use lbssd_trainer::nn::{Act, LossParams, Mlp, NegativeLoss, SplitMix};
-use lbssd_trainer::train::{fit, Optimizer, Pair, TrainParams};
+use lbssd_core::SplitMix64 as SplitMix;
+use lbssd_trainer::learning::loss::{LossParams, NegativeLoss};
+use lbssd_trainer::learning::nn::{Act, Mlp};
+use lbssd_trainer::learning::train::{fit, Optimizer, Pair, TrainParams};
 use nalgebra::DMatrix;
 use std::time::Instant;
 

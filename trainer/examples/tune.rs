@@ -10,7 +10,7 @@
 //! and evaluates at `BITS` bits on the 3 pairs among the held-out poses mesh012, mesh042 and
 //! mesh066 (the test poses 018, 021, 035, 043, 057 are never loaded).
 //!
-//! TOSCA (`--tosca`, the protocol's decimated shapes, `lbssd_trainer::protocol::tosca`): of the
+//! TOSCA (`--tosca`, the protocol's decimated shapes, `lbssd_trainer::evaluation::protocol::tosca`): of the
 //! protocol's training shapes, the whole dog class and horse7/horse15 are held out; the model
 //! trains on the rest, and is evaluated on the 3 pairs among dog0–2 (a class never trained on,
 //! as wolf is in the test split) and on horse7–horse15 (a class with one training pose, horse0); michael0–michael1, two
@@ -34,15 +34,18 @@
 //! the mean number of candidates at the minimum distance, and the % of samples whose
 //! lowest-index match is more than 30% of the diameter off (mostly symmetric flips).
 
-use lbssd_trainer::codes::Codes;
-use lbssd_trainer::dataset::{load_class, Dataset, SCAPE_CLASS};
-use lbssd_trainer::experiment::EvalGeodesics;
-use lbssd_trainer::experiment::{
-    describe_all, eval_geodesics, evaluate_pair, fit_method, prepare, training_data, PreparedShape,
-    TrainConfig,
-};
-use lbssd_trainer::methods::Descriptors;
-use lbssd_trainer::methods::MethodKind;
+use lbssd_trainer::encoding::codes::Codes;
+use lbssd_trainer::evaluation::dataset::{load_class, Dataset, SCAPE_CLASS};
+use lbssd_trainer::evaluation::geodesics::eval_geodesics;
+use lbssd_trainer::evaluation::geodesics::EvalGeodesics;
+use lbssd_trainer::evaluation::methods::Descriptors;
+use lbssd_trainer::evaluation::methods::MethodKind;
+use lbssd_trainer::evaluation::methods::{describe_all, fit_method};
+use lbssd_trainer::evaluation::pair::evaluate_pair;
+use lbssd_trainer::evaluation::prepare::prepare;
+use lbssd_trainer::geometry::spectrum::PreparedShape;
+use lbssd_trainer::learning::data::training_data;
+use lbssd_trainer::learning::recipe::TrainConfig;
 use std::path::Path;
 use std::time::Instant;
 
@@ -124,8 +127,8 @@ fn humans_split(ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
     // Trains on what `--dataset scape-humans` trains on; validates on TOSCA humanoids that are
     // not among that protocol's test shapes (every david pose and michael0–6 are test shapes
     // there; the TOSCA split loads them, and they are dropped here unseen).
-    let train = lbssd_trainer::protocol::scape(ds, 300, Some(cache))?.train;
-    let tosca = lbssd_trainer::protocol::tosca(ds, 300, Some(cache), None)?;
+    let train = lbssd_trainer::evaluation::protocol::scape(ds, 300, Some(cache))?.train;
+    let tosca = lbssd_trainer::evaluation::protocol::tosca(ds, 300, Some(cache), None)?;
     let keep = ["gorilla1", "gorilla5", "gorilla8", "gorilla14"]
         .into_iter()
         .chain(HUMANS_VALIDATION);
@@ -141,7 +144,7 @@ fn humans_split(ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
         .collect::<Result<_, _>>()?;
     let all = |range: std::ops::Range<usize>| {
         let first = range.start;
-        lbssd_trainer::protocol::unordered_pairs(range.len())
+        lbssd_trainer::evaluation::protocol::unordered_pairs(range.len())
             .into_iter()
             .map(|(i, j)| (first + i, first + j))
             .collect::<Vec<_>>()
@@ -161,7 +164,7 @@ const HUMANS_VALIDATION: [&str; 4] = ["michael7", "michael8", "michael9", "micha
 
 fn tosca_split(ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
     // Only the protocol's training shapes are kept; its test shapes are dropped unseen.
-    let split = lbssd_trainer::protocol::tosca(ds, 300, Some(cache), None)?;
+    let split = lbssd_trainer::evaluation::protocol::tosca(ds, 300, Some(cache), None)?;
     let held_out = |p: &PreparedShape| {
         p.class == "dog" || (p.class == "horse" && (p.name == "horse7" || p.name == "horse15"))
     };
@@ -222,7 +225,7 @@ fn main() -> Result<(), Error> {
     // Training data depends on `references`, `wks`, `bases`, `radius`, `nearfactor` and the
     // hard-negative pool size only here; rebuilt when one of them changes.
     type DataKey = (usize, u16, u16, u64, u64, usize);
-    let mut data_for: Option<(DataKey, lbssd_trainer::experiment::TrainingData)> = None;
+    let mut data_for: Option<(DataKey, lbssd_trainer::learning::data::TrainingData)> = None;
     let geo = eval_geodesics(&split.val, 1000)?;
     for spec in &args[3..] {
         let mut cfg = base.clone();

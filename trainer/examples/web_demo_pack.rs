@@ -4,11 +4,11 @@
 //! cargo run -p lbssd-trainer --example web_demo_pack -- OUT_DIR
 //! ```
 //!
-//! `OUT_DIR/demo.lbssdweb` is the pack (`lbssd_trainer::web_pack`, procedural pair, untrained
+//! `OUT_DIR/demo.lbssdweb` is the pack (`lbssd_trainer::formats::web_pack`, procedural pair, untrained
 //! model); `OUT_DIR/expected.json` holds the native match counts and hashes that the browser test
 //! compares with the page. `web/build.sh` runs this with `OUT_DIR = web/demo`.
 
-use lbssd_trainer::web_pack::{demo, DemoParams};
+use lbssd_trainer::evaluation::web_demo::{demo, DemoParams};
 use std::path::PathBuf;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -1,41 +1,27 @@
 //! # lbssd-trainer
 //!
-//! The host (std) side of lbssd: triangle-mesh I/O, the cotangent Laplace–Beltrami operator and
-//! lumped mass matrix, the generalised eigenproblem `L φ = λ M φ`, geodesic distances, training
-//! of the binary descriptor network, evaluation, and the `lbssd` command-line tool.
+//! The host (std) side of lbssd: training of the binary descriptor network, evaluation, the file
+//! formats, and the `lbssd` command-line tool. The no_std encoder and Hamming matcher live in
+//! [`lbssd_core`]; meshes, operators, spectra and geodesics in [`geometry`] (the
+//! `lbssd-geometry` crate, re-exported). This crate produces the model files `lbssd-core` reads.
 //!
-//! The no_std encoder and Hamming matcher live in [`lbssd_core`]; this crate produces the model
-//! files that `lbssd-core` reads.
+//! The crate is grouped by concern, one folder each; a folder imports only from the ones listed
+//! before it (checked by `tests/layering.rs`):
+//!
+//! | folder | owns |
+//! |---|---|
+//! | [`geometry`] (crate `lbssd-geometry`) | mesh I/O, operators, eigensolver, geodesics, spectra, procedural shapes |
+//! | [`encoding`] | descriptors (geometry vector, HKS, WKS, LSH), model inputs, codes, the batched encoder, SIMD matching |
+//! | [`learning`] | network, loss, optimisers, training loop, pair sampling, recipes, the trained model |
+//! | [`formats`] | atomic file output, `.spec`/`.npy`/`.npz`, `.lbssd`, `.codes`, `.lbssdweb`, meshes and correspondences on disk |
+//! | [`evaluation`] | metrics, methods, protocols, datasets, the experiment runner, reports, correspondences, the demos |
+//! | [`cli`] | the `lbssd` command line: arguments, progress UI, exit codes, one module per subcommand, benchmarks |
 #![deny(missing_docs)]
 
-pub mod atomic;
-pub mod batch_encode;
-pub mod bench;
-pub mod codes;
-pub mod correspond;
-pub mod dataset;
-pub mod demo;
-pub mod demo_shapes;
-pub mod descriptors;
-pub mod eigen;
-pub mod eval;
-pub mod experiment;
-pub mod export;
-pub mod fastmatch;
-pub mod features;
-pub mod geodesic;
-pub mod interrupt;
-pub mod jobs;
-pub mod mesh;
-pub mod methods;
-pub mod nn;
-pub mod operators;
-pub mod pairs;
-pub mod protocol;
-pub mod report;
-pub mod shapes;
-pub mod spectrum_file;
-pub mod train;
-pub mod web_pack;
+pub use lbssd_geometry as geometry;
 
-pub use lbssd_core as core_api;
+pub mod cli;
+pub mod encoding;
+pub mod evaluation;
+pub mod formats;
+pub mod learning;

@@ -1,25 +1,13 @@
 //! `lbssd bench` runs end to end at tiny sizes and prints its tables (figures are not checked:
 //! speed goals live in the benchmark output, not in tests).
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn lbssd(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lbssd"))
-        .args(args)
-        .output()
-        .expect("run lbssd")
-}
-
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lbssd-bench-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::{lbssd, scratch};
 
 #[test]
 fn bench_match_prints_its_table_checks_the_core_and_writes_csv() {
-    let d = dir("match");
+    let d = scratch("bench-match");
     let csv = d.join("m.csv");
     let out = lbssd(&[
         "bench",
@@ -60,7 +48,7 @@ fn bench_match_prints_its_table_checks_the_core_and_writes_csv() {
     );
     assert!(stdout.contains("FAISS not run"));
     let text = std::fs::read_to_string(&csv).unwrap();
-    assert!(text.starts_with(lbssd_trainer::bench::CSV_HEADER));
+    assert!(text.starts_with(lbssd_trainer::cli::bench::CSV_HEADER));
     assert_eq!(text.lines().count(), 1 + 12 + 6);
     std::fs::remove_dir_all(&d).ok();
 }
@@ -119,9 +107,13 @@ fn bench_train_times_both_recipes_on_the_demo() {
 
 #[test]
 fn bench_memory_reports_every_stage_of_a_small_mesh() {
-    let d = dir("memory");
+    let d = scratch("bench-memory");
     let mesh = d.join("sphere.off");
-    lbssd_trainer::mesh::write_off(&mesh, &lbssd_trainer::shapes::icosphere(3, 1.0)).unwrap();
+    lbssd_trainer::formats::mesh::write_off(
+        &mesh,
+        &lbssd_trainer::geometry::shapes::icosphere(3, 1.0),
+    )
+    .unwrap();
     let out = lbssd(&[
         "bench",
         "memory",
@@ -136,7 +128,7 @@ fn bench_memory_reports_every_stage_of_a_small_mesh() {
         "{stdout}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    for stage in lbssd_trainer::bench::memory::STAGES {
+    for stage in lbssd_trainer::cli::bench::memory::STAGES {
         assert!(
             stdout.contains(&format!("| {stage} |")),
             "{stage}: {stdout}"

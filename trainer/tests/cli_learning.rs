@@ -1,33 +1,18 @@
 //! The learning subcommands of the real `lbssd` binary: encode, match (with coloured PLYs), and
 //! their errors and exit codes.
 
+mod common;
+
+use common::{lbssd, s, scratch};
+
 use lbssd_core::SplineTable;
-use lbssd_trainer::demo_shapes::{worm, WormParams};
-use lbssd_trainer::export::TrainedModel;
-use lbssd_trainer::nn::{Act, Mlp};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn lbssd(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lbssd"))
-        .args(args)
-        .output()
-        .expect("run lbssd")
-}
-
-fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lbssd-cli-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+use lbssd_trainer::geometry::shapes::worm::{worm, WormParams};
+use lbssd_trainer::learning::model::TrainedModel;
+use lbssd_trainer::learning::nn::{Act, Mlp};
 
 #[test]
 fn encode_and_match_write_their_outputs() {
-    let d = dir("ok");
+    let d = scratch("cli-ok");
     let model = TrainedModel {
         eigenpairs: 20,
         spline: SplineTable {
@@ -48,9 +33,9 @@ fn encode_and_match_write_their_outputs() {
         ..WormParams::default()
     };
     let (a, b) = (d.join("a.off"), d.join("b.off"));
-    lbssd_trainer::mesh::write_off(&a, &worm(&p, 0, 1)).unwrap();
-    lbssd_trainer::mesh::write_off(&b, &worm(&p, 1, 1)).unwrap();
-    let n = lbssd_trainer::demo_shapes::worm_vertex_count(&p);
+    lbssd_trainer::formats::mesh::write_off(&a, &worm(&p, 0, 1)).unwrap();
+    lbssd_trainer::formats::mesh::write_off(&b, &worm(&p, 1, 1)).unwrap();
+    let n = lbssd_trainer::geometry::shapes::worm::worm_vertex_count(&p);
 
     let codes = d.join("a.codes");
     let out = lbssd(&["encode", "--model", s(&mp), s(&a), "-o", s(&codes)]);
@@ -59,7 +44,7 @@ fn encode_and_match_write_their_outputs() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let c = lbssd_trainer::codes::Codes::load(&codes).unwrap();
+    let c = lbssd_trainer::encoding::codes::Codes::load(&codes).unwrap();
     assert_eq!((c.len(), c.bits()), (n, 32));
 
     let corr = d.join("corr.txt");
@@ -87,7 +72,7 @@ fn encode_and_match_write_their_outputs() {
         assert!(f[0] < n as u32 && f[1] <= 32, "{line}");
     }
     for name in ["a.ply", "b.ply"] {
-        let m = lbssd_trainer::mesh::read(ply.join(name)).unwrap();
+        let m = lbssd_trainer::geometry::mesh::read(ply.join(name)).unwrap();
         assert_eq!(m.mesh.vertices.len(), n);
     }
     std::fs::remove_dir_all(&d).ok();
@@ -95,7 +80,7 @@ fn encode_and_match_write_their_outputs() {
 
 #[test]
 fn bad_arguments_and_files_give_clear_errors_and_exit_codes() {
-    let d = dir("bad");
+    let d = scratch("cli-bad");
     let out = lbssd(&[
         "train",
         "--data",
@@ -142,7 +127,11 @@ fn bad_arguments_and_files_give_clear_errors_and_exit_codes() {
     )
     .unwrap();
     let mesh = d.join("x.off");
-    lbssd_trainer::mesh::write_off(&mesh, &lbssd_trainer::shapes::icosphere(2, 1.0)).unwrap();
+    lbssd_trainer::formats::mesh::write_off(
+        &mesh,
+        &lbssd_trainer::geometry::shapes::icosphere(2, 1.0),
+    )
+    .unwrap();
     let out = lbssd(&[
         "encode",
         "--model",

@@ -1,22 +1,20 @@
 //! `lbssd spectrum` run as a real process on a generated mesh.
 
-use lbssd_trainer::spectrum_file::{mesh_checksum, SpectrumRecord};
-use lbssd_trainer::{mesh, shapes};
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
-fn dir() -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli_spectrum");
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::scratch;
+
+use lbssd_trainer::formats::mesh::write_off;
+use lbssd_trainer::geometry::spectrum::{mesh_checksum, SpectrumRecord};
+use lbssd_trainer::geometry::{mesh, shapes};
+use std::process::Command;
 
 #[test]
 fn spectrum_command_writes_a_readable_spec_and_npz() {
-    let d = dir();
+    let d = scratch("cli_spectrum-spec");
     let m = shapes::icosphere(3, 2.0);
     let off = d.join("sphere.off");
-    mesh::write_off(&off, &m).unwrap();
+    write_off(&off, &m).unwrap();
     let spec = d.join("sphere.spec");
     let npz = d.join("sphere.npz");
     let out = Command::new(env!("CARGO_BIN_EXE_lbssd"))
@@ -47,7 +45,7 @@ fn spectrum_command_writes_a_readable_spec_and_npz() {
 
 #[test]
 fn spectrum_command_maps_errors_to_exit_codes() {
-    let d = dir();
+    let d = scratch("cli_spectrum-usage");
     let missing = Command::new(env!("CARGO_BIN_EXE_lbssd"))
         .args(["spectrum", "/nonexistent/mesh.off", "-o"])
         .arg(d.join("x.spec"))
@@ -57,7 +55,7 @@ fn spectrum_command_maps_errors_to_exit_codes() {
     // k ≥ #V is an eigensolver error: exit code 3, no panic.
     let m = shapes::icosphere(0, 1.0);
     let off = d.join("ico.off");
-    mesh::write_off(&off, &m).unwrap();
+    write_off(&off, &m).unwrap();
     let too_many = Command::new(env!("CARGO_BIN_EXE_lbssd"))
         .args(["spectrum", off.to_str().unwrap(), "-k", "12", "-o"])
         .arg(d.join("y.spec"))
@@ -74,10 +72,10 @@ fn spectrum_command_maps_errors_to_exit_codes() {
 
 #[test]
 fn geodesics_command_writes_one_column_per_source() {
-    let d = dir();
+    let d = scratch("cli_spectrum-geodesics");
     let m = shapes::icosphere(3, 1.0);
     let off = d.join("geo.off");
-    mesh::write_off(&off, &m).unwrap();
+    write_off(&off, &m).unwrap();
     let npy = d.join("geo.npy");
     let out = Command::new(env!("CARGO_BIN_EXE_lbssd"))
         .args([

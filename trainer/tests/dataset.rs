@@ -1,9 +1,9 @@
 //! The benchmark layout on the real data, when `../shared/data` or `$LBSSD_DATA` is present.
 
-use lbssd_trainer::dataset::{
+use lbssd_trainer::evaluation::dataset::{
     data_root, ground_truth, load_class, Collection, Dataset, GroundTruth,
 };
-use lbssd_trainer::mesh;
+use lbssd_trainer::geometry::mesh;
 
 #[test]
 fn real_data_classes_counts_and_feature_points() {

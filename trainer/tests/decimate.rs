@@ -1,9 +1,9 @@
 //! Compatible decimation: topology and shape are kept, every pose gets the same connectivity,
 //! and vertex ids map back to the originals.
 
-use lbssd_trainer::mesh::decimate::{decimate, DecimateError};
-use lbssd_trainer::mesh::{Mesh, MeshReport};
-use lbssd_trainer::{operators, shapes};
+use lbssd_trainer::geometry::mesh::decimate::{decimate, DecimateError};
+use lbssd_trainer::geometry::mesh::{Mesh, MeshReport};
+use lbssd_trainer::geometry::{operators, shapes};
 
 fn euler(m: &Mesh) -> i64 {
     let mut edges: Vec<(u32, u32)> = m
@@ -145,12 +145,12 @@ fn pinched_vertex_is_locked() {
 
 #[test]
 fn real_data_scape_decimates_compatibly() {
-    let Some(root) = lbssd_trainer::dataset::data_root() else {
+    let Some(root) = lbssd_trainer::evaluation::dataset::data_root() else {
         println!("skipping: no benchmark data (set LBSSD_DATA or provide ../shared/data)");
         return;
     };
-    let a = lbssd_trainer::mesh::read(root.join("scape/Meshes/mesh000.off")).unwrap();
-    let b = lbssd_trainer::mesh::read(root.join("scape/Meshes/mesh001.off")).unwrap();
+    let a = lbssd_trainer::geometry::mesh::read(root.join("scape/Meshes/mesh000.off")).unwrap();
+    let b = lbssd_trainer::geometry::mesh::read(root.join("scape/Meshes/mesh001.off")).unwrap();
     let d = decimate(&a.mesh, 4000).unwrap();
     assert_eq!(d.kept.len(), 4000);
     assert!(

@@ -1,6 +1,6 @@
 //! Eigensolver checks on graph Laplacians with known spectra (no mesh code involved).
 
-use lbssd_trainer::eigen::{self, EigenError, EigenParams};
+use lbssd_trainer::geometry::eigen::{self, EigenError, EigenParams};
 use sprs::{CsMat, TriMat};
 use std::f64::consts::PI;
 

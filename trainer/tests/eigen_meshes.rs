@@ -1,9 +1,9 @@
 //! Eigensolver checks on meshes with analytic Laplace–Beltrami spectra, and on real data when
 //! `../shared/data` (or `$LBSSD_DATA`) exists.
 
-use lbssd_trainer::eigen::{self, EigenParams};
-use lbssd_trainer::operators::{self, OperatorParams};
-use lbssd_trainer::shapes;
+use lbssd_trainer::geometry::eigen::{self, EigenParams};
+use lbssd_trainer::geometry::operators::{self, OperatorParams};
+use lbssd_trainer::geometry::shapes;
 use std::f64::consts::PI;
 
 /// Unit-area sphere: λ_l = l(l+1)·4π with multiplicity 2l+1.
@@ -130,7 +130,7 @@ fn eigenvalues_scale_with_inverse_area() {
 /// λ₁ in the range REFERENCE.md reports (≈ 4.6 at unit area).
 #[test]
 fn scape_mesh_spectrum_is_accurate() {
-    let Some(dir) = lbssd_trainer::dataset::data_root() else {
+    let Some(dir) = lbssd_trainer::evaluation::dataset::data_root() else {
         eprintln!("skipping: no ../shared/data and no $LBSSD_DATA");
         return;
     };
@@ -139,7 +139,7 @@ fn scape_mesh_spectrum_is_accurate() {
         eprintln!("skipping: {} not found", path.display());
         return;
     }
-    let mesh = lbssd_trainer::mesh::read(&path).unwrap().mesh;
+    let mesh = lbssd_trainer::geometry::mesh::read(&path).unwrap().mesh;
     let ops = operators::build(&mesh).unwrap();
     let s = eigen::solve(
         &ops.stiffness,

@@ -2,9 +2,9 @@
 //! solve): the same eigenpairs as power 1, its shift rule, the fallback to power 1 and the
 //! parameter check.
 
-use lbssd_trainer::eigen::{self, EigenError, EigenParams, Spectrum};
-use lbssd_trainer::operators::{self, Operators};
-use lbssd_trainer::shapes;
+use lbssd_trainer::geometry::eigen::{self, EigenError, EigenParams, Spectrum};
+use lbssd_trainer::geometry::operators::{self, Operators};
+use lbssd_trainer::geometry::shapes;
 use std::f64::consts::PI;
 
 fn solve(ops: &Operators, params: EigenParams) -> Result<Spectrum, EigenError> {

@@ -2,9 +2,9 @@
 //! no eigenvalue missing or duplicated at the slice boundaries (also inside exactly repeated
 //! eigenvalues), and output independent of the thread count.
 
-use lbssd_trainer::eigen::{self, EigenParams, Spectrum};
-use lbssd_trainer::operators::{self, Operators};
-use lbssd_trainer::shapes;
+use lbssd_trainer::geometry::eigen::{self, EigenParams, Spectrum};
+use lbssd_trainer::geometry::operators::{self, Operators};
+use lbssd_trainer::geometry::shapes;
 
 fn solve(ops: &Operators, k: usize, slices: usize, threads: usize) -> Spectrum {
     eigen::solve(

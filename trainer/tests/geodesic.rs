@@ -1,8 +1,8 @@
 //! Heat-method geodesics against great-circle distances, and sanity bounds on real data.
 
-use lbssd_trainer::geodesic::{edge_dijkstra, GeodesicError, HeatGeodesics};
-use lbssd_trainer::mesh::Mesh;
-use lbssd_trainer::shapes;
+use lbssd_trainer::geometry::geodesic::{edge_dijkstra, GeodesicError, HeatGeodesics};
+use lbssd_trainer::geometry::mesh::Mesh;
+use lbssd_trainer::geometry::shapes;
 use std::f64::consts::PI;
 
 fn great_circle(a: [f64; 3], b: [f64; 3], r: f64) -> f64 {
@@ -106,7 +106,7 @@ fn flat_rectangle_distances_are_euclidean() {
 /// the edge path (edge paths overestimate by a few percent on triangle meshes).
 #[test]
 fn scape_distances_lie_between_euclidean_and_edge_path_bounds() {
-    let Some(dir) = lbssd_trainer::dataset::data_root() else {
+    let Some(dir) = lbssd_trainer::evaluation::dataset::data_root() else {
         eprintln!("skipping: no ../shared/data and no $LBSSD_DATA");
         return;
     };
@@ -115,7 +115,7 @@ fn scape_distances_lie_between_euclidean_and_edge_path_bounds() {
         eprintln!("skipping: {} not found", path.display());
         return;
     }
-    let mesh = lbssd_trainer::mesh::read(&path).unwrap().mesh;
+    let mesh = lbssd_trainer::geometry::mesh::read(&path).unwrap().mesh;
     let solver = HeatGeodesics::new(&mesh).unwrap();
     let (_, _, diam) = solver.diameter().unwrap();
     for src in [0usize, 4321, 9000] {

@@ -4,20 +4,19 @@
 //! faces, isolated vertices, disconnected components, a single triangle) must succeed, with a
 //! warning where the README says so.
 
+mod common;
+
+use common::{lbssd_in, scratch};
+
 use lbssd_core::SplitMix64;
-use lbssd_trainer::export::TrainedModel;
-use lbssd_trainer::mesh::{self, Mesh};
-use lbssd_trainer::nn::{Act, Mlp};
-use lbssd_trainer::spectrum_file::{mesh_checksum, Precision, SpectrumRecord};
+use lbssd_trainer::formats::mesh::write_ply;
+use lbssd_trainer::formats::spec;
+use lbssd_trainer::geometry::mesh::Mesh;
+use lbssd_trainer::geometry::spectrum::{mesh_checksum, Precision, SpectrumRecord};
+use lbssd_trainer::learning::model::TrainedModel;
+use lbssd_trainer::learning::nn::{Act, Mlp};
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn dir() -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("hostile");
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 fn tetra() -> Mesh {
     Mesh {
@@ -95,7 +94,7 @@ fn fixtures(d: &Path) {
         &text.as_bytes()[..text.find("0 0 1").unwrap()],
     );
     w("trunc_faces.off", &text.as_bytes()[..text.len() - 4]);
-    mesh::write_ply(d.join("tetra.ply"), &t, None).unwrap();
+    write_ply(d.join("tetra.ply"), &t, None).unwrap();
     let ply = std::fs::read(d.join("tetra.ply")).unwrap();
     let body = ply.windows(11).position(|x| x == b"end_header\n").unwrap() + 11;
     w("trunc_header.ply", &ply[..body - 20]);
@@ -106,7 +105,7 @@ fn fixtures(d: &Path) {
     w("inf.obj", b"v 0 0 0\nv 1 inf 0\nv 0 1 0\nf 1 2 3\n");
     let mut nan = t.clone();
     nan.vertices[2][1] = f64::NAN;
-    mesh::write_ply(d.join("nan.ply"), &nan, None).unwrap();
+    write_ply(d.join("nan.ply"), &nan, None).unwrap();
     // Degenerate geometry and topology.
     w("collinear.obj", b"v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n");
     w("points.off", b"OFF\n3 1 0\n0 0 0\n0 0 0\n0 0 0\n3 0 1 2\n");
@@ -132,20 +131,20 @@ fn fixtures(d: &Path) {
         b"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n",
     );
     // Spectra: the tetrahedron's, one for another mesh, and damaged ones.
-    let other = lbssd_trainer::shapes::icosphere(0, 1.0);
+    let other = lbssd_trainer::geometry::shapes::icosphere(0, 1.0);
     w("other.off", off(&other).as_bytes());
     let spec = |m: &Mesh, k: usize| {
-        let ops = lbssd_trainer::operators::build(m).unwrap();
-        let params = lbssd_trainer::eigen::EigenParams {
+        let ops = lbssd_trainer::geometry::operators::build(m).unwrap();
+        let params = lbssd_trainer::geometry::eigen::EigenParams {
             k,
             block_size: 2,
             ..Default::default()
         };
-        let s = lbssd_trainer::eigen::solve(&ops.stiffness, &ops.mass, &params).unwrap();
+        let s = lbssd_trainer::geometry::eigen::solve(&ops.stiffness, &ops.mass, &params).unwrap();
         SpectrumRecord::new(&s, mesh_checksum(m), ops.area_scale, params.shift)
     };
     let good = spec(&t, 3);
-    good.write(&d.join("tetra.spec"), Precision::F64).unwrap();
+    spec::write(&good, &d.join("tetra.spec"), Precision::F64).unwrap();
     let bytes = good.to_bytes(Precision::F64).unwrap();
     w("empty.spec", b"");
     w("trunc.spec", &bytes[..bytes.len() - 9]);
@@ -261,7 +260,7 @@ fn leftover_temporaries(d: &Path) -> Vec<String> {
 
 #[test]
 fn hostile_inputs_give_their_exit_code_and_a_message_naming_the_file() {
-    let d = dir();
+    let d = scratch("hostile");
     fixtures(&d);
     let ds = d.to_str().unwrap();
     let mut failures = Vec::new();
@@ -330,23 +329,6 @@ fn tree(d: &Path) -> Vec<String> {
     out
 }
 
-/// Runs `lbssd` with `args` (`{d}` is `d`); exit code and stderr.
-fn lbssd(d: &Path, args: &str) -> (Option<i32>, String) {
-    let ds = d.to_str().unwrap();
-    let args: Vec<String> = args
-        .split_whitespace()
-        .map(|a| a.replace("{d}", ds))
-        .collect();
-    let out = Command::new(env!("CARGO_BIN_EXE_lbssd"))
-        .args(&args)
-        .output()
-        .unwrap();
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
 /// Commands that write several files leave all of them or none: a directory sitting where the
 /// last output must go makes the final rename fail, and then the outputs already renamed are
 /// undone, files that existed before are back with their old contents, directories the job made
@@ -359,7 +341,7 @@ fn multi_file_commands_write_all_their_outputs_or_none() {
     std::fs::write(d.join("tetra.off"), off(&tetra())).unwrap();
     std::fs::write(
         d.join("other.off"),
-        off(&lbssd_trainer::shapes::icosphere(0, 1.0)),
+        off(&lbssd_trainer::geometry::shapes::icosphere(0, 1.0)),
     )
     .unwrap();
     std::fs::write(d.join("s2.lbssd"), model(2)).unwrap();
@@ -369,7 +351,7 @@ fn multi_file_commands_write_all_their_outputs_or_none() {
     std::fs::create_dir_all(d.join("plys/other.ply")).unwrap();
     std::fs::write(d.join("plys/tetra.ply"), b"old ply").unwrap();
     let before = tree(&d);
-    let (code, stderr) = lbssd(
+    let (code, stderr) = lbssd_in(
         &d,
         "match {d}/tetra.off {d}/other.off --model {d}/s2.lbssd -o {d}/corr.txt --ply {d}/plys",
     );
@@ -386,7 +368,7 @@ fn multi_file_commands_write_all_their_outputs_or_none() {
     // staged both meshes there: the folder goes again.
     std::fs::create_dir_all(d.join("corr_dir.txt")).unwrap();
     let before = tree(&d);
-    let (code, stderr) = lbssd(
+    let (code, stderr) = lbssd_in(
         &d,
         "match {d}/tetra.off {d}/other.off --model {d}/s2.lbssd -o {d}/corr_dir.txt --ply {d}/new/plys",
     );
@@ -395,7 +377,7 @@ fn multi_file_commands_write_all_their_outputs_or_none() {
     assert_eq!(tree(&d), before);
     // Without the obstacles the same command writes all three.
     std::fs::remove_dir_all(d.join("plys/other.ply")).unwrap();
-    let (code, stderr) = lbssd(
+    let (code, stderr) = lbssd_in(
         &d,
         "match {d}/tetra.off {d}/other.off --model {d}/s2.lbssd -o {d}/corr.txt --ply {d}/plys",
     );
@@ -412,7 +394,7 @@ fn multi_file_commands_write_all_their_outputs_or_none() {
     // `spectrum -o X.spec --npz Y.npz` with a directory at Y.npz: no X.spec.
     std::fs::create_dir_all(d.join("busy.npz")).unwrap();
     let before = tree(&d);
-    let (code, stderr) = lbssd(
+    let (code, stderr) = lbssd_in(
         &d,
         "spectrum {d}/tetra.off -k 2 -o {d}/t.spec --npz {d}/busy.npz",
     );
@@ -422,12 +404,12 @@ fn multi_file_commands_write_all_their_outputs_or_none() {
     // `export-web`: the pack and expected.json go together.
     std::fs::create_dir_all(d.join("web/expected.json")).unwrap();
     let before = tree(&d);
-    let (code, stderr) = lbssd(&d, "export-web -o {d}/web --subdivisions 1 -k 4");
+    let (code, stderr) = lbssd_in(&d, "export-web -o {d}/web --subdivisions 1 -k 4");
     assert_eq!(code, Some(1), "{stderr}");
     assert!(stderr.contains("expected.json"), "{stderr}");
     assert_eq!(tree(&d), before);
     // Two inputs with the same stem cannot share one PLY name: refused before any work.
-    let (code, stderr) = lbssd(
+    let (code, stderr) = lbssd_in(
         &d,
         "match {d}/tetra.off {d}/tetra.off --model {d}/s2.lbssd -o {d}/self.txt --ply {d}/plys",
     );

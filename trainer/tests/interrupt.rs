@@ -1,23 +1,20 @@
 //! SIGINT through the real `lbssd` binary: the job stops, exits with 130, and leaves no output
 //! file and no temporary file.
 
+mod common;
+
+use common::scratch;
+
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn dir(name: &str) -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 /// Writes a mesh fixture while holding [`IN_PROCESS`], so the in-process test that calls
 /// `atomic::remove_pending` cannot remove its temporary file mid-write.
-fn write_fixture(path: &Path, mesh: &lbssd_trainer::mesh::Mesh) {
+fn write_fixture(path: &Path, mesh: &lbssd_trainer::geometry::mesh::Mesh) {
     let _flag = IN_PROCESS.lock().unwrap_or_else(|e| e.into_inner());
-    lbssd_trainer::mesh::write_off(path, mesh).unwrap();
+    lbssd_trainer::formats::mesh::write_off(path, mesh).unwrap();
 }
 
 fn sigint(child: &Child) {
@@ -59,12 +56,12 @@ fn files(d: &Path) -> Vec<String> {
 
 #[test]
 fn sigint_stops_a_spectrum_run_without_output() {
-    let d = dir("interrupt_spectrum");
+    let d = scratch("interrupt_spectrum");
     let input = d.join("input");
     std::fs::create_dir_all(&input).unwrap();
     // 40,962 vertices, 300 eigenpairs: many seconds of Lanczos iterations.
     let mesh = input.join("sphere.off");
-    write_fixture(&mesh, &lbssd_trainer::shapes::icosphere(6, 1.0));
+    write_fixture(&mesh, &lbssd_trainer::geometry::shapes::icosphere(6, 1.0));
     let out = d.join("out");
     std::fs::create_dir_all(&out).unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_lbssd"))
@@ -98,7 +95,7 @@ fn sigint_stops_a_spectrum_run_without_output() {
 
 #[test]
 fn sigint_stops_the_demo_without_output() {
-    let d = dir("interrupt_demo");
+    let d = scratch("interrupt_demo");
     let out = d.join("demo");
     let log = d.join("train.jsonl");
     let mut child = Command::new(env!("CARGO_BIN_EXE_lbssd"))
@@ -135,12 +132,12 @@ fn sigint_stops_the_demo_without_output() {
 
 #[test]
 fn sigint_stops_a_many_source_geodesics_solve_without_output() {
-    let d = dir("interrupt_geodesics");
+    let d = scratch("interrupt_geodesics");
     let input = d.join("input");
     std::fs::create_dir_all(&input).unwrap();
     // 40,962 vertices and 256 sources: 8 batches of heat and Poisson solves, several seconds.
     let mesh = input.join("sphere.off");
-    write_fixture(&mesh, &lbssd_trainer::shapes::icosphere(6, 1.0));
+    write_fixture(&mesh, &lbssd_trainer::geometry::shapes::icosphere(6, 1.0));
     let out = d.join("out");
     std::fs::create_dir_all(&out).unwrap();
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_lbssd"));
@@ -187,9 +184,9 @@ static IN_PROCESS: std::sync::Mutex<()> = std::sync::Mutex::new(());
 #[test]
 fn heat_geodesics_poll_the_interrupt_flag_between_batches() {
     let _flag = IN_PROCESS.lock().unwrap_or_else(|e| e.into_inner());
-    use lbssd_trainer::geodesic::{GeodesicError, HeatGeodesics, BATCH};
-    use lbssd_trainer::interrupt;
-    let sphere = lbssd_trainer::shapes::icosphere(2, 1.0);
+    use lbssd_trainer::geometry::geodesic::{GeodesicError, HeatGeodesics, BATCH};
+    use lbssd_trainer::geometry::interrupt;
+    let sphere = lbssd_trainer::geometry::shapes::icosphere(2, 1.0);
     let solver = HeatGeodesics::new(&sphere).unwrap();
     let sources: Vec<usize> = (0..3 * BATCH).map(|i| i % sphere.vertices.len()).collect();
     let mut calls = Vec::new();
@@ -215,17 +212,17 @@ fn heat_geodesics_poll_the_interrupt_flag_between_batches() {
 /// (`atomic::remove_pending`) removes staged files too.
 #[test]
 fn staged_outputs_are_not_committed_after_an_interrupt() {
-    use lbssd_trainer::atomic::{remove_pending, CommitError, Transaction};
+    use lbssd_trainer::formats::atomic::{remove_pending, CommitError, Transaction};
     let _flag = IN_PROCESS.lock().unwrap_or_else(|e| e.into_inner());
-    let d = dir("interrupt_transaction");
+    let d = scratch("interrupt_transaction");
     std::fs::write(d.join("a.txt"), b"old").unwrap();
     let mut tx = Transaction::new();
     tx.write_bytes(&d.join("a.txt"), b"new").unwrap();
     tx.write_bytes(&d.join("b.txt"), b"new").unwrap();
     assert_eq!(files(&d).len(), 3, "two staged temporaries and a.txt");
-    lbssd_trainer::interrupt::request();
+    lbssd_trainer::geometry::interrupt::request();
     let r = tx.commit();
-    lbssd_trainer::interrupt::reset();
+    lbssd_trainer::geometry::interrupt::reset();
     assert!(matches!(r, Err(CommitError::Interrupted)), "{r:?}");
     assert_eq!(files(&d), vec!["a.txt".to_string()]);
     assert_eq!(std::fs::read(d.join("a.txt")).unwrap(), b"old");

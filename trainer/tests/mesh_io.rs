@@ -2,20 +2,18 @@
 //! error naming the place, never a panic), topology reports, and the real SCAPE/TOSCA files when
 //! the data is present.
 
-use lbssd_trainer::mesh::{
-    self, parse, read, write_off, write_ply, Format, Location, Mesh, MeshErrorKind, MeshReport,
-};
-use lbssd_trainer::operators;
-use lbssd_trainer::shapes;
-use proptest::prelude::*;
-use std::path::{Path, PathBuf};
+mod common;
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("lbssd-mesh-io-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
+use common::scratch;
+
+use lbssd_trainer::formats::mesh::{write_off, write_ply};
+use lbssd_trainer::geometry::mesh::{
+    self, parse, read, Format, Location, Mesh, MeshErrorKind, MeshReport,
+};
+use lbssd_trainer::geometry::operators;
+use lbssd_trainer::geometry::shapes;
+use proptest::prelude::*;
+use std::path::Path;
 
 fn parse_str(text: &str, format: Format) -> Result<mesh::LoadedMesh, mesh::MeshError> {
     parse(text.as_bytes(), format, Path::new("test.in"))
@@ -37,7 +35,7 @@ fn jittered_sphere() -> Mesh {
 
 #[test]
 fn off_and_ply_round_trip_exactly() {
-    let dir = scratch("roundtrip");
+    let dir = scratch("mesh_io-roundtrip");
     let m = jittered_sphere();
     write_off(dir.join("a.off"), &m).unwrap();
     let back = read(dir.join("a.off")).unwrap();
@@ -68,7 +66,7 @@ fn off_and_ply_round_trip_exactly() {
 
 #[test]
 fn writers_never_leave_partial_files() {
-    let dir = scratch("atomic");
+    let dir = scratch("mesh_io-atomic");
     let m = shapes::rectangle(1.0, 1.0, 2, 2);
     let missing = dir.join("no/such/dir/x.off");
     assert!(matches!(
@@ -379,7 +377,7 @@ fn hostile_text_inputs_are_errors_with_places() {
 
 #[test]
 fn error_messages_name_file_and_line() {
-    let dir = scratch("message");
+    let dir = scratch("mesh_io-message");
     let path = dir.join("bad.off");
     std::fs::write(&path, "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 9\n").unwrap();
     let msg = read(&path).unwrap_err().to_string();
@@ -475,7 +473,7 @@ fn hostile_binary_ply_inputs_are_errors_with_offsets() {
 
 #[test]
 fn every_truncation_of_an_off_file_is_an_error_or_a_prefix_mesh() {
-    let dir = scratch("trunc");
+    let dir = scratch("mesh_io-trunc");
     write_off(dir.join("m.off"), &shapes::rectangle(1.0, 1.0, 3, 2)).unwrap();
     let full = std::fs::read(dir.join("m.off")).unwrap();
     let last_line_start = full[..full.len() - 1]
@@ -595,7 +593,7 @@ fn unreferenced_vertices_and_zero_area_faces_are_reported_and_survive_operators(
 /// The real benchmark files, when `../shared/data` or `$LBSSD_DATA` is present.
 #[test]
 fn real_data_scape_pinched_vertex_and_tosca_boundaries() {
-    let Some(root) = lbssd_trainer::dataset::data_root() else {
+    let Some(root) = lbssd_trainer::evaluation::dataset::data_root() else {
         println!("skipping: no benchmark data (set LBSSD_DATA or provide ../shared/data)");
         return;
     };

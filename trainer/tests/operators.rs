@@ -2,9 +2,9 @@
 //! agreement with libigl's numbers stored in `tests/fixtures/` (see
 //! `scripts/make_operator_fixture.py` for how they were produced).
 
-use lbssd_trainer::mesh::Mesh;
-use lbssd_trainer::operators::{build, build_with, OperatorParams, Operators};
-use lbssd_trainer::shapes;
+use lbssd_trainer::geometry::mesh::Mesh;
+use lbssd_trainer::geometry::operators::{build, build_with, OperatorParams, Operators};
+use lbssd_trainer::geometry::shapes;
 use std::path::PathBuf;
 
 /// A small deterministic generator (xorshift64*), so tests do not depend on a crate's stream.
@@ -294,7 +294,7 @@ fn read_reference(name: &str) -> (Vec<(usize, usize, f64)>, Vec<f64>) {
 #[test]
 fn agrees_with_libigl_cotmatrix_and_barycentric_massmatrix() {
     for name in ["operator_grid", "operator_torus"] {
-        let mesh = lbssd_trainer::mesh::read(fixtures().join(format!("{name}.off")))
+        let mesh = lbssd_trainer::geometry::mesh::read(fixtures().join(format!("{name}.off")))
             .unwrap()
             .mesh;
         let ops = build_with(&mesh, &raw()).unwrap();

@@ -2,12 +2,14 @@
 //! and transfer recipes) OSSD still sees geometry vectors with half the eigenpairs as bases,
 //! computed exactly as Eq. 5 gives them, and the fitted map encodes a shape end to end.
 
-use lbssd_trainer::demo_shapes::{worm, WormParams};
-use lbssd_trainer::descriptors::geometry_vectors;
-use lbssd_trainer::experiment::{
-    fit_method, ossd_bases, prepare, training_data, PreparedShape, TrainConfig,
-};
-use lbssd_trainer::methods::{Descriptors, Fitted, MethodKind};
+use lbssd_trainer::encoding::descriptors::geometry_vectors;
+use lbssd_trainer::evaluation::methods::fit_method;
+use lbssd_trainer::evaluation::methods::{Descriptors, Fitted, MethodKind};
+use lbssd_trainer::evaluation::prepare::prepare;
+use lbssd_trainer::geometry::shapes::worm::{worm, WormParams};
+use lbssd_trainer::geometry::spectrum::PreparedShape;
+use lbssd_trainer::learning::data::training_data;
+use lbssd_trainer::learning::recipe::{ossd_bases, TrainConfig};
 
 fn shapes(eigenpairs: usize) -> Vec<PreparedShape> {
     let params = WormParams {

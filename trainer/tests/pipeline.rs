@@ -1,11 +1,11 @@
 //! The whole learning pipeline on small procedural shapes: spectra, geodesic balls, training,
 //! baselines and evaluation. Deterministic (fixed seeds); asserts that learning helps.
 
-use lbssd_trainer::demo::{run, DemoConfig};
-use lbssd_trainer::demo_shapes::WormParams;
-use lbssd_trainer::experiment::TrainConfig;
-use lbssd_trainer::methods::MethodKind;
-use lbssd_trainer::report::summarise;
+use lbssd_trainer::evaluation::demo::{run, DemoConfig};
+use lbssd_trainer::evaluation::methods::MethodKind;
+use lbssd_trainer::evaluation::report::summarise;
+use lbssd_trainer::geometry::shapes::worm::WormParams;
+use lbssd_trainer::learning::recipe::TrainConfig;
 
 #[test]
 fn lbssd_beats_its_binary_baselines_on_held_out_worm_poses() {

@@ -3,12 +3,15 @@
 //! the reported means are the means of the per-seed rows, and the report carries both.
 //! Deterministic (fixed seeds).
 
-use lbssd_trainer::demo_shapes::{worm, WormParams};
-use lbssd_trainer::experiment::{
-    prepare, run_benchmark, ExperimentError, PairResult, PreparedShape, TrainConfig,
-};
-use lbssd_trainer::methods::MethodKind;
-use lbssd_trainer::report::{summarise, summarise_per_seed, write_report};
+use lbssd_trainer::evaluation::methods::MethodKind;
+use lbssd_trainer::evaluation::pair::PairResult;
+use lbssd_trainer::evaluation::prepare::prepare;
+use lbssd_trainer::evaluation::report::{summarise, summarise_per_seed, write_report};
+use lbssd_trainer::evaluation::runner::{run_benchmark, Plan};
+use lbssd_trainer::evaluation::ExperimentError;
+use lbssd_trainer::geometry::shapes::worm::{worm, WormParams};
+use lbssd_trainer::geometry::spectrum::PreparedShape;
+use lbssd_trainer::learning::recipe::TrainConfig;
 
 fn shapes() -> Vec<PreparedShape> {
     let params = WormParams {
@@ -49,19 +52,17 @@ const METHODS: [MethodKind; 3] = [MethodKind::Lbssd, MethodKind::WksLsh, MethodK
 
 fn run(shapes: &[PreparedShape], seeds: usize) -> Result<Vec<PairResult>, ExperimentError> {
     let (train, test) = shapes.split_at(3);
-    run_benchmark(
+    let plan = Plan {
         train,
         test,
-        &[(0, 1), (1, 0)],
-        &METHODS,
-        &[16],
-        &config(),
+        pairs: &[(0, 1), (1, 0)],
+        methods: &METHODS,
+        bits: &[16],
+        cfg: &config(),
         seeds,
-        60,
-        &mut |_| {},
-        &mut |_| {},
-    )
-    .map(|b| b.results)
+        samples: 60,
+    };
+    run_benchmark(&plan, &mut |_| {}, &mut |_| {}).map(|b| b.results)
 }
 
 /// Everything but the timing.

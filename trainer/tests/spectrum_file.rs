@@ -1,10 +1,15 @@
 //! `.spec` round trips, corruption detection and the `.npz` export.
 
+mod common;
+
 use faer::Mat;
-use lbssd_trainer::spectrum_file::{
-    mesh_checksum, write_npz, Precision, SpectrumFileError, SpectrumRecord, HEADER_LEN, MAGIC,
+use lbssd_trainer::formats::numpy::write_npz;
+use lbssd_trainer::formats::spec;
+use lbssd_trainer::geometry::spectrum::file::{HEADER_LEN, MAGIC};
+use lbssd_trainer::geometry::spectrum::{
+    mesh_checksum, Precision, SpectrumFileError, SpectrumRecord,
 };
-use lbssd_trainer::{eigen, operators, shapes};
+use lbssd_trainer::geometry::{eigen, operators, shapes};
 use std::path::{Path, PathBuf};
 
 fn record(n: usize, k: usize) -> SpectrumRecord {
@@ -20,17 +25,17 @@ fn record(n: usize, k: usize) -> SpectrumRecord {
     }
 }
 
+/// A path `name` in this file's scratch folder (one folder per test: `name`'s stem).
 fn tmp(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("spectrum_file_tests");
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    let stem = Path::new(name).file_stem().unwrap().to_str().unwrap();
+    common::scratch(&format!("spectrum_file-{stem}")).join(name)
 }
 
 #[test]
 fn f64_round_trip_is_exact() {
     let r = record(9, 4);
     let path = tmp("exact.spec");
-    r.write(&path, Precision::F64).unwrap();
+    spec::write(&r, &path, Precision::F64).unwrap();
     let back = SpectrumRecord::read(&path).unwrap();
     assert_eq!(back, r);
     let len = std::fs::metadata(&path).unwrap().len() as usize;

@@ -209,5 +209,5 @@ fn write(p: &Path, bytes: &[u8]) -> std::io::Result<()> {
     if let Some(d) = p.parent() {
         std::fs::create_dir_all(d)?;
     }
-    lbssd_trainer::atomic::write_bytes_atomic(p, bytes)
+    lbssd_trainer::formats::atomic::write_bytes_atomic(p, bytes)
 }

@@ -1,0 +1,369 @@
+//! The `lbssd` command line's flags: every subcommand's arguments with their help text
+//! (parsed by clap in `main.rs`; each subcommand runs in its own module of [`super`]).
+
+use crate::evaluation::protocol::Protocol;
+use crate::learning::recipe::Recipe;
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+/// Learned binary spectral shape descriptors.
+#[derive(Parser)]
+#[command(name = "lbssd", version, about)]
+pub struct Cli {
+    /// The subcommand.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Subcommand)]
+pub enum Command {
+    /// Print a model file's header: bits, eigenpairs, spline table, layer sizes.
+    Inspect {
+        /// Path of a `.lbssd` model file.
+        model: PathBuf,
+    },
+    /// Write a copy of a model with int8 weights (model format v2: per-row f32 scales,
+    /// symmetric, round to nearest; biases, spline, WKS and z-score unchanged).
+    Quantize {
+        /// The `.lbssd` model to quantise.
+        model: PathBuf,
+        /// Output model file (written atomically).
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Compute the k smallest Laplace–Beltrami eigenpairs of a mesh (unit-area cotangent
+    /// Laplacian, lumped barycentric mass, M-orthonormal eigenvectors) and store them.
+    Spectrum {
+        /// Mesh file (.off, .obj, .ply).
+        mesh: PathBuf,
+        /// Number of eigenpairs.
+        #[arg(short, default_value_t = 300)]
+        k: usize,
+        /// Output `.spec` file.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Also write L, M, eigenvalues and eigenvectors as an uncompressed NumPy `.npz`.
+        #[arg(long)]
+        npz: Option<PathBuf>,
+        /// Store eigenvectors as f32 in the `.spec` file (half the size).
+        #[arg(long)]
+        f32: bool,
+        /// Shift σ of the shift-invert (must be negative).
+        #[arg(long, default_value_t = -0.01, allow_hyphen_values = true)]
+        shift: f64,
+        /// Threads for the dense products and solves.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Lanczos block size.
+        #[arg(long, default_value_t = 16)]
+        block: usize,
+        /// Krylov subspace dimension before a restart (default: chosen from k).
+        #[arg(long)]
+        subspace: Option<usize>,
+        /// Spectrum slices run in parallel (0 = automatic: 1 on one thread, else one per
+        /// thread but at most about k/75; 1 = the plain single-shift solve).
+        #[arg(long, default_value_t = 0)]
+        slices: usize,
+        /// Power of the Lanczos operator of the plain solve and of the bottom spectrum slice
+        /// (0 = automatic: the squared operator at the shift min(σ, −4π/area), falling back
+        /// to power 1 at σ; 1; 2).
+        #[arg(long, default_value_t = 0)]
+        power: usize,
+    },
+    /// The main job on an embedded default: generate near-isometric shapes (or, with --data, run
+    /// the SCAPE and TOSCA protocols), train LBSSD, fit the baselines, evaluate, and write the report, plots,
+    /// trained models and a coloured correspondence.
+    Demo {
+        /// Output folder.
+        #[arg(long, default_value = "out/demo")]
+        out: PathBuf,
+        /// Data root holding scape/ and tosca/ (run the SCAPE and TOSCA protocols instead of the demo).
+        #[arg(long)]
+        data: Option<PathBuf>,
+        // Progress display (`--quiet`, `--log`); undocumented here so clap adds no heading.
+        #[allow(missing_docs)]
+        #[command(flatten)]
+        ui: Ui,
+    },
+    /// Train an LBSSD model on the protocol's training shapes and write a `.lbssd` model file.
+    Train {
+        /// Data root holding scape/ and tosca/.
+        #[arg(long)]
+        data: PathBuf,
+        /// Protocol: `scape`, `tosca` or `scape-humans` (trained on SCAPE, tested on TOSCA's
+        /// david and michael; see `lbssd_trainer::evaluation::protocol`).
+        #[arg(long, default_value = "scape")]
+        dataset: Protocol,
+        /// Descriptor bits (16, 32, 64, 128, 192, 256).
+        #[arg(long, default_value_t = 32)]
+        bits: usize,
+        /// `default` (hinge, z-score, Adam; per protocol, see docs/training.md) or `paper`
+        /// (Eq. 9 as written, gradient descent).
+        #[arg(long, default_value = "default")]
+        recipe: Recipe,
+        /// Training pairs (default: the recipe's).
+        #[arg(long)]
+        pairs: Option<usize>,
+        /// Epochs (default: the recipe's).
+        #[arg(long)]
+        epochs: Option<usize>,
+        /// Spectrum cache folder.
+        #[arg(long, default_value = "out/cache")]
+        cache: PathBuf,
+        /// Output model file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Write the model with int8 weights (as `lbssd quantize` would; format v2, about a
+        /// quarter of the weight bytes) instead of `f32`.
+        #[arg(long)]
+        int8: bool,
+        // Progress display (`--quiet`, `--log`); undocumented here so clap adds no heading.
+        #[allow(missing_docs)]
+        #[command(flatten)]
+        ui: Ui,
+    },
+    /// Fit and evaluate methods on the protocol's test pairs; write CSV, markdown and SVG plots.
+    Eval {
+        /// Data root holding scape/ and tosca/.
+        #[arg(long)]
+        data: PathBuf,
+        /// Protocol: `scape`, `tosca` or `scape-humans` (trained on SCAPE, tested on TOSCA's
+        /// david and michael; see `lbssd_trainer::evaluation::protocol`).
+        #[arg(long, default_value = "scape")]
+        dataset: Protocol,
+        /// Comma-separated methods: lbssd, ossd-lsh, hks-lsh, wks-lsh, hks, wks.
+        #[arg(
+            long,
+            default_value = "lbssd,ossd-lsh,hks-lsh,wks-lsh,hks,wks",
+            value_delimiter = ','
+        )]
+        methods: Vec<String>,
+        /// Comma-separated bit counts of the binary methods.
+        #[arg(long, default_value = "16,32,64", value_delimiter = ',')]
+        bits: Vec<usize>,
+        /// `default` or `paper` (the LBSSD recipe).
+        #[arg(long, default_value = "default")]
+        recipe: Recipe,
+        /// Training pairs (default: the recipe's).
+        #[arg(long)]
+        pairs: Option<usize>,
+        /// Epochs (default: the recipe's).
+        #[arg(long)]
+        epochs: Option<usize>,
+        /// Seeds per randomised method (LBSSD, OSSD-LSH, HKS-LSH, WKS-LSH): each is trained or
+        /// fitted with seeds 1 … N in the same run; the report gives the mean over seeds and the
+        /// min–max, `<dataset>_seeds.csv` one row per seed. HKS/WKS run once.
+        #[arg(long, default_value_t = 1)]
+        seeds: usize,
+        /// Output folder.
+        #[arg(long, default_value = "out/eval")]
+        out: PathBuf,
+        // Progress display (`--quiet`, `--log`); undocumented here so clap adds no heading.
+        #[allow(missing_docs)]
+        #[command(flatten)]
+        ui: Ui,
+    },
+    /// Encode every vertex of a mesh (or a `.spec` spectrum) into a `.codes` file, with the fast
+    /// batched host encoder (`BatchEncoder`; fewer than 0.1% of the bits may differ from the
+    /// bit-exact `lbssd-core` encoder a microcontroller or the browser runs, where a
+    /// pre-activation lies within rounding of zero).
+    Encode {
+        /// Model file.
+        #[arg(long)]
+        model: PathBuf,
+        /// Mesh (.off, .obj, .ply) or spectrum (.spec).
+        input: PathBuf,
+        /// Output `.codes` file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// A precomputed `.spec` of the mesh input (checked against the mesh), used instead of
+        /// computing the spectrum.
+        #[arg(long)]
+        spectrum: Option<PathBuf>,
+    },
+    /// Match every vertex of A to B by Hamming distance (raw top-1, lowest index among ties):
+    /// one line per vertex of A, `matched_vertex hamming_distance`. Codes come from the batched
+    /// host encoder, as in `lbssd encode`.
+    Match {
+        /// Shape A (mesh or .spec).
+        a: PathBuf,
+        /// Shape B (mesh or .spec).
+        b: PathBuf,
+        /// Model file.
+        #[arg(long)]
+        model: PathBuf,
+        /// Output correspondence file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Also write both meshes as PLY into this folder, coloured so matched vertices share a
+        /// colour.
+        #[arg(long)]
+        ply: Option<PathBuf>,
+        /// A precomputed `.spec` of mesh A (checked against it).
+        #[arg(long)]
+        spectrum_a: Option<PathBuf>,
+        /// A precomputed `.spec` of mesh B (checked against it).
+        #[arg(long)]
+        spectrum_b: Option<PathBuf>,
+    },
+    /// Write the browser demo's pack (`.lbssdweb`, see `lbssd_trainer::web_pack`): the procedural
+    /// pair with an untrained model until trained models are packed, plus the native core's
+    /// results (`expected.json`) that the browser test checks the page against.
+    ExportWeb {
+        /// Output directory; it gets `demo.lbssdweb` and `expected.json` (the page reads `web/demo`).
+        #[arg(short, long, default_value = "web/demo")]
+        output: PathBuf,
+        /// Icosphere subdivisions of the procedural shapes (4: 2,562 vertices).
+        #[arg(long, default_value_t = 4)]
+        subdivisions: u32,
+        /// Eigenpairs per shape (the model's s).
+        #[arg(short, default_value_t = 64)]
+        k: usize,
+    },
+    /// Benchmarks next to their peers (FAISS, the core, scipy/numpy), printed as Markdown.
+    Bench(BenchArgs),
+    /// Heat-method geodesic distances (mesh units) from the given source vertices, written as an
+    /// `#V × #sources` float64 `.npy` (Fortran order), one column per source.
+    Geodesics {
+        /// Mesh file (.off, .obj, .ply).
+        mesh: PathBuf,
+        /// Source vertex (0-based); repeat for several.
+        #[arg(short, long = "source", required = true)]
+        sources: Vec<usize>,
+        /// Output `.npy` file.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+}
+
+/// Progress display options shared by the training commands.
+#[derive(clap::Args, Clone, Debug, Default)]
+pub struct Ui {
+    /// No progress bar and no log lines (errors are still printed).
+    #[arg(long)]
+    pub quiet: bool,
+    /// Append one JSON object per training step to this file.
+    #[arg(long)]
+    pub log: Option<PathBuf>,
+}
+
+/// `lbssd bench`: throughput next to its peers, printed as Markdown.
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Which benchmark.
+    #[command(subcommand)]
+    pub what: BenchCommand,
+}
+
+/// The benchmarks.
+#[derive(Subcommand, Debug)]
+pub enum BenchCommand {
+    /// All-pairs Hamming matching (top-1 and top-k) against faiss.IndexBinaryFlat.
+    Match(MatchArgs),
+    /// Encoding throughput (batched vs core vs numpy) and descriptor formation per shape.
+    Encode(EncodeArgs),
+    /// Training pairs/s and wall time of the default and paper recipes.
+    Train(TrainArgs),
+    /// Peak resident memory of spectrum + encode + match on one mesh (default TOSCA michael0).
+    Memory(MemoryArgs),
+}
+
+/// Options of `lbssd bench train`.
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    /// Time on the procedural worm demo even when SCAPE is there.
+    #[arg(long)]
+    pub demo: bool,
+    /// Recipes to time.
+    #[arg(long, value_delimiter = ',', default_value = "default,paper")]
+    pub recipes: Vec<Recipe>,
+    /// Descriptor bits.
+    #[arg(long, default_value_t = 32)]
+    pub bits: usize,
+    /// Override the recipes' pair count.
+    #[arg(long)]
+    pub pairs: Option<usize>,
+    /// Override the recipes' epochs.
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Spectrum cache folder (SCAPE).
+    #[arg(long, default_value = "out/cache")]
+    pub cache: PathBuf,
+    /// Also write the figures to this CSV file.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+}
+
+/// Options of `lbssd bench memory`.
+#[derive(Args, Debug)]
+pub struct MemoryArgs {
+    /// The mesh (default: TOSCA michael0 from the data folder).
+    #[arg(long)]
+    pub mesh: Option<PathBuf>,
+    /// Eigenpairs.
+    #[arg(short, default_value_t = 300)]
+    pub k: usize,
+    /// Internal: run the stages in this process on this mesh and print their peaks.
+    #[arg(long, hide = true)]
+    pub child: Option<PathBuf>,
+    /// Also write the figures to this CSV file.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+}
+
+/// Options of `lbssd bench encode`.
+#[derive(Args, Debug)]
+pub struct EncodeArgs {
+    /// Vertices of the synthetic throughput test.
+    #[arg(long, default_value_t = 100_000)]
+    pub vertices: usize,
+    /// Thread counts (0 = one per core).
+    #[arg(long, value_delimiter = ',', default_value = "1,0")]
+    pub threads: Vec<usize>,
+    /// Timed runs per figure (the best is kept).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
+    /// A Python interpreter with numpy and scipy for the peers.
+    #[arg(long)]
+    pub python: Option<PathBuf>,
+    /// Meshes for descriptor formation (default: SCAPE mesh018 when the data is there).
+    #[arg(long = "mesh")]
+    pub meshes: Vec<PathBuf>,
+    /// Skip descriptor formation per shape.
+    #[arg(long)]
+    pub no_shapes: bool,
+    /// Also write the figures to this CSV file.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+}
+
+/// Options of `lbssd bench match`.
+#[derive(Args, Debug)]
+pub struct MatchArgs {
+    /// Square sizes n (n queries × n database codes).
+    #[arg(long, value_delimiter = ',', default_value = "10000,50000")]
+    pub sizes: Vec<usize>,
+    /// Code widths (16, 32, 64).
+    #[arg(long, value_delimiter = ',', default_value = "16,32,64")]
+    pub bits: Vec<usize>,
+    /// Neighbours per query.
+    #[arg(long = "k", value_delimiter = ',', default_value = "1,10")]
+    pub ks: Vec<usize>,
+    /// Thread counts (0 = one per core).
+    #[arg(long, value_delimiter = ',', default_value = "1,0")]
+    pub threads: Vec<usize>,
+    /// Timed runs per figure (the best is kept).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
+    /// A Python interpreter with faiss-cpu (`scripts/bench_match.sh` makes one); without it the
+    /// FAISS columns stay empty.
+    #[arg(long)]
+    pub python: Option<PathBuf>,
+    /// The FAISS side's script.
+    #[arg(long)]
+    pub script: Option<PathBuf>,
+    /// Also write the figures to this CSV file.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+}

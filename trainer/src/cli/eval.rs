@@ -1,0 +1,153 @@
+//! `lbssd eval`: fit the methods on a protocol's training shapes and evaluate every test pair;
+//! the report, plots, models and one correspondence are staged for the caller to commit.
+
+use super::error::{io, JobError, UsageError};
+use super::outputs::{save_outputs, DemoOutputs, RunOutputs};
+use crate::evaluation::dataset::Dataset;
+use crate::evaluation::methods::MethodKind;
+use crate::evaluation::protocol::Protocol;
+use crate::evaluation::runner::{run_benchmark, Plan};
+use crate::formats::atomic::Transaction;
+use crate::learning::recipe::Recipe;
+use crate::learning::train::Progress;
+use std::path::PathBuf;
+
+/// `Ok` for a width the core supports (16, 32, 64, 128, 192, 256).
+///
+/// # Errors
+/// [`UsageError`] naming `--bits`.
+pub fn check_bits(bits: usize) -> Result<(), UsageError> {
+    if u16::try_from(bits).is_ok_and(|b| lbssd_core::SUPPORTED_BITS.contains(&b)) {
+        Ok(())
+    } else {
+        Err(UsageError(format!(
+            "--bits {bits}: must be 16, 32, 64, 128, 192 or 256"
+        )))
+    }
+}
+
+/// Parses `--methods` names.
+///
+/// # Errors
+/// [`UsageError`] naming the unknown method.
+pub fn parse_methods(names: &[String]) -> Result<Vec<MethodKind>, UsageError> {
+    names
+        .iter()
+        .map(|n| {
+            MethodKind::parse(n.trim()).ok_or_else(|| {
+                UsageError(format!(
+                    "--methods: unknown method {n:?} (lbssd, ossd-lsh, hks-lsh, wks-lsh, hks, wks)"
+                ))
+            })
+        })
+        .collect()
+}
+
+/// Options of `lbssd eval`.
+#[derive(Clone, Debug)]
+pub struct EvalOptions {
+    /// The data root.
+    pub data: PathBuf,
+    /// The protocol.
+    pub dataset: Protocol,
+    /// Methods to compare.
+    pub methods: Vec<MethodKind>,
+    /// Bit counts for the binary methods.
+    pub bits: Vec<usize>,
+    /// Output folder (report, plots, models; spectra cached in `out/cache`).
+    pub out: PathBuf,
+    /// The LBSSD recipe.
+    pub recipe: Recipe,
+    /// Override the number of training pairs.
+    pub pairs: Option<usize>,
+    /// Override the number of epochs.
+    pub epochs: Option<usize>,
+    /// Seeds per randomised method (≥ 1): each is fitted with seeds `s₀ … s₀ + seeds − 1`,
+    /// `s₀` the recipe's [`crate::learning::recipe::TrainConfig::seed`]; the report gives means over seeds and their
+    /// min–max ([`crate::evaluation::runner::run_benchmark`], [`crate::evaluation::report::write_report`]).
+    pub seeds: usize,
+    /// The command line to quote in the report.
+    pub command: String,
+}
+
+/// `lbssd eval`: fits the methods on the protocol's training shapes and evaluates every test
+/// pair; stages the report, plots, models and one correspondence for `opts.out` in `outputs`
+/// (nothing appears until the caller commits it). The spectrum cache (`opts.out/cache`) is not
+/// an output: it is written as it fills.
+///
+/// # Errors
+/// Any [`JobError`]; [`JobError::Usage`] for an unsupported dataset or width, or
+/// `opts.seeds = 0`.
+pub fn eval(
+    opts: &EvalOptions,
+    outputs: &mut Transaction,
+    log: &mut dyn FnMut(&str),
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<DemoOutputs, JobError> {
+    let dataset = opts.dataset;
+    if opts.seeds == 0 {
+        return Err(UsageError(
+            "--seeds 0: must be at least 1 (each randomised method is fitted once per seed)".into(),
+        )
+        .into());
+    }
+    for &b in &opts.bits {
+        check_bits(b)?;
+    }
+    outputs.create_dir_all(&opts.out).map_err(io(&opts.out))?;
+    let ds = Dataset::open(&opts.data)?;
+    let cache = opts.out.join("cache");
+    log(&format!(
+        "preparing {} spectra (cached under <out>/cache)",
+        dataset.title()
+    ));
+    let split = dataset.split(&ds, Some(&cache))?;
+    let mut cfg = dataset.recipe(opts.recipe, 32);
+    if let Some(p) = opts.pairs {
+        cfg.pairs = p;
+    }
+    if let Some(e) = opts.epochs {
+        cfg.epochs = e;
+    }
+    let plan = Plan {
+        train: &split.train,
+        test: &split.test,
+        pairs: &split.pairs,
+        methods: &opts.methods,
+        bits: &opts.bits,
+        cfg: &cfg,
+        seeds: opts.seeds,
+        samples: 1000,
+    };
+    let bench = run_benchmark(&plan, log, progress)?;
+    let seeds = if opts.seeds > 1 {
+        format!(
+            "; every randomised method fitted with seeds {}–{}, the real-valued ones once; \
+             models and the correspondence are seed {}'s",
+            cfg.seed,
+            cfg.seed + opts.seeds as u64 - 1,
+            cfg.seed
+        )
+    } else {
+        String::new()
+    };
+    let preamble = format!(
+        "Produced by `{}` ({}; {:?} recipe, {} training pairs, {} epochs{seeds}).",
+        opts.command,
+        dataset.describe(&split),
+        opts.recipe,
+        cfg.pairs,
+        cfg.epochs
+    );
+    save_outputs(
+        outputs,
+        (&opts.out, dataset.stem()),
+        &RunOutputs {
+            title: dataset.title(),
+            preamble: &preamble,
+            results: &bench.results,
+            fitted: &bench.fitted,
+            pair: (&split.test[0], &split.test[1]),
+        },
+    )
+}

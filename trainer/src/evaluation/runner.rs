@@ -1,0 +1,166 @@
+//! The experiment runner behind `lbssd eval` and `lbssd demo`: fit every method on a protocol's
+//! training shapes, describe the test shapes once per fit, and evaluate every test pair
+//! ([`run_benchmark`] with a [`Plan`]).
+
+use super::error::ExperimentError;
+use super::geodesics::eval_geodesics;
+use super::methods::{describe_all, fit_method, Fitted, MethodKind};
+use super::pair::{evaluate_pair, PairResult};
+use crate::geometry::spectrum::PreparedShape;
+use crate::learning::data::training_data;
+use crate::learning::recipe::TrainConfig;
+use crate::learning::train::Progress;
+use std::time::Instant;
+
+/// What [`run_benchmark`] runs: the split, the methods and widths, the training configuration
+/// and how many seeds and evaluation samples.
+#[derive(Clone, Copy, Debug)]
+pub struct Plan<'a> {
+    /// Training shapes (every method is fitted on them).
+    pub train: &'a [PreparedShape],
+    /// Test shapes.
+    pub test: &'a [PreparedShape],
+    /// Ordered test pairs, indices into `test`: A queries, B candidates.
+    pub pairs: &'a [(usize, usize)],
+    /// Methods to fit and evaluate, in report order.
+    pub methods: &'a [MethodKind],
+    /// Bit counts of the binary methods.
+    pub bits: &'a [usize],
+    /// The training configuration (its `bits` is set per width).
+    pub cfg: &'a TrainConfig,
+    /// Seeds per randomised method (≥ 1): seeds `cfg.seed … cfg.seed + seeds − 1`.
+    pub seeds: usize,
+    /// Geodesic farthest-point samples per test class for the error curves and Fig5.
+    pub samples: usize,
+}
+
+/// Fits every method of `plan` on its training shapes and evaluates it on the ordered test
+/// pairs with identity ground truth. Evaluation samples are [`Plan::samples`] geodesic
+/// farthest points of the first test shape of each class (its shapes share vertex ids, so the
+/// same ids serve every test shape). Returns the per-pair results and the fitted methods in the
+/// order run. `log` receives one summary line per method, width and seed.
+///
+/// Every randomised method (the binary ones: LBSSD's training, OSSD's training and LSH
+/// hyperplanes, HKS-/WKS-LSH's hyperplanes) is fitted [`Plan::seeds`] times, with
+/// [`TrainConfig::seed`] = `cfg.seed`, `cfg.seed + 1`, …, `cfg.seed + seeds − 1`, on the same
+/// training data, test pairs and evaluation samples; each result carries its seed
+/// ([`PairResult::seed`]). The real-valued HKS and WKS are deterministic and run once (seed
+/// `None`). `seeds = 1` is the single-seed evaluation (the results of seed `cfg.seed` do not
+/// depend on `seeds`). [`Benchmark::fitted`] keeps the fits of the first seed only.
+///
+/// # Errors
+/// [`ExperimentError::Config`] for `seeds = 0` or no test shapes; any pipeline error, naming
+/// the shape.
+pub fn run_benchmark(
+    plan: &Plan<'_>,
+    log: &mut dyn FnMut(&str),
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Benchmark, ExperimentError> {
+    let Plan {
+        train,
+        test,
+        pairs,
+        methods,
+        bits,
+        cfg,
+        seeds,
+        samples,
+    } = *plan;
+    if test.is_empty() {
+        return Err(ExperimentError::Config("no test shapes".into()));
+    }
+    if seeds == 0 {
+        return Err(ExperimentError::Config(
+            "seeds: must be at least 1 (the number of seeds each randomised method is fitted with)"
+                .into(),
+        ));
+    }
+    let t = Instant::now();
+    let data = training_data(train, cfg)?;
+    log(&format!(
+        "training data: {} vertices, {} references, mean diameter {:.3} ({:.1} s)",
+        data.features.ncols(),
+        data.balls.refs.iter().map(Vec::len).sum::<usize>(),
+        data.mean_diameter,
+        t.elapsed().as_secs_f64()
+    ));
+    crate::geometry::interrupt::check()?;
+    let geo = eval_geodesics(test, samples)?;
+    crate::geometry::interrupt::check()?;
+    let mut results = Vec::new();
+    let mut fitted_all = Vec::new();
+    for &method in methods {
+        let widths: Vec<usize> = if method.is_binary() {
+            bits.to_vec()
+        } else {
+            vec![0]
+        };
+        // The seeds this method is fitted with (None: deterministic, fitted once).
+        let method_seeds: Vec<Option<u64>> = if method.is_binary() {
+            (0..seeds as u64).map(|k| Some(cfg.seed + k)).collect()
+        } else {
+            vec![None]
+        };
+        for w in widths {
+            for (k, &seed) in method_seeds.iter().enumerate() {
+                let cfg = TrainConfig {
+                    seed: seed.unwrap_or(cfg.seed),
+                    ..cfg.clone()
+                };
+                let t = Instant::now();
+                let fitted = fit_method(method, w.max(16), train, &data, &cfg, progress);
+                // Training stops early when interrupted: never evaluate (or save) such a model.
+                crate::geometry::interrupt::check()?;
+                let fit_seconds = t.elapsed().as_secs_f64();
+                let start = results.len();
+                let descs = describe_all(&fitted, test)?;
+                for &(i, j) in pairs {
+                    crate::geometry::interrupt::check()?;
+                    let mut r = evaluate_pair(
+                        method,
+                        w,
+                        (&test[i], &descs[i]),
+                        (&test[j], &descs[j]),
+                        &geo[j],
+                    )?;
+                    r.seed = seed;
+                    results.push(r);
+                }
+                let rows = &results[start..];
+                let mean = |f: &dyn Fn(&PairResult) -> f64| {
+                    rows.iter().map(f).sum::<f64>() / rows.len().max(1) as f64
+                };
+                let seed_note = match seed {
+                    Some(s) if seeds > 1 => format!(" seed {s}"),
+                    _ => String::new(),
+                };
+                log(&format!(
+                    "{:>9} {:>3} bits{seed_note}: top-1 {:5.1}%  hit@1% {:5.1}%  hit@5% {:5.1}%  Fig5 {:5.1}  (fit {:.1} s)",
+                    method.name(),
+                    w,
+                    100.0 * mean(&|r| r.cmc[0]),
+                    100.0 * mean(&|r| r.cmc[2]),
+                    100.0 * mean(&|r| r.cmc[3]),
+                    mean(&|r| r.fig5),
+                    fit_seconds
+                ));
+                if k == 0 {
+                    fitted_all.push((fitted, w));
+                }
+            }
+        }
+    }
+    Ok(Benchmark {
+        results,
+        fitted: fitted_all,
+    })
+}
+
+/// What [`run_benchmark`] returns.
+#[derive(Clone, Debug)]
+pub struct Benchmark {
+    /// One entry per (method, width, seed, test pair), in that order.
+    pub results: Vec<PairResult>,
+    /// The fitted methods with their widths, in the order run; of several seeds, the first's.
+    pub fitted: Vec<(Fitted, usize)>,
+}
