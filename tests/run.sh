@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The lbssd test command (README "Tests"; CI's .ci/run calls exactly this).
+# The lbssd test command (docs/testing.md; CI's .ci/run calls exactly this).
 # Installs what a fresh machine with only the Rust toolchain lacks, then runs every check.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -22,8 +22,8 @@ cargo fmt --all --check
 step "cargo clippy (workspace, all targets, -D warnings)"
 cargo clippy --workspace --all-targets -- -D warnings
 
-step "cargo doc (lbssd-core, -D warnings)"
-RUSTDOCFLAGS="-D warnings" cargo doc -p lbssd-core --no-deps --quiet
+step "cargo doc (lbssd-core, lbssd-geometry, lbssd-trainer; -D warnings)"
+RUSTDOCFLAGS="-D warnings" cargo doc -p lbssd-core -p lbssd-geometry -p lbssd-trainer --no-deps --quiet
 
 step "lbssd-core for bare metal and WASM"
 cargo build -p lbssd-core --release --target thumbv7em-none-eabihf
@@ -35,6 +35,19 @@ if cargo tree -p lbssd-core -e normal,features --target thumbv7em-none-eabihf \
     echo "error: a dependency of lbssd-core enables std or alloc" >&2
     exit 1
 fi
+
+step "lbssd-geometry on its own: wasm32 without threads, and its sequential code paths"
+# The browser's eigensolver and the Python package build on this crate: it must build for
+# wasm32-unknown-unknown without rayon, clap, indicatif or plotters.
+cargo build -p lbssd-geometry --no-default-features --release --target wasm32-unknown-unknown
+cargo clippy -p lbssd-geometry --no-default-features --target wasm32-unknown-unknown -- -D warnings
+if cargo tree -p lbssd-geometry --no-default-features -e normal --target wasm32-unknown-unknown \
+    | grep -E '^[^a-z]*(rayon|clap|indicatif|plotters|ctrlc) '; then
+    echo "error: lbssd-geometry without default features depends on a CLI or threading crate" >&2
+    exit 1
+fi
+# Without `parallel` every parallel loop runs sequentially: its unit tests on that path.
+cargo test -p lbssd-geometry --no-default-features --lib --tests --quiet
 
 step "cargo test --workspace"
 # The cross-crate tests run the real `lbssd` binary: build it first.

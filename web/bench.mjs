@@ -1,7 +1,7 @@
 // Benchmark of the WASM module in Node next to the native core, on the same inputs.
 //   node bench.mjs DIR    (DIR from `lbssd-wasm-native bench DIR`; web/bench.sh does both)
 // Matching: 10k × 10k 64-bit codes, top-1 (lbssd_core::nearest_all in both). Encoding: the
-// README's 150-100-80-64 model, s = 300, 2,000 vertices. Best of 15 runs each, single thread.
+// the benchmark's 150-100-80-64 model (docs/benchmarks.md), s = 300, 2,000 vertices. Best of 15 runs each, single thread.
 // The results must be bit-identical to the native ones, or the benchmark fails.
 import { readFileSync } from 'node:fs';
 import path from 'node:path';

@@ -1,10 +1,10 @@
-// pack.mjs — reader of the web pack (.lbssdweb) written by lbssd_trainer::web_pack.
+// pack.mjs — reader of the web pack (.lbssdweb) written by lbssd_trainer::formats::web_pack.
 //
 // Layout (version 1, little-endian): magic "LBSSDWEB", version u16, flags u16 (0), section count
 // u32, then 16-byte table entries (tag[4], offset u32 multiple of 8, length u32, CRC-32 u32), then
 // the sections. META: UTF-8 JSON. MODL: a .lbssd model file. SHAP (≥ 1): n, f, s, name length
 // (u32 each), name padded to 4, positions f32[n·3], faces u32[f·3], eigenvalues f32[s], rows
-// f32[n·s] row-major. GTRU (optional): u32[n0], shape 0 → shape 1. Full spec: trainer/src/web_pack.rs.
+// f32[n·s] row-major. GTRU (optional): u32[n0], shape 0 → shape 1. Full spec: trainer/src/formats/web_pack.rs.
 
 const MAGIC = 'LBSSDWEB';
 /** The pack format version this reader understands. */

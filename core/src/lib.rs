@@ -1,9 +1,6 @@
-//! # lbssd-core
+#![doc = include_str!("../README.md")]
 //!
-//! The deployable half of lbssd (learned binary spectral shape descriptors): read a model file,
-//! turn a shape's eigenvalues and per-vertex eigenvector rows into `r`-bit descriptors, and match
-//! descriptors by Hamming distance. `#![no_std]`, no allocation, no `unsafe`, and no panics on any
-//! input: every failure is an [`Error`]. Runs on microcontrollers (thumbv7em) and in WASM.
+//! ## A model built by hand
 //!
 //! ```
 //! use lbssd_core::{Activation, Layer, Model, Normalization, SplineTable, SplineTap, F32Le};

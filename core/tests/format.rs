@@ -94,7 +94,7 @@ fn round_trip_is_exact_and_zero_copy() {
     assert_eq!(decoded.bits(), 64);
     assert_eq!(decoded.eigenpairs(), 300);
     assert_eq!(decoded.max_width(), 150);
-    // 20-byte header + 28,664 f32 + varint lengths and dimensions (the README quotes this size).
+    // 20-byte header + 28,664 f32 + varint lengths and dimensions (core/README.md quotes this size).
     assert_eq!(file.len(), 114_720);
     // The weights are borrowed from the file buffer, not copied.
     let lbssd_core::Weights::F32(w) = decoded.layers()[0].weights else {

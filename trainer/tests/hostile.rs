@@ -2,7 +2,7 @@
 //! code and a message naming the file and the problem, never a panic, and must leave no output
 //! file and no temporary file behind. Cases accepted on purpose (duplicate vertices, zero-area
 //! faces, isolated vertices, disconnected components, a single triangle) must succeed, with a
-//! warning where the README says so.
+//! warning where docs/reliability.md says so.
 
 mod common;
 

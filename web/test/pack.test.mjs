@@ -1,4 +1,4 @@
-// The demo pack (web/demo, written by web/build.sh from lbssd_trainer::web_pack): the JS reader
+// The demo pack (web/demo, written by web/build.sh from lbssd_trainer::formats::web_pack): the JS reader
 // accepts it and rejects damaged copies, and the module reproduces the native core's results on
 // real mesh spectra (hashes and counts in web/demo/expected.json).
 import { test } from 'node:test';
@@ -15,7 +15,7 @@ const buffer = () => raw.buffer.slice(raw.byteOffset, raw.byteOffset + raw.byteL
 const expected = JSON.parse(readFileSync(path.join(demoDir, 'expected.json'), 'utf8'));
 const lb = await load();
 
-/** FNV-1a 64 of bytes, as lbssd_trainer::web_pack::Demo::expected_json computes it. */
+/** FNV-1a 64 of bytes, as lbssd_trainer::evaluation::web_demo::Demo::expected_json computes it. */
 function fnv(bytes) {
   let h = 0xcbf29ce484222325n;
   for (const b of bytes) h = BigInt.asUintN(64, (h ^ BigInt(b)) * 0x100000001b3n);

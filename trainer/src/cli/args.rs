@@ -207,7 +207,7 @@ pub enum Command {
         #[arg(long)]
         spectrum_b: Option<PathBuf>,
     },
-    /// Write the browser demo's pack (`.lbssdweb`, see `lbssd_trainer::web_pack`): the procedural
+    /// Write the browser demo's pack (`.lbssdweb`, see `lbssd_trainer::formats::web_pack`): the procedural
     /// pair with an untrained model until trained models are packed, plus the native core's
     /// results (`expected.json`) that the browser test checks the page against.
     ExportWeb {

@@ -380,7 +380,7 @@ fn bench(dir: &Path) -> Res<()> {
     w.put("match_q.bin", &code_bytes(&q)?)?;
     w.put("match_db.bin", &code_bytes(&db)?)?;
     w.put("match_index.u32", &le_u32(found.iter().map(|m| m.index)))?;
-    // Encoding: the README's 150-100-80-64 model with s = 300, 2,000 vertices.
+    // Encoding: the benchmark's 150-100-80-64 model (docs/benchmarks.md) with s = 300, 2,000 vertices.
     let (s, nv) = (300usize, 2_000usize);
     let model_bytes = random_model(
         &[150, 100, 80, 64],

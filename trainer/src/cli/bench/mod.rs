@@ -140,7 +140,7 @@ impl BenchError {
     }
 }
 
-/// One measured figure: a row of the CSV files (`docs/bench_*.csv`).
+/// One measured figure: a row of the CSV files (`docs/bench/*.csv`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Record {
     /// `match`, `encode`, `train` or `memory`.
