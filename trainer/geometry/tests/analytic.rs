@@ -28,12 +28,20 @@ fn sliced_sphere_spectrum_matches_spherical_harmonics() {
         for j in l * l..(l + 1) * (l + 1) {
             let rel = (values[j] - exact).abs() / exact;
             // 2,562 vertices: the discretisation error grows with l (1.3% at l = 5).
-            assert!(rel < 0.01 * l as f64, "l = {l}, pair {j}: {} vs {exact}", values[j]);
+            assert!(
+                rel < 0.01 * l as f64,
+                "l = {l}, pair {j}: {} vs {exact}",
+                values[j]
+            );
         }
     }
     assert!(values.windows(2).all(|w| w[0] <= w[1]));
     assert!(c.record.max_residual < 1e-8, "{}", c.record.max_residual);
-    assert!(c.record.orthogonality_error < 1e-9, "{}", c.record.orthogonality_error);
+    assert!(
+        c.record.orthogonality_error < 1e-9,
+        "{}",
+        c.record.orthogonality_error
+    );
     assert_eq!(c.stats.slices, 2);
 }
 
