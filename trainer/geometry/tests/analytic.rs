@@ -25,13 +25,17 @@ fn sliced_sphere_spectrum_matches_spherical_harmonics() {
     assert!(values[0].abs() < 1e-8, "λ0 = {}", values[0]);
     for l in 1..=9usize {
         let exact = 4.0 * PI * (l * (l + 1)) as f64;
-        for j in l * l..(l + 1) * (l + 1) {
-            let rel = (values[j] - exact).abs() / exact;
+        for (j, value) in values
+            .iter()
+            .enumerate()
+            .take((l + 1) * (l + 1))
+            .skip(l * l)
+        {
+            let rel = (value - exact).abs() / exact;
             // 2,562 vertices: the discretisation error grows with l (1.3% at l = 5).
             assert!(
                 rel < 0.01 * l as f64,
-                "l = {l}, pair {j}: {} vs {exact}",
-                values[j]
+                "l = {l}, pair {j}: {value} vs {exact}"
             );
         }
     }
