@@ -262,8 +262,8 @@ impl Codes {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::learning::model::TrainedModel;
-    use crate::learning::nn::{Act, Mlp};
+    use crate::learning::model::fixtures::setup;
+
     use faer::Mat;
     use lbssd_core::SplitMix64 as SplitMix;
 
@@ -343,24 +343,6 @@ mod tests {
             error_curve(&e, &[0.0, 0.1, 0.25, 1.0]),
             vec![0.2, 0.6, 0.8, 1.0]
         );
-    }
-
-    fn setup(bits: usize) -> (TrainedModel, Vec<f64>, Mat<f64>) {
-        let model = TrainedModel {
-            eigenpairs: 20,
-            spline: lbssd_core::SplineTable {
-                bases: 10,
-                origin: -15.0,
-                spacing: 5.0,
-            },
-            wks_energies: None,
-            zscore: None,
-            mlp: Mlp::new(&[10, 16, bits], Act::Tanh, bits as u64),
-        };
-        let mut rng = SplitMix(1);
-        let values: Vec<f64> = (0..25).map(|k| 1.5 * k as f64).collect();
-        let vectors = Mat::from_fn(300, 25, |_, _| rng.normal());
-        (model, values, vectors)
     }
 
     #[test]

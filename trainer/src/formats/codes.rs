@@ -120,28 +120,9 @@ impl Codes {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::learning::model::TrainedModel;
-    use crate::learning::nn::{Act, Mlp};
-    use faer::Mat;
-    use lbssd_core::SplitMix64 as SplitMix;
+    use crate::learning::model::fixtures::setup;
 
-    fn setup(bits: usize) -> (TrainedModel, Vec<f64>, Mat<f64>) {
-        let model = TrainedModel {
-            eigenpairs: 20,
-            spline: lbssd_core::SplineTable {
-                bases: 10,
-                origin: -15.0,
-                spacing: 5.0,
-            },
-            wks_energies: None,
-            zscore: None,
-            mlp: Mlp::new(&[10, 16, bits], Act::Tanh, bits as u64),
-        };
-        let mut rng = SplitMix(1);
-        let values: Vec<f64> = (0..25).map(|k| 1.5 * k as f64).collect();
-        let vectors = Mat::from_fn(300, 25, |_, _| rng.normal());
-        (model, values, vectors)
-    }
+    use faer::Mat;
 
     #[test]
     fn encode_match_and_file_round_trip_for_every_width() {

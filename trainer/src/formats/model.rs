@@ -106,31 +106,8 @@ impl TrainedModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::learning::model::fixtures::model;
     use crate::learning::nn::{Act, Mlp};
-    use lbssd_core::{SplineTable, SplitMix64 as SplitMix};
-
-    fn model(seed: u64) -> TrainedModel {
-        let mut rng = SplitMix(seed);
-        let mut mlp = Mlp::<f32>::new(&[12, 10, 8, 32], Act::Tanh, seed);
-        for l in &mut mlp.layers {
-            l.b.iter_mut()
-                .for_each(|b| *b = (rng.normal() * 0.1) as f32);
-        }
-        TrainedModel {
-            eigenpairs: 30,
-            spline: SplineTable {
-                bases: 12,
-                origin: -30.0,
-                spacing: 10.0,
-            },
-            wks_energies: None,
-            zscore: Some((
-                (0..12).map(|i| 0.01 * i as f32).collect(),
-                (0..12).map(|i| 1.0 + i as f32).collect(),
-            )),
-            mlp,
-        }
-    }
 
     #[test]
     fn quantized_export_is_v2_int8_and_stays_close_to_f32() {

@@ -253,12 +253,16 @@ impl TrainedModel {
     }
 }
 
+/// Small models and spectra for the unit tests of this folder and the folders above it.
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use lbssd_core::SplitMix64 as SplitMix;
+pub(crate) mod fixtures {
+    use super::TrainedModel;
+    use crate::learning::nn::{Act, Mlp};
+    use faer::Mat;
+    use lbssd_core::{SplineTable, SplitMix64 as SplitMix};
 
-    fn model(seed: u64) -> TrainedModel {
+    /// A 12-10-8-32 model over 30 eigenpairs with z-scored inputs and random biases.
+    pub(crate) fn model(seed: u64) -> TrainedModel {
         let mut rng = SplitMix(seed);
         let mut mlp = Mlp::<f32>::new(&[12, 10, 8, 32], Act::Tanh, seed);
         for l in &mut mlp.layers {
@@ -280,6 +284,32 @@ mod tests {
             mlp,
         }
     }
+
+    /// A 10-16-`bits` model over 20 eigenpairs and a random 300-vertex, 25-pair "spectrum".
+    pub(crate) fn setup(bits: usize) -> (TrainedModel, Vec<f64>, Mat<f64>) {
+        let model = TrainedModel {
+            eigenpairs: 20,
+            spline: lbssd_core::SplineTable {
+                bases: 10,
+                origin: -15.0,
+                spacing: 5.0,
+            },
+            wks_energies: None,
+            zscore: None,
+            mlp: Mlp::new(&[10, 16, bits], Act::Tanh, bits as u64),
+        };
+        let mut rng = SplitMix(1);
+        let values: Vec<f64> = (0..25).map(|k| 1.5 * k as f64).collect();
+        let vectors = Mat::from_fn(300, 25, |_, _| rng.normal());
+        (model, values, vectors)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fixtures::model;
+    use super::*;
+    use lbssd_core::SplitMix64 as SplitMix;
 
     #[test]
     fn export_import_round_trip_is_exact() {
