@@ -164,14 +164,27 @@ impl Codes {
     /// # Errors
     /// [`CodesError::WidthMismatch`]; [`CodesError::Core`] for an empty `db`.
     pub fn nearest_in(&self, db: &Codes) -> Result<Vec<Match>, CodesError> {
-        use super::fastmatch::nearest_all as run;
+        self.nearest_in_with(db, super::fastmatch::Backend::detect())
+    }
+
+    /// [`Codes::nearest_in`] on a chosen matching backend (the same results on every backend;
+    /// one this CPU lacks runs the portable loop).
+    ///
+    /// # Errors
+    /// As [`Codes::nearest_in`].
+    pub fn nearest_in_with(
+        &self,
+        db: &Codes,
+        backend: super::fastmatch::Backend,
+    ) -> Result<Vec<Match>, CodesError> {
+        use super::fastmatch::nearest_all_with as run;
         Ok(match (self, db) {
-            (Codes::B16(q), Codes::B16(d)) => run(q, d)?,
-            (Codes::B32(q), Codes::B32(d)) => run(q, d)?,
-            (Codes::B64(q), Codes::B64(d)) => run(q, d)?,
-            (Codes::B128(q), Codes::B128(d)) => run(q, d)?,
-            (Codes::B192(q), Codes::B192(d)) => run(q, d)?,
-            (Codes::B256(q), Codes::B256(d)) => run(q, d)?,
+            (Codes::B16(q), Codes::B16(d)) => run(backend, q, d)?,
+            (Codes::B32(q), Codes::B32(d)) => run(backend, q, d)?,
+            (Codes::B64(q), Codes::B64(d)) => run(backend, q, d)?,
+            (Codes::B128(q), Codes::B128(d)) => run(backend, q, d)?,
+            (Codes::B192(q), Codes::B192(d)) => run(backend, q, d)?,
+            (Codes::B256(q), Codes::B256(d)) => run(backend, q, d)?,
             _ => return Err(CodesError::WidthMismatch(self.bits(), db.bits())),
         })
     }

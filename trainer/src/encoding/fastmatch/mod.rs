@@ -6,16 +6,17 @@
 //! the host this module adds what a desktop core can do:
 //!
 //! - **Several codes per register.** 16-, 32- and 64-bit codes are compared 32, 16 and 8 at a
-//!   time in 512-bit lanes (AVX-512 `VPOPCNTW/D/Q`), or 16, 8 and 4 at a time in 256-bit lanes
-//!   (AVX2, where LLVM lowers the vector popcount to the nibble-lookup `VPSHUFB` method), or in
-//!   64-byte arrays the compiler vectorises as it can (portable fallback).
+//!   time in 512-bit lanes (AVX-512 `VPOPCNTW/D/Q`), 16, 8 and 4 at a time in 256-bit registers
+//!   (AVX2: popcount by nibble lookup, `VPSHUFB`, see `avx2.rs`) or in pairs of 128-bit NEON
+//!   registers (aarch64: `CNT` and pairwise adds, see `neon.rs`), or in 64-byte arrays the
+//!   compiler vectorises as it can (portable fallback).
 //! - **Register blocking.** A block of queries (8 with AVX-512, 4 otherwise) is held in registers
 //!   while the database streams past, so each database load serves several queries.
 //! - **Top-1 without index bookkeeping in the inner loop.** The inner loop keeps only per-lane
-//!   minimum distances over a chunk of [`CHUNK`] codes (XOR, popcount, min: three vector
-//!   instructions per register of codes). After each chunk every lane remembers the first chunk in
-//!   which it reached its minimum; at the end the chunk holding the overall minimum is re-scanned
-//!   for the lowest index at that distance. This is exactly "lowest index among equals".
+//!   minimum distances over a chunk of [`CHUNK`] codes (XOR, popcount, min). After each chunk
+//!   every lane remembers the first chunk in which it reached its minimum; at the end the chunk
+//!   holding the overall minimum is re-scanned for the lowest index at that distance. This is
+//!   exactly "lowest index among equals".
 //! - **Top-k with an exact bound.** A code enters the list only when it is strictly closer than
 //!   the current k-th distance, kept exact after every entry by a histogram of the entered
 //!   distances; the test is one vector compare per query, and the rare entries (about
@@ -26,12 +27,17 @@
 //! - **Cores.** Query blocks run in parallel on the current rayon pool (install a one-thread pool
 //!   to measure one core).
 //!
-//! The instruction set is chosen at run time ([`Backend::detect`]); [`nearest_all_with`] and
-//! [`top_k_all_with`] force one (for tests and benchmarks). Wider codes (`[u64; N]`) use the
-//! portable path with the core's distance.
+//! The instruction set is chosen at run time ([`Backend::detect`]: AVX-512, else AVX2 on x86-64;
+//! NEON on aarch64); [`nearest_all_with`] and [`top_k_all_with`] force one (`lbssd match
+//! --backend`, `lbssd bench match --backend`, tests). Wider codes (`[u64; N]`) use the core's
+//! scalar scan on every backend. The AVX2 and NEON backends share one generic kernel
+//! (`simd.rs`); the AVX-512 one (`avx512.rs`) uses its mask registers instead.
 
+mod avx2;
 mod avx512;
+mod neon;
 mod portable;
+mod simd;
 
 use lbssd_core::{Code, Error, Match};
 use rayon::prelude::*;
@@ -49,28 +55,49 @@ const TASK: usize = 128;
 pub enum Backend {
     /// Plain Rust over 64-byte arrays (whatever the compiler makes of it for the build target).
     Portable,
-    /// The portable kernels compiled for AVX2 + POPCNT (vector popcount by nibble lookup).
+    /// Hand-written AVX2 kernels (x86-64 with AVX2 and POPCNT): nibble-lookup popcount.
     Avx2,
     /// Hand-written AVX-512 kernels (`F`, `BW`, `VPOPCNTDQ`, `BITALG`).
     Avx512,
+    /// Hand-written NEON kernels (aarch64).
+    Neon,
 }
 
 impl Backend {
+    /// Every backend, in the order of [`Backend::name`]'s list.
+    pub const ALL: [Backend; 4] = [
+        Backend::Portable,
+        Backend::Avx2,
+        Backend::Avx512,
+        Backend::Neon,
+    ];
+
+    /// Whether this CPU runs the backend.
+    pub fn is_supported(self) -> bool {
+        match self {
+            Backend::Portable => true,
+            #[cfg(target_arch = "x86_64")]
+            Backend::Avx2 => avx2::supported(),
+            #[cfg(target_arch = "x86_64")]
+            Backend::Avx512 => avx512::supported(),
+            #[cfg(target_arch = "aarch64")]
+            Backend::Neon => true,
+            #[allow(unreachable_patterns)]
+            _ => false,
+        }
+    }
+
     /// Every backend this CPU can run, slowest first.
     pub fn available() -> Vec<Backend> {
-        let mut v = vec![Backend::Portable];
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx2")
-                && std::arch::is_x86_feature_detected!("popcnt")
-            {
-                v.push(Backend::Avx2);
-            }
-            if avx512::supported() {
-                v.push(Backend::Avx512);
-            }
-        }
-        v
+        [
+            Backend::Portable,
+            Backend::Neon,
+            Backend::Avx2,
+            Backend::Avx512,
+        ]
+        .into_iter()
+        .filter(|b| b.is_supported())
+        .collect()
     }
 
     /// The fastest backend this CPU can run.
@@ -78,12 +105,49 @@ impl Backend {
         *Backend::available().last().unwrap_or(&Backend::Portable)
     }
 
-    /// A short name (`portable`, `avx2`, `avx512`).
+    /// A short name (`portable`, `avx2`, `avx512`, `neon`).
     pub fn name(self) -> &'static str {
         match self {
             Backend::Portable => "portable",
             Backend::Avx2 => "avx2",
             Backend::Avx512 => "avx512",
+            Backend::Neon => "neon",
+        }
+    }
+
+    /// The backend called `name` (as [`Backend::name`]), whether or not this CPU runs it.
+    ///
+    /// # Errors
+    /// The list of valid names, for an unknown one.
+    pub fn from_name(name: &str) -> Result<Backend, String> {
+        Backend::ALL
+            .into_iter()
+            .find(|b| b.name() == name)
+            .ok_or_else(|| {
+                format!("unknown matching backend {name:?} (portable, avx2, avx512, neon or auto)")
+            })
+    }
+
+    /// The backend asked for by a command-line value: `auto` (or nothing) is
+    /// [`Backend::detect`], a name must be one this CPU runs.
+    ///
+    /// # Errors
+    /// An unknown name, or a backend this CPU lacks (the message lists those it has).
+    pub fn resolve(name: Option<&str>) -> Result<Backend, String> {
+        match name {
+            None | Some("auto") => Ok(Backend::detect()),
+            Some(n) => {
+                let b = Backend::from_name(n)?;
+                if b.is_supported() {
+                    Ok(b)
+                } else {
+                    let have: Vec<&str> = Backend::available().iter().map(|b| b.name()).collect();
+                    Err(format!(
+                        "matching backend {n}: this CPU cannot run it (it runs {})",
+                        have.join(", ")
+                    ))
+                }
+            }
         }
     }
 }
@@ -111,10 +175,12 @@ macro_rules! lane_code {
                         unsafe { avx512::top1::<$t>(queries, db, out) }
                     }
                     #[cfg(target_arch = "x86_64")]
-                    Backend::Avx2 if portable::avx2_supported() => {
+                    Backend::Avx2 if avx2::supported() => {
                         // SAFETY: the CPU supports AVX2 and POPCNT (checked just above).
-                        unsafe { portable::top1_avx2::<$t, $lanes>(queries, db, out) }
+                        unsafe { avx2::top1::<$t>(queries, db, out) }
                     }
+                    #[cfg(target_arch = "aarch64")]
+                    Backend::Neon => neon::top1::<$t>(queries, db, out),
                     _ => portable::top1::<$t, $lanes>(queries, db, out),
                 }
             }
@@ -132,10 +198,12 @@ macro_rules! lane_code {
                         unsafe { avx512::topk::<$t>(queries, db, k, out) }
                     }
                     #[cfg(target_arch = "x86_64")]
-                    Backend::Avx2 if portable::avx2_supported() => {
+                    Backend::Avx2 if avx2::supported() => {
                         // SAFETY: the CPU supports AVX2 and POPCNT (checked just above).
-                        unsafe { portable::topk_avx2::<$t, $lanes>(queries, db, k, out) }
+                        unsafe { avx2::topk::<$t>(queries, db, k, out) }
                     }
+                    #[cfg(target_arch = "aarch64")]
+                    Backend::Neon => neon::topk::<$t>(queries, db, k, out),
                     _ => portable::topk::<$t, $lanes>(queries, db, k, out),
                 }
             }

@@ -1,7 +1,6 @@
 //! The portable kernels: plain Rust over arrays of one 64-byte register's worth of codes, written
-//! so the compiler can vectorise them. [`top1_avx2`] and [`topk_avx2`] are the same code compiled
-//! for AVX2 + POPCNT, where LLVM turns the vector popcount into the nibble-lookup (`VPSHUFB`)
-//! method.
+//! so the compiler can vectorise them for the build target (with the workspace's `+popcnt` on
+//! x86-64, scalar `POPCNT`), and the [`Lane`] trait of the code widths every backend shares.
 
 use super::{TopList, CHUNK, SEGMENT};
 use lbssd_core::Match;
@@ -200,39 +199,4 @@ pub(crate) fn topk<T: Lane, const L: usize>(queries: &[T], db: &[T], k: usize, o
             list.write(o);
         }
     }
-}
-
-/// Whether this CPU runs [`top1_avx2`] and [`topk_avx2`].
-#[cfg(target_arch = "x86_64")]
-pub(crate) fn avx2_supported() -> bool {
-    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("popcnt")
-}
-
-/// [`top1`] compiled for AVX2.
-///
-/// # Safety
-/// The CPU must support AVX2 and POPCNT ([`avx2_supported`]).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,popcnt")]
-pub(crate) unsafe fn top1_avx2<T: Lane, const L: usize>(
-    queries: &[T],
-    db: &[T],
-    out: &mut [Match],
-) {
-    top1::<T, L>(queries, db, out)
-}
-
-/// [`topk`] compiled for AVX2.
-///
-/// # Safety
-/// The CPU must support AVX2 and POPCNT ([`avx2_supported`]).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,popcnt")]
-pub(crate) unsafe fn topk_avx2<T: Lane, const L: usize>(
-    queries: &[T],
-    db: &[T],
-    k: usize,
-    out: &mut [Match],
-) {
-    topk::<T, L>(queries, db, k, out)
 }
