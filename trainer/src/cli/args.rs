@@ -206,6 +206,10 @@ pub enum Command {
         /// A precomputed `.spec` of mesh B (checked against it).
         #[arg(long)]
         spectrum_b: Option<PathBuf>,
+        /// Matching backend: auto (this CPU's fastest), avx512, avx2, neon or portable; all
+        /// give the same matches.
+        #[arg(long, default_value = "auto")]
+        backend: String,
     },
     /// Write the browser demo's pack (`.lbssdweb`, see `lbssd_trainer::formats::web_pack`): the procedural
     /// pair with an untrained model until trained models are packed, plus the native core's
@@ -353,6 +357,10 @@ pub struct MatchArgs {
     /// Thread counts (0 = one per core).
     #[arg(long, value_delimiter = ',', default_value = "1,0")]
     pub threads: Vec<usize>,
+    /// Matching backends to measure, each in its own rows with FAISS at the same SIMD level:
+    /// auto (this CPU's fastest), avx512, avx2, neon, portable.
+    #[arg(long = "backend", value_delimiter = ',', default_value = "auto")]
+    pub backends: Vec<String>,
     /// Timed runs per figure (the best is kept).
     #[arg(long, default_value_t = 3)]
     pub repeat: usize,

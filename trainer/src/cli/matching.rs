@@ -4,6 +4,7 @@
 use super::encode::encode_shape;
 use super::error::{io, JobError, UsageError};
 use super::inputs::load_spectrum;
+use crate::encoding::fastmatch::Backend;
 use crate::evaluation::correspond::pair_colors;
 use crate::formats::atomic::Transaction;
 use crate::formats::correspondence::stage_correspondence;
@@ -22,7 +23,8 @@ fn ply_name(input: &Path) -> String {
 /// `lbssd match`: for every vertex of shape `a`, its raw Hamming top-1 on shape `b` (lowest index
 /// among ties; codes from the batched encoder) and the distance,
 /// written to `output`; with `ply_dir`, both meshes coloured so matched vertices share a colour.
-/// `spectra` are optional precomputed spectra of mesh inputs `a` and `b` (see [`load_spectrum`]).
+/// `spectra` are optional precomputed spectra of mesh inputs `a` and `b` (see [`load_spectrum`]);
+/// `backend` is the matching backend (`--backend`; every backend gives the same matches).
 /// Every input is checked before the first file is written, and the files are committed together
 /// (a [`Transaction`]): after an error none of them is new and none it would replace is changed.
 ///
@@ -35,6 +37,7 @@ pub fn match_meshes(
     spectra: [Option<&Path>; 2],
     output: &Path,
     ply_dir: Option<&Path>,
+    backend: Backend,
 ) -> Result<Vec<lbssd_core::Match>, JobError> {
     let m = TrainedModel::load(model)?;
     let sa = load_spectrum(a, spectra[0], m.eigenpairs)?;
@@ -53,9 +56,9 @@ pub fn match_meshes(
     }
     let ca = encode_shape(&m, &sa, spectra[0].unwrap_or(a))?;
     let cb = encode_shape(&m, &sb, spectra[1].unwrap_or(b))?;
-    let ab = ca.nearest_in(&cb)?;
+    let ab = ca.nearest_in_with(&cb, backend)?;
     let colours = match (ply_dir, &sa.mesh) {
-        (Some(_), Some(ma)) => Some(pair_colors(ma, &cb.nearest_in(&ca)?)),
+        (Some(_), Some(ma)) => Some(pair_colors(ma, &cb.nearest_in_with(&ca, backend)?)),
         _ => None,
     };
     crate::geometry::interrupt::check()?;

@@ -141,7 +141,10 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
             ply,
             spectrum_a,
             spectrum_b,
+            backend,
         } => {
+            let backend = crate::encoding::fastmatch::Backend::resolve(Some(&backend))
+                .map_err(|e| error::UsageError(format!("--backend: {e}")))?;
             let m = matching::match_meshes(
                 &model,
                 &a,
@@ -149,6 +152,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
                 [spectrum_a.as_deref(), spectrum_b.as_deref()],
                 &output,
                 ply.as_deref(),
+                backend,
             )?;
             println!("wrote {} ({} matches)", output.display(), m.len());
         }

@@ -7,6 +7,7 @@
 use std::time::Instant;
 
 /// Additions per timed run.
+#[cfg(target_arch = "x86_64")]
 const ADDS: u64 = 200_000_000;
 
 /// The measured clock in Hz (the best of `runs` timings of a fixed number of dependent additions), or

@@ -7,6 +7,12 @@
 //! may order equal distances differently, so indices are not compared), and for the smallest
 //! size that the fast matcher equals `lbssd_core` exactly (indices included).
 //!
+//! **Backends** (`--backend`): each listed matching backend gets its own rows, and FAISS runs at
+//! the same instruction-set level in those rows ([`faiss_level`]: `FAISS_SIMD_LEVEL`, read by
+//! faiss-cpu 1.12 and later, whose one library dispatches at run time; `FAISS_OPT_LEVEL` for the
+//! older wheels with one library per level), which the peer reports back and the table shows.
+//! The report names the CPU ([`crate::encoding::isa::describe`]).
+//!
 //! **Popcount limit:** one 64-bit `POPCNT` per cycle per core, i.e. `f · threads · 64 / r`
 //! comparisons/s for `r`-bit codes at clock `f` ([`super::clock::measured_hz`]). SIMD popcount
 //! instructions (AVX-512 `VPOPCNTQ` counts 8 words per instruction) can go past it.
@@ -28,6 +34,9 @@ pub struct MatchOptions {
     pub ks: Vec<usize>,
     /// Thread counts (0 = one per core).
     pub threads: Vec<usize>,
+    /// Matching backends, each measured in its own rows (FAISS at the same level, see
+    /// [`faiss_level`]).
+    pub backends: Vec<Backend>,
     /// Timed runs per figure (the best is kept).
     pub repeat: usize,
     /// A Python with `faiss-cpu` to run the peer; `None` skips it.
@@ -45,6 +54,7 @@ impl Default for MatchOptions {
             bits: vec![16, 32, 64],
             ks: vec![1, 10],
             threads: vec![1, 0],
+            backends: vec![Backend::detect()],
             repeat: 3,
             python: None,
             script: PathBuf::from(concat!(
@@ -74,6 +84,8 @@ pub fn random_codes<C: Code>(seed: u64, n: usize) -> Vec<C> {
 struct Peer {
     seconds: f64,
     version: String,
+    /// The SIMD level FAISS ran at (`faiss.SIMDConfig`), or `default` for a FAISS without it.
+    level: String,
     distances: Vec<u32>,
 }
 
@@ -84,19 +96,41 @@ struct PeerCase<'a> {
     k: usize,
     threads: usize,
     repeat: usize,
+    /// `FAISS_SIMD_LEVEL` (faiss-cpu ≥ 1.12, run-time dispatch) and `FAISS_OPT_LEVEL` (older
+    /// wheels with one library per level) for the peer; `None` leaves FAISS to pick.
+    level: Option<&'static str>,
     out: &'a Path,
+}
+
+/// The FAISS instruction-set level that matches a backend (like-for-like rows): `None` (FAISS's
+/// own choice, its widest on this CPU) for AVX-512, `AVX2`, `NONE` for the portable loop,
+/// `ARM_NEON`.
+pub fn faiss_level(backend: Backend) -> Option<&'static str> {
+    match backend {
+        Backend::Avx512 => None,
+        Backend::Avx2 => Some("AVX2"),
+        Backend::Portable => Some("NONE"),
+        Backend::Neon => Some("ARM_NEON"),
+    }
 }
 
 fn run_peer(python: &Path, script: &Path, c: &PeerCase<'_>) -> Result<Peer, BenchError> {
     let out = c.out;
-    let output = Command::new(python)
-        .arg(script)
+    let mut cmd = Command::new(python);
+    cmd.arg(script)
         .arg(c.files.0)
         .arg(c.files.1)
         .args([c.bits, c.k, c.threads, c.repeat].map(|v| v.to_string()))
         .arg(out)
-        .output()
-        .map_err(BenchError::io(python))?;
+        .env_remove("FAISS_SIMD_LEVEL")
+        .env_remove("FAISS_OPT_LEVEL");
+    if let Some(level) = c.level {
+        // The legacy loader's names: AVX2, or the generic library for anything else.
+        let opt = if level == "AVX2" { "AVX2" } else { "generic" };
+        cmd.env("FAISS_SIMD_LEVEL", level)
+            .env("FAISS_OPT_LEVEL", opt);
+    }
+    let output = cmd.output().map_err(BenchError::io(python))?;
     let stdout = String::from_utf8_lossy(&output.stdout);
     if !output.status.success() {
         return Err(BenchError::Peer(format!(
@@ -118,6 +152,14 @@ fn run_peer(python: &Path, script: &Path, c: &PeerCase<'_>) -> Result<Peer, Benc
         .parse()
         .map_err(|e| BenchError::Peer(format!("faiss_seconds: {e}")))?;
     let version = field("faiss_version=")?;
+    let level = field("faiss_level=").unwrap_or_else(|_| "default".into());
+    if let Some(want) = c.level {
+        if level != want {
+            return Err(BenchError::Peer(format!(
+                "FAISS ran at SIMD level {level}, not the {want} asked for"
+            )));
+        }
+    }
     let bytes = std::fs::read(out).map_err(BenchError::io(out))?;
     let distances = bytes
         .chunks_exact(4)
@@ -126,6 +168,7 @@ fn run_peer(python: &Path, script: &Path, c: &PeerCase<'_>) -> Result<Peer, Benc
     Ok(Peer {
         seconds,
         version,
+        level,
         distances,
     })
 }
@@ -133,11 +176,19 @@ fn run_peer(python: &Path, script: &Path, c: &PeerCase<'_>) -> Result<Peer, Benc
 /// Runs the benchmark; returns the Markdown report and the records. `log` gets progress lines.
 ///
 /// # Errors
-/// [`BenchError`] for a failing peer, file or thread pool.
+/// [`BenchError`] for a failing peer, file or thread pool, or a backend this CPU cannot run.
 pub fn run(
     opts: &MatchOptions,
     log: &mut dyn FnMut(&str),
 ) -> Result<(String, Vec<Record>), BenchError> {
+    for b in &opts.backends {
+        if !b.is_supported() {
+            return Err(BenchError::Usage(format!(
+                "--backend {}: this CPU cannot run it",
+                b.name()
+            )));
+        }
+    }
     let measured = super::clock::measured_hz(5);
     let nominal = super::clock::nominal_hz();
     // The larger of the two: a busy machine lowers the measured figure, and a lower clock would
@@ -146,7 +197,6 @@ pub fn run(
         (Some(a), Some(b)) => Some(a.max(b)),
         (a, b) => a.or(b),
     };
-    let backend = Backend::detect();
     let tmp = std::env::temp_dir().join(format!("lbssd-bench-match-{}", std::process::id()));
     // The codes handed to the Python peer; removed on every exit path (see ScratchDir).
     let _scratch = match opts.python {
@@ -160,10 +210,12 @@ pub fn run(
         "bits",
         "k",
         "threads",
+        "backend",
         "lbssd (s)",
         "lbssd comparisons/s",
         "of popcount limit",
         "vs 1st thread count",
+        "FAISS level",
         "FAISS (s)",
         "FAISS comparisons/s",
         "lbssd / FAISS",
@@ -181,7 +233,6 @@ pub fn run(
                 n,
                 bits,
                 hz,
-                backend,
                 tmp: &tmp,
                 check_core: n == smallest,
             };
@@ -203,9 +254,10 @@ pub fn run(
             faiss_version = faiss_version.or(r.faiss_version);
         }
     }
+    let names: Vec<&str> = opts.backends.iter().map(|b| b.name()).collect();
     let mut md = format!(
-        "All-pairs Hamming matching of uniform random codes, {} backend; best of {} runs.\n\n",
-        backend.name(),
+        "All-pairs Hamming matching of uniform random codes, backends {}; best of {} runs.\n\n",
+        names.join(", "),
         opts.repeat
     );
     md.push_str(&table.markdown());
@@ -222,9 +274,13 @@ pub fn run(
         nominal.map_or("n/a".into(), |h| format!("{:.2} GHz", h / 1e9)),
     ));
     match (&opts.python, faiss_version) {
-        (Some(_), Some(v)) => md.push_str(&format!("FAISS {v} (faiss-cpu), IndexBinaryFlat.\n")),
+        (Some(_), Some(v)) => md.push_str(&format!(
+            "FAISS {v} (faiss-cpu), IndexBinaryFlat; its SIMD level per row (FAISS_SIMD_LEVEL; \
+             `auto:` = FAISS's own choice on this CPU).\n"
+        )),
         _ => md.push_str("FAISS not run (no --python given).\n"),
     }
+    md.push_str(&format!("CPU: {}.\n", crate::encoding::isa::describe()));
     md.push_str(&format!("{}.\n", super::load_line()));
     Ok((md, records))
 }
@@ -234,7 +290,6 @@ struct Ctx<'a> {
     n: usize,
     bits: usize,
     hz: Option<f64>,
-    backend: Backend,
     tmp: &'a Path,
     check_core: bool,
 }
@@ -275,138 +330,165 @@ fn run_width<C: FastCode>(
         faiss_version: None,
     };
     for &k in &opts.ks {
-        // The rate at the first thread count of this case: the scaling column's reference.
-        let mut first_rate = None;
-        for &threads in &opts.threads {
-            let t = if threads == 0 {
-                super::num_cores()
-            } else {
-                threads
-            };
-            log(&format!(
-                "match: {n} x {n}, {bits} bits, k = {k}, {t} threads"
-            ));
+        // lbssd_core's results for this case (smallest size, k = 1 or 10): timed once, compared
+        // with every backend's.
+        let core = (ctx.check_core && (k == 1 || k == 10)).then(|| {
             let load = super::load_average()[0];
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build()?;
-            let (secs, matches) = pool.install(|| {
-                best_of(opts.repeat, || {
-                    if k == 1 {
-                        fastmatch::nearest_all_with(ctx.backend, &queries, &db).map(|m| (m, 1))
-                    } else {
-                        fastmatch::top_k_all_with(ctx.backend, &queries, &db, k)
-                    }
-                })
-            });
-            let (matches, kk) = matches?;
-            let rate = comparisons / secs;
-            let limit = ctx.hz.map(|h| h * t as f64 * 64.0 / bits as f64);
-            let frac = limit.map_or("n/a".into(), |l| format!("{:.2}", rate / l));
-            let case = format!("top{k} {n}x{n} {bits}bit");
+            let (secs, want) = core_results(&queries, &db, k);
+            (secs, want, load)
+        });
+        if let Some((csecs, _, load)) = &core {
             out.records.push(Record {
                 section: "match",
-                case: case.clone(),
-                implementation: format!("lbssd-{}", ctx.backend.name()),
-                threads: t,
-                seconds: secs,
-                rate,
+                case: format!("top{k} {n}x{n} {bits}bit"),
+                implementation: "lbssd-core".into(),
+                threads: 1,
+                seconds: *csecs,
+                rate: comparisons / csecs,
                 unit: "comparisons/s",
-                note: format!("fraction of popcount limit {frac}"),
-                load,
+                note: "portable no_std matcher, one thread".into(),
+                load: *load,
             });
-            let mut faiss_cells = vec!["–".to_string(); 4];
-            if let Some(py) = &opts.python {
-                let dist_file = ctx.tmp.join(format!("d{n}_{bits}_{k}_{t}.bin"));
-                let load = super::load_average()[0];
-                let peer = run_peer(
-                    py,
-                    &opts.script,
-                    &PeerCase {
-                        files: (&files.0, &files.1),
-                        bits,
-                        k,
-                        threads: t,
-                        repeat: opts.repeat,
-                        out: &dist_file,
-                    },
-                )?;
-                let ours: Vec<u32> = matches.iter().map(|m| m.distance).collect();
-                let same = peer.distances.len() == ours.len()
-                    && peer.distances.iter().zip(&ours).all(|(a, b)| a == b);
-                let differing = if peer.distances.len() == ours.len() {
-                    peer.distances
-                        .chunks(kk)
-                        .zip(ours.chunks(kk))
-                        .filter(|(a, b)| a != b)
-                        .count()
+        }
+        for &backend in &opts.backends {
+            // The rate at the first thread count: the scaling column's reference.
+            let mut first_rate = None;
+            for &threads in &opts.threads {
+                let t = if threads == 0 {
+                    super::num_cores()
                 } else {
-                    n
+                    threads
                 };
-                let frate = comparisons / peer.seconds;
-                faiss_cells = vec![
-                    format!("{:.4}", peer.seconds),
-                    si(frate),
-                    format!("{:.1}×", rate / frate),
-                    if same {
-                        "yes".into()
-                    } else {
-                        format!("**no** ({differing} queries differ)")
-                    },
-                ];
-                out.records.push(Record {
-                    section: "match",
-                    case,
-                    implementation: "faiss".into(),
-                    threads: t,
-                    seconds: peer.seconds,
-                    rate: frate,
-                    unit: "comparisons/s",
-                    note: format!(
-                        "faiss-cpu {}; lbssd/faiss {:.2}; same distances {same}",
-                        peer.version,
-                        rate / frate
-                    ),
-                    load,
-                });
-                out.faiss_version = Some(peer.version);
-                std::fs::remove_file(&dist_file).ok();
-            }
-            let mut row = vec![
-                format!("{n} × {n}"),
-                bits.to_string(),
-                k.to_string(),
-                t.to_string(),
-                format!("{secs:.4}"),
-                si(rate),
-                frac,
-                format!("{:.2}×", rate / *first_rate.get_or_insert(rate)),
-            ];
-            row.extend(faiss_cells);
-            out.rows.push(row);
-            if ctx.check_core && t == 1 && (k == 1 || k == 10) {
-                let load = super::load_average()[0];
-                let (csecs, same) = core_check(&queries, &db, k, &matches);
-                out.core_lines.push(format!(
-                    "lbssd_core (portable, one thread) top-{k}, {n} × {n}, {bits} bits: {csecs:.3} s \
-                     ({} comparisons/s; fast matcher {:.1}× faster); identical results: {}.",
-                    si(comparisons / csecs),
-                    csecs / secs,
-                    if same { "yes" } else { "**NO**" }
+                log(&format!(
+                    "match: {n} x {n}, {bits} bits, k = {k}, {t} threads, {}",
+                    backend.name()
                 ));
+                let load = super::load_average()[0];
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(t).build()?;
+                let (secs, matches) = pool.install(|| {
+                    best_of(opts.repeat, || {
+                        if k == 1 {
+                            fastmatch::nearest_all_with(backend, &queries, &db).map(|m| (m, 1))
+                        } else {
+                            fastmatch::top_k_all_with(backend, &queries, &db, k)
+                        }
+                    })
+                });
+                let (matches, kk) = matches?;
+                let rate = comparisons / secs;
+                let limit = ctx.hz.map(|h| h * t as f64 * 64.0 / bits as f64);
+                let frac = limit.map_or("n/a".into(), |l| format!("{:.2}", rate / l));
+                let case = format!("top{k} {n}x{n} {bits}bit");
                 out.records.push(Record {
                     section: "match",
-                    case: format!("top{k} {n}x{n} {bits}bit"),
-                    implementation: "lbssd-core".into(),
-                    threads: 1,
-                    seconds: csecs,
-                    rate: comparisons / csecs,
+                    case: case.clone(),
+                    implementation: format!("lbssd-{}", backend.name()),
+                    threads: t,
+                    seconds: secs,
+                    rate,
                     unit: "comparisons/s",
-                    note: format!("identical to fast matcher {same}"),
+                    note: format!("fraction of popcount limit {frac}"),
                     load,
                 });
-                if !same {
-                    return Err(BenchError::Peer(format!(
-                        "fast matcher differs from lbssd_core at {n} x {n}, {bits} bits, k = {k}"
-                    )));
+                let mut faiss_cells = vec!["–".to_string(); 5];
+                if let Some(py) = &opts.python {
+                    let dist_file = ctx.tmp.join(format!("d{n}_{bits}_{k}_{t}.bin"));
+                    let load = super::load_average()[0];
+                    let level = faiss_level(backend);
+                    let peer = run_peer(
+                        py,
+                        &opts.script,
+                        &PeerCase {
+                            files: (&files.0, &files.1),
+                            bits,
+                            k,
+                            threads: t,
+                            repeat: opts.repeat,
+                            level,
+                            out: &dist_file,
+                        },
+                    )?;
+                    let ours: Vec<u32> = matches.iter().map(|m| m.distance).collect();
+                    let same = peer.distances.len() == ours.len()
+                        && peer.distances.iter().zip(&ours).all(|(a, b)| a == b);
+                    let differing = if peer.distances.len() == ours.len() {
+                        peer.distances
+                            .chunks(kk)
+                            .zip(ours.chunks(kk))
+                            .filter(|(a, b)| a != b)
+                            .count()
+                    } else {
+                        n
+                    };
+                    let frate = comparisons / peer.seconds;
+                    let shown_level = match level {
+                        Some(_) => peer.level.clone(),
+                        None => format!("auto: {}", peer.level),
+                    };
+                    faiss_cells = vec![
+                        shown_level,
+                        format!("{:.4}", peer.seconds),
+                        si(frate),
+                        format!("{:.1}×", rate / frate),
+                        if same {
+                            "yes".into()
+                        } else {
+                            format!("**no** ({differing} queries differ)")
+                        },
+                    ];
+                    out.records.push(Record {
+                        section: "match",
+                        case,
+                        implementation: format!("faiss-{}", peer.level.to_lowercase()),
+                        threads: t,
+                        seconds: peer.seconds,
+                        rate: frate,
+                        unit: "comparisons/s",
+                        note: format!(
+                            "faiss-cpu {}; vs lbssd-{}: lbssd/faiss {:.2}; same distances {same}",
+                            peer.version,
+                            backend.name(),
+                            rate / frate
+                        ),
+                        load,
+                    });
+                    out.faiss_version = Some(peer.version);
+                    std::fs::remove_file(&dist_file).ok();
+                }
+                let first = first_rate.is_none();
+                let mut row = vec![
+                    format!("{n} × {n}"),
+                    bits.to_string(),
+                    k.to_string(),
+                    t.to_string(),
+                    backend.name().to_string(),
+                    format!("{secs:.4}"),
+                    si(rate),
+                    frac,
+                    format!("{:.2}×", rate / *first_rate.get_or_insert(rate)),
+                ];
+                row.extend(faiss_cells);
+                out.rows.push(row);
+                if let Some((csecs, want, _)) = &core {
+                    let same = *want == matches;
+                    if first || !same {
+                        out.core_lines.push(format!(
+                            "lbssd_core (portable, one thread) top-{k}, {n} × {n}, {bits} bits: \
+                             {csecs:.3} s ({} comparisons/s); the {} backend on {t} thread(s) is \
+                             {:.1}× faster, identical results: {}.",
+                            si(comparisons / csecs),
+                            backend.name(),
+                            csecs / secs,
+                            if same { "yes" } else { "**NO**" }
+                        ));
+                        if !same {
+                            return Err(BenchError::Peer(format!(
+                                "the {} backend differs from lbssd_core at {n} x {n}, {bits} bits, \
+                                 k = {k}",
+                                backend.name()
+                            )));
+                        }
+                    }
                 }
             }
         }
@@ -417,8 +499,9 @@ fn run_width<C: FastCode>(
     Ok(out)
 }
 
-/// Times `lbssd_core` (one thread, per query) and checks the fast results equal it.
-fn core_check<C: FastCode>(queries: &[C], db: &[C], k: usize, fast: &[Match]) -> (f64, bool) {
+/// Times `lbssd_core` (one thread, per query) and returns its results (`k` per query, `k` = 1
+/// or 10).
+fn core_results<C: FastCode>(queries: &[C], db: &[C], k: usize) -> (f64, Vec<Match>) {
     let t = std::time::Instant::now();
     let want: Vec<Match> = if k == 1 {
         let mut out = vec![Match::default(); queries.len()];
@@ -432,5 +515,5 @@ fn core_check<C: FastCode>(queries: &[C], db: &[C], k: usize, fast: &[Match]) ->
             .flat_map(|q| lbssd_core::top_k::<C, 10>(q, db).unwrap_or_default())
             .collect()
     };
-    (t.elapsed().as_secs_f64(), want == fast)
+    (t.elapsed().as_secs_f64(), want)
 }

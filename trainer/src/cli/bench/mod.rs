@@ -14,6 +14,7 @@ pub mod memory;
 pub mod training;
 
 use super::args::{BenchArgs, BenchCommand};
+use crate::encoding::fastmatch::Backend;
 use matching::MatchOptions;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -30,7 +31,14 @@ pub fn run(args: BenchArgs) -> Result<(), BenchError> {
             if a.sizes.contains(&0) || a.ks.contains(&0) {
                 return Err(BenchError::Usage("--sizes and --k must be positive".into()));
             }
+            let backends = a
+                .backends
+                .iter()
+                .map(|b| Backend::resolve(Some(b)))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(BenchError::Usage)?;
             let mut opts = MatchOptions {
+                backends,
                 sizes: a.sizes,
                 bits: a.bits,
                 ks: a.ks,
