@@ -49,6 +49,25 @@ fi
 # Without `parallel` every parallel loop runs sequentially: its unit tests on that path.
 cargo test -p lbssd-geometry --no-default-features --lib --tests --quiet
 
+step "aarch64: NEON matching built for aarch64-unknown-linux-gnu, checked against lbssd_core under qemu-user"
+# Issue 21: the fastmatch tests (every backend, NEON included, equal to lbssd_core with ties) run
+# as aarch64 code under user-mode QEMU. Needs Debian's cross gcc (linker, arm64 libc) and
+# qemu-user; the runner and linker are set in .cargo/config.toml. About 3 minutes.
+rustup target list --installed | grep -qx aarch64-unknown-linux-gnu \
+    || rustup target add aarch64-unknown-linux-gnu
+need_apt=()
+command -v aarch64-linux-gnu-gcc >/dev/null || need_apt+=(gcc-aarch64-linux-gnu libc6-dev-arm64-cross)
+command -v qemu-aarch64 >/dev/null || need_apt+=(qemu-user)
+if ((${#need_apt[@]})); then
+    if [[ $(id -u) -ne 0 ]]; then
+        echo "error: missing ${need_apt[*]}: apt-get install them, or run as root" >&2
+        exit 1
+    fi
+    apt-get update -qq >/dev/null
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${need_apt[@]}" >/dev/null
+fi
+cargo test -p lbssd-trainer --target aarch64-unknown-linux-gnu --lib -- encoding::fastmatch
+
 step "cargo test --workspace"
 # The cross-crate tests run the real `lbssd` binary: build it first.
 cargo build --workspace --bins

@@ -573,6 +573,44 @@ mod tests {
         }
     }
 
+    /// The property tests run over `Backend::available()`: make sure that list really holds the
+    /// hand-written backend of the build target (NEON on aarch64, also under qemu-user; AVX2 on
+    /// any x86-64 CPU that has it), so a detection bug cannot silently test the portable loop only.
+    #[test]
+    fn the_tests_cover_the_targets_simd_backend() {
+        let have = Backend::available();
+        assert_eq!(have[0], Backend::Portable);
+        #[cfg(target_arch = "aarch64")]
+        assert!(have.contains(&Backend::Neon), "{have:?}");
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            assert!(have.contains(&Backend::Avx2), "{have:?}");
+        }
+        assert_eq!(Backend::detect(), *have.last().unwrap());
+    }
+
+    #[test]
+    fn backend_names_resolve_and_unknown_or_missing_ones_are_refused() {
+        for b in Backend::ALL {
+            assert_eq!(Backend::from_name(b.name()), Ok(b));
+        }
+        assert_eq!(Backend::resolve(None), Ok(Backend::detect()));
+        assert_eq!(Backend::resolve(Some("auto")), Ok(Backend::detect()));
+        assert_eq!(Backend::resolve(Some("portable")), Ok(Backend::Portable));
+        let e = Backend::resolve(Some("sse9")).unwrap_err();
+        assert!(
+            e.contains("unknown matching backend") && e.contains("avx2"),
+            "{e}"
+        );
+        // A backend of the other architecture is never runnable here.
+        #[cfg(target_arch = "x86_64")]
+        let foreign = Backend::Neon;
+        #[cfg(not(target_arch = "x86_64"))]
+        let foreign = Backend::Avx2;
+        let e = Backend::resolve(Some(foreign.name())).unwrap_err();
+        assert!(e.contains("cannot run it") && e.contains("portable"), "{e}");
+    }
+
     #[test]
     fn empty_database_is_an_error() {
         assert!(matches!(nearest_all::<u32>(&[1], &[]), Err(Error::Empty)));
