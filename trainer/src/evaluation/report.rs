@@ -179,6 +179,25 @@ fn label(s: &Summary) -> String {
     }
 }
 
+/// The git commit this binary was built from (`+dirty` with uncommitted edits to tracked files;
+/// `unknown` outside a git checkout), recorded by the build script.
+pub const COMMIT: &str = env!("LBSSD_GIT_COMMIT");
+
+/// One line naming where a results table came from: the lbssd version and [`COMMIT`], the CPU
+/// and SIMD level ([`crate::encoding::isa::describe`]), the matching backend
+/// ([`crate::encoding::fastmatch::Backend::detect`]) and the dense kernels (faer's, built for
+/// AVX2 + FMA at most: its AVX-512 kernels need its `nightly` feature, which lbssd does not
+/// enable). What is reproducible across machines: `docs/results/reproducibility.md`.
+pub fn provenance() -> String {
+    format!(
+        "Produced by lbssd {} (commit {COMMIT}) on {}; matching backend {}; dense kernels faer \
+         (AVX2 + FMA at most).",
+        env!("CARGO_PKG_VERSION"),
+        crate::encoding::isa::describe(),
+        crate::encoding::fastmatch::Backend::detect().name()
+    )
+}
+
 /// The markdown summary table: one row per method and width.
 pub fn markdown(title: &str, summaries: &[Summary]) -> String {
     let mut md = String::new();
@@ -440,7 +459,11 @@ pub fn stage_report(
         &csv_summary(&summaries),
         &mut files,
     )?;
-    let mut md = format!("{preamble}\n\n{}", markdown(title, &summaries));
+    let mut md = format!(
+        "{preamble}\n\n{}\n\n{}",
+        provenance(),
+        markdown(title, &summaries)
+    );
     if multi_seed {
         write_text(
             tx,
@@ -553,6 +576,19 @@ mod tests {
         assert_eq!(files.paths.len(), 5);
         let svg = std::fs::read_to_string(dir.join("x_cmc_32.svg")).unwrap();
         assert!(svg.starts_with("<svg") && svg.contains("lbssd-32") && svg.contains("polyline"));
+        // The table names its commit, CPU and matching backend.
+        let md = std::fs::read_to_string(dir.join("x.md")).unwrap();
+        let line = md
+            .lines()
+            .find(|l| l.starts_with("Produced by lbssd"))
+            .unwrap();
+        assert!(line.contains(&format!("(commit {COMMIT})")), "{line}");
+        assert!(line.contains(&crate::encoding::isa::describe()), "{line}");
+        assert!(
+            line.contains(crate::encoding::fastmatch::Backend::detect().name()),
+            "{line}"
+        );
+        assert!(!COMMIT.is_empty());
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -280,7 +280,11 @@ pub fn run(
         )),
         _ => md.push_str("FAISS not run (no --python given).\n"),
     }
-    md.push_str(&format!("CPU: {}.\n", crate::encoding::isa::describe()));
+    md.push_str(&format!(
+        "CPU: {}; lbssd commit {}.\n",
+        crate::encoding::isa::describe(),
+        crate::evaluation::report::COMMIT
+    ));
     md.push_str(&format!("{}.\n", super::load_line()));
     Ok((md, records))
 }
