@@ -21,7 +21,10 @@
 #                    the median time of each side (and the lbssd range), the ratio of the
 #                    medians, the largest peak RSS; operators, λ diff and residual are the last
 #                    run's.
-# scipy runs with OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE unset.
+#   BENCH_ISA        native (default) or avx2: both sides without AVX-512 on an AVX-512 CPU —
+#                    lbssd with LBSSD_ISA=avx2 (encoding/isa.rs), scipy with
+#                    OPENBLAS_CORETYPE=Haswell (OpenBLAS's AVX2 kernels).
+# scipy runs with OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE unset, unless BENCH_ISA=avx2.
 set -euo pipefail
 
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -32,6 +35,12 @@ k="${BENCH_K:-300}"
 threads="${BENCH_THREADS:-1 2}"
 repeats="${BENCH_REPEATS:-3}"
 read -r -a extra <<<"${BENCH_ARGS:-}"
+isa="${BENCH_ISA:-native}"
+case "$isa" in
+  native) lbssd_env=(env -u LBSSD_ISA); blas_env=(env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE) ;;
+  avx2) lbssd_env=(env LBSSD_ISA=avx2); blas_env=(env -u OPENBLAS_L2_SIZE OPENBLAS_CORETYPE=Haswell) ;;
+  *) echo "bench_spectrum: BENCH_ISA=$isa: native or avx2" >&2; exit 2 ;;
+esac
 
 if [ "$#" -gt 0 ]; then
   meshes=("$@")
@@ -68,14 +77,14 @@ for m in "${meshes[@]}"; do
     : >"$tmp/scipy"
     rss=0
     for _ in $(seq "$repeats"); do
-      out="$(/usr/bin/time -f "%M" -o "$tmp/rss" "$bin" spectrum "$m" -k "$k" --threads "$t" "${extra[@]}" -o "$tmp/$name.spec" --npz "$tmp/$name.npz" 2>/dev/null)"
+      out="$(/usr/bin/time -f "%M" -o "$tmp/rss" "${lbssd_env[@]}" "$bin" spectrum "$m" -k "$k" --threads "$t" "${extra[@]}" -o "$tmp/$name.spec" --npz "$tmp/$name.npz" 2>/dev/null)"
       rss="$(awk -v a="$rss" '{ r = $1 / 1024; printf "%.0f", (r > a ? r : a) }' "$tmp/rss")"
       nv="$(sed -n 's/^mesh: .* (\([0-9]*\) vertices.*/\1/p' <<<"$out")"
       ops="$(sed -n 's/^operators: \([0-9.]*\) s$/\1/p' <<<"$out")"
       sed -n 's/^eigenpairs: [0-9]* in \([0-9.]*\) s .*/\1/p' <<<"$out" >>"$tmp/eig"
       res="$(sed -n 's/^eigenpairs: .*max residual \([0-9.e+-]*\),.*/\1/p' <<<"$out")"
       sl="$(sed -n 's/^eigenpairs: .*slices \([0-9]*\), power \([0-9]*\),.*/\1 × T^\2/p' <<<"$out")"
-      sp="$(env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE OPENBLAS_NUM_THREADS="$t" "$venv/bin/python" "$root/scripts/bench_spectrum.py" "$tmp/$name.npz" "$k")"
+      sp="$("${blas_env[@]}" OPENBLAS_NUM_THREADS="$t" "$venv/bin/python" "$root/scripts/bench_spectrum.py" "$tmp/$name.npz" "$k")"
       sed -n 's/.*scipy_seconds=\([0-9.]*\).*/\1/p' <<<"$sp" >>"$tmp/scipy"
       rel="$(sed -n 's/.*max_rel_diff=\([0-9.e+-]*\).*/\1/p' <<<"$sp")"
       rm -f "$tmp/$name.npz" "$tmp/$name.spec"
@@ -90,4 +99,4 @@ for m in "${meshes[@]}"; do
   done
 done
 echo
-echo "load average during the run: $(cut -d' ' -f1-3 /proc/loadavg); $(nproc) cores"
+echo "load average during the run: $(cut -d' ' -f1-3 /proc/loadavg); $(nproc) cores; BENCH_ISA=$isa"
