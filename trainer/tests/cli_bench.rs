@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{lbssd, scratch};
+use common::{lbssd, lbssd_env, scratch};
 
 #[test]
 fn bench_match_prints_its_table_checks_the_core_and_writes_csv() {
@@ -135,15 +135,6 @@ fn bench_memory_reports_every_stage_of_a_small_mesh() {
         );
     }
     std::fs::remove_dir_all(&d).ok();
-}
-
-/// The lbssd binary with extra environment variables.
-fn lbssd_env(env: &[(&str, &str)], args: &[&str]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_lbssd"))
-        .envs(env.iter().copied())
-        .args(args)
-        .output()
-        .expect("run lbssd")
 }
 
 #[test]

@@ -14,9 +14,10 @@
 //! apply it again. Nothing else changes: the code runs at this CPU's speed, with this CPU's
 //! caches, so timings are those of AVX2 code on this core, not of another CPU.
 //!
-//! `qemu-x86_64 -cpu Haswell` is the independent check: an emulated AVX2-only CPU (slow). The
-//! procedural demo trained under it and natively with `LBSSD_ISA=avx2` gives bit-identical
-//! models (`docs/results/reproducibility.md`).
+//! `qemu-x86_64 -cpu Haswell` is an independent AVX2-only CPU (emulated, slow): under it, as
+//! with `LBSSD_ISA=avx2`, [`simd_level`] reports AVX2 + FMA without AVX-512. The procedural demo
+//! trained natively and with `LBSSD_ISA=avx2` gives byte-identical models
+//! (`docs/results/reproducibility.md`).
 
 use std::sync::atomic::{AtomicU8, Ordering};
 

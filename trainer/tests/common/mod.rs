@@ -8,7 +8,13 @@ use std::process::{Command, Output};
 
 /// Runs the `lbssd` binary of this build with `args` and waits for it.
 pub fn lbssd(args: &[&str]) -> Output {
+    lbssd_env(&[], args)
+}
+
+/// [`lbssd`] with extra environment variables.
+pub fn lbssd_env(env: &[(&str, &str)], args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_lbssd"))
+        .envs(env.iter().copied())
         .args(args)
         .output()
         .expect("run lbssd")
