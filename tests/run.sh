@@ -52,7 +52,8 @@ cargo test -p lbssd-geometry --no-default-features --lib --tests --quiet
 step "aarch64: NEON matching built for aarch64-unknown-linux-gnu, checked against lbssd_core under qemu-user"
 # Issue 21: the fastmatch tests (every backend, NEON included, equal to lbssd_core with ties) run
 # as aarch64 code under user-mode QEMU. Needs Debian's cross gcc (linker, arm64 libc) and
-# qemu-user; the runner and linker are set in .cargo/config.toml. About 3 minutes.
+# qemu-user; the runner and linker are set in .cargo/config.toml. About 4-5 minutes (cross
+# clippy and build; the tests take seconds under QEMU).
 rustup target list --installed | grep -qx aarch64-unknown-linux-gnu \
     || rustup target add aarch64-unknown-linux-gnu
 need_apt=()
@@ -66,6 +67,8 @@ if ((${#need_apt[@]})); then
     apt-get update -qq >/dev/null
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${need_apt[@]}" >/dev/null
 fi
+# The workspace clippy above never sees the aarch64-only code (fastmatch/neon.rs).
+cargo clippy -p lbssd-trainer --target aarch64-unknown-linux-gnu --lib --tests -- -D warnings
 cargo test -p lbssd-trainer --target aarch64-unknown-linux-gnu --lib -- encoding::fastmatch
 
 step "cargo test --workspace"
