@@ -14,7 +14,8 @@
 //! trainer. It has no CLI, progress bar or plotting dependencies; without the default
 //! `parallel` feature it has no threads either and builds for `wasm32-unknown-unknown`
 //! (`cargo build -p lbssd-geometry --no-default-features --target wasm32-unknown-unknown`).
-//! Long loops (eigensolver, geodesics) poll [`interrupt`]'s flag, so a host can stop them.
+//! Long loops (eigensolver, geodesics) poll [`interrupt`]'s flag, so a host can stop them, and
+//! the eigensolver reports how far it is to [`progress`]'s reporter, when a host installs one.
 #![deny(missing_docs)]
 
 pub mod eigen;
@@ -23,5 +24,6 @@ pub mod interrupt;
 pub mod mesh;
 pub mod operators;
 mod par;
+pub mod progress;
 pub mod shapes;
 pub mod spectrum;

@@ -156,6 +156,14 @@ pub(super) fn solve(
 ) -> Result<(Vec<f64>, Mat<f64>, SolveStats), EigenError> {
     let k = params.k;
     let shifted: Vec<f64> = mass.iter().map(|m| -shift * m).collect();
+    crate::progress::report(crate::progress::Progress {
+        stage: crate::progress::Stage::Factor,
+        done: 0,
+        total: 1,
+        converged: 0,
+        wanted: k,
+        restarts: 0,
+    });
     let factor = SpdFactor::new(l, 1.0, &shifted)?;
     drop(shifted);
     let target = Target {
@@ -267,11 +275,30 @@ pub(super) fn run(
     let mut next_check = target.min_dim.max(b).min(mmax);
     // The previous test's `(columns, wanted pairs converged)`, for the predicted next test.
     let mut last_test: Option<(usize, usize)> = None;
+    // Progress reports (observations only, `crate::progress`): pairs converged at the last test.
+    let mut converged_so_far = 0usize;
+    let report = |stage, done, total, converged, restarts| {
+        crate::progress::report(crate::progress::Progress {
+            stage,
+            done,
+            total,
+            converged,
+            wanted: target.above,
+            restarts,
+        });
+    };
     loop {
         while m + b <= mmax && m < next_check {
             if crate::interrupt::requested() {
                 return Err(EigenError::Interrupted);
             }
+            report(
+                crate::progress::Stage::Lanczos,
+                m,
+                mmax,
+                converged_so_far,
+                restarts,
+            );
             let lo = if fresh { 0 } else { m - b };
             expand(
                 &mut op,
@@ -322,7 +349,17 @@ pub(super) fn run(
             && wanted
                 .as_ref()
                 .is_some_and(|(w, _)| w.iter().all(|&j| conv[j]));
+        converged_so_far = wanted
+            .as_ref()
+            .map_or(0, |(w, _)| w.iter().filter(|&&j| conv[j]).count());
         if done {
+            report(
+                crate::progress::Stage::Refine,
+                0,
+                1,
+                converged_so_far,
+                restarts,
+            );
             let p = wanted.as_ref().map_or(0, |(_, p)| *p);
             let stats = SolveStats {
                 subspace_dim: mmax,

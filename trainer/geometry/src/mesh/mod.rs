@@ -147,10 +147,21 @@ pub fn read(path: impl AsRef<Path>) -> Result<LoadedMesh, MeshError> {
         ));
     }
     let bytes = std::fs::read(path).map_err(io)?;
-    let format = Format::from_path(path)
-        .or_else(|| Format::sniff(&bytes))
-        .ok_or_else(|| MeshError::new(path, Location::None, MeshErrorKind::UnknownFormat))?;
-    parse(&bytes, format, path)
+    parse_named(&bytes, path)
+}
+
+/// Parses the bytes of a file called `name` as [`read`] would read that file: the format from
+/// the name's extension, or from the first bytes when the extension is unknown, and the same
+/// errors naming `name` (the browser's geometry module passes the file name a person picked, so
+/// its messages are the CLI's). The file-size limit of [`read`] is the caller's to apply.
+///
+/// # Errors
+/// [`MeshErrorKind::UnknownFormat`] and every error of [`parse`].
+pub fn parse_named(bytes: &[u8], name: &Path) -> Result<LoadedMesh, MeshError> {
+    let format = Format::from_path(name)
+        .or_else(|| Format::sniff(bytes))
+        .ok_or_else(|| MeshError::new(name, Location::None, MeshErrorKind::UnknownFormat))?;
+    parse(bytes, format, name)
 }
 
 /// Parses a mesh held in memory. `name` is only used in error messages.
