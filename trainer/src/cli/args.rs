@@ -181,6 +181,10 @@ pub enum Command {
         /// computing the spectrum.
         #[arg(long)]
         spectrum: Option<PathBuf>,
+        /// Also write the last layer's pre-activations (the values whose signs are the bits),
+        /// `#V × r` float64 `.npy`, row `v` = vertex `v`: how close each bit is to flipping.
+        #[arg(long)]
+        pre_activations: Option<PathBuf>,
     },
     /// Match every vertex of A to B by Hamming distance (raw top-1, lowest index among ties):
     /// one line per vertex of A, `matched_vertex hamming_distance`. Codes come from the batched
@@ -207,19 +211,26 @@ pub enum Command {
         #[arg(long)]
         spectrum_b: Option<PathBuf>,
     },
-    /// Write the browser demo's pack (`.lbssdweb`, see `lbssd_trainer::formats::web_pack`): the procedural
-    /// pair with an untrained model until trained models are packed, plus the native core's
-    /// results (`expected.json`) that the browser test checks the page against.
+    /// Write the browser demo's pack (`.lbssdweb`, see `lbssd_trainer::formats::web_pack`): an
+    /// LBSSD model trained by `lbssd demo`'s procedural protocol (with --data: the SCAPE
+    /// protocol; such a pack must never be redistributed) with two of its test shapes, the
+    /// model's expected accuracy from the protocol's evaluation, and the native core's results
+    /// on the pair (`expected.json`) that the browser test checks the page against.
     ExportWeb {
         /// Output directory; it gets `demo.lbssdweb` and `expected.json` (the page reads `web/demo`).
         #[arg(short, long, default_value = "web/demo")]
         output: PathBuf,
-        /// Icosphere subdivisions of the procedural shapes (4: 2,562 vertices).
-        #[arg(long, default_value_t = 4)]
-        subdivisions: u32,
-        /// Eigenpairs per shape (the model's s).
-        #[arg(short, default_value_t = 64)]
-        k: usize,
+        /// Data root holding scape/: pack a SCAPE-trained model and a SCAPE test pair instead
+        /// (local use only: the data's licence forbids redistribution).
+        #[arg(long)]
+        data: Option<PathBuf>,
+        /// Descriptor bits of the packed model.
+        #[arg(long, default_value_t = 32)]
+        bits: usize,
+        // Progress display (`--quiet`, `--log`); undocumented here so clap adds no heading.
+        #[allow(missing_docs)]
+        #[command(flatten)]
+        ui: Ui,
     },
     /// Benchmarks next to their peers (FAISS, the core, scipy/numpy), printed as Markdown.
     Bench(BenchArgs),

@@ -9,7 +9,9 @@ use std::path::Path;
 
 /// `lbssd encode`: the codes of every vertex of `input` (a mesh or a `.spec`; a mesh with its
 /// precomputed `spectrum`) under `model`, from the batched encoder
-/// ([`TrainedModel::encode_batched`]), written to `output`.
+/// ([`TrainedModel::encode_batched`]), written to `output`; with `pre_activations`, also the
+/// batched encoder's last-layer pre-activations (`#V × r` float64 `.npy`, the values whose signs
+/// are the bits), committed together with the codes.
 ///
 /// # Errors
 /// [`JobError`] naming the file.
@@ -18,12 +20,46 @@ pub fn encode(
     input: &Path,
     spectrum: Option<&Path>,
     output: &Path,
+    pre_activations: Option<&Path>,
 ) -> Result<Codes, JobError> {
     let m = TrainedModel::load(model)?;
     let s = load_spectrum(input, spectrum, m.eigenpairs)?;
     let codes = encode_shape(&m, &s, spectrum.unwrap_or(input))?;
+    let pre = match pre_activations {
+        Some(_) => {
+            let bytes = m.to_bytes().map_err(|e| JobError::Encode {
+                path: model.to_path_buf(),
+                source: crate::encoding::codes::CodesError::Invalid {
+                    path: model.to_path_buf(),
+                    what: e.to_string(),
+                },
+            })?;
+            let enc = crate::encoding::batch::BatchEncoder::from_bytes(&bytes).map_err(|e| {
+                JobError::Encode {
+                    path: model.to_path_buf(),
+                    source: e.into(),
+                }
+            })?;
+            let z = enc
+                .pre_activations(&s.values, s.vectors.as_ref())
+                .map_err(|source| JobError::Encode {
+                    path: spectrum.unwrap_or(input).to_path_buf(),
+                    source,
+                })?;
+            Some(faer::Mat::<f64>::from_fn(z.nrows(), z.ncols(), |i, j| {
+                f64::from(z[(i, j)])
+            }))
+        }
+        None => None,
+    };
     crate::geometry::interrupt::check()?;
-    codes.save(output)?;
+    let mut tx = crate::formats::atomic::Transaction::new();
+    tx.write_bytes(output, &codes.to_bytes())
+        .map_err(super::error::io(output))?;
+    if let (Some(path), Some(z)) = (pre_activations, &pre) {
+        crate::formats::numpy::stage_npy(&mut tx, path, z).map_err(super::error::io(path))?;
+    }
+    tx.commit()?;
     Ok(codes)
 }
 

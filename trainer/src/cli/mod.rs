@@ -116,16 +116,26 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
         }
         Command::ExportWeb {
             output,
-            subdivisions,
-            k,
-        } => export_web::run(&output, subdivisions, k)?,
+            data,
+            bits,
+            ui,
+        } => with_ui(&ui, |_, log, progress| {
+            export_web::run(&output, data.as_deref(), bits, log, progress)
+        })?,
         Command::Encode {
             model,
             input,
             output,
             spectrum,
+            pre_activations,
         } => {
-            let c = encode::encode(&model, &input, spectrum.as_deref(), &output)?;
+            let c = encode::encode(
+                &model,
+                &input,
+                spectrum.as_deref(),
+                &output,
+                pre_activations.as_deref(),
+            )?;
             println!(
                 "wrote {} ({} codes of {} bits)",
                 output.display(),

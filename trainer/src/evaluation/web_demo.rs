@@ -1,288 +1,390 @@
-//! The browser demo's pack (`lbssd export-web`): the procedural pair
-//! ([`crate::geometry::shapes::bumpy`]) with its spectra, a model, and what the native core
-//! computes on it (`expected.json`, which the browser test checks the page against). The pack's
-//! format is [`crate::formats::web_pack`].
+//! The browser demo's pack (`lbssd export-web`): a **trained** LBSSD model, two test shapes of
+//! its protocol with their spectra and ground truth, the model's expected accuracy from the
+//! protocol's evaluation, and what the native core computes on the pair (`expected.json`, which
+//! the browser test checks the page against). The pack's format is [`crate::formats::web_pack`].
+//!
+//! Two sources ([`WebDemoSource`]):
+//! - [`WebDemoSource::Procedural`] (the default, any machine, CI): the protocol of `lbssd demo`
+//!   ([`super::demo`], 8 training and 4 test worm poses, 100 eigenpairs, its training recipe)
+//!   run for LBSSD alone at the chosen width; the pack holds the first two test poses (ids 8
+//!   and 9, never seen in training). Redistributable: everything is generated.
+//! - [`WebDemoSource::Scape`] (`--data DIR`): the SCAPE protocol (`lbssd eval --dataset scape`,
+//!   default recipe) for LBSSD alone; the pack holds its first test pair. Built locally only:
+//!   the data's licence forbids redistribution, so its `META` says `"redistributable": false`
+//!   and `web/check-pack.mjs` refuses to put it in an npm package.
 
+use super::demo::{run as run_protocol, DemoConfig};
+use super::error::ExperimentError;
+use super::methods::{Fitted, MethodKind};
+use super::pair::PairResult;
+use super::runner::{run_benchmark, Plan};
+use crate::encoding::codes::{with_codes, Codes, CodesError};
 use crate::formats::web_pack::{PackShape, WebPack, WebPackError};
-use crate::geometry::eigen::EigenParams;
-use crate::geometry::mesh::Mesh;
-use crate::geometry::shapes::bumpy::{bent_copy, bumpy_sphere};
-use crate::learning::model::f32_le_bytes as le;
-use lbssd_core::SplitMix64 as Rng;
-use lbssd_core::{
-    nearest_all, Activation, F32Le, Layer, Match, Model, Normalization, SplineTable, SplineTap,
-};
+use crate::geometry::spectrum::PreparedShape;
+use crate::learning::model::TrainedModel;
+use crate::learning::recipe::Recipe;
+use crate::learning::train::Progress;
+use std::path::PathBuf;
 
-/// Parameters of the procedurally generated demo pair ([`demo`]).
+/// Which model and shapes the pack holds.
 #[derive(Clone, Debug, PartialEq)]
-pub struct DemoParams {
-    /// Icosphere subdivisions of the base mesh (default 4: 2,562 vertices, 5,120 faces).
-    pub subdivisions: u32,
-    /// Eigenpairs `s` per shape (default 64).
-    pub eigenpairs: usize,
-    /// Spline bases `m` (default 32).
-    pub bases: u16,
-    /// Hidden layer widths between `m` and the 64 output bits (default `[64]`).
-    pub hidden: Vec<u16>,
-    /// Seed of the random weights (default 0x7EB_DE30).
-    pub seed: u64,
+pub enum WebDemoSource {
+    /// The procedural protocol of `lbssd demo` (no data needed).
+    Procedural,
+    /// The SCAPE protocol on the data under `data` (holding `scape/`); spectra cached in `cache`.
+    Scape {
+        /// The data root.
+        data: PathBuf,
+        /// Spectrum cache folder.
+        cache: PathBuf,
+    },
 }
 
-impl Default for DemoParams {
-    fn default() -> Self {
-        Self {
-            subdivisions: 4,
-            eigenpairs: 64,
-            bases: 32,
-            hidden: vec![64],
-            seed: 0x7EB_DE30,
-        }
-    }
-}
-
-/// Why the demo could not be generated.
+/// Why the demo pack could not be built.
 #[derive(Debug, thiserror::Error)]
 pub enum DemoError {
-    /// Building the Laplacian failed.
-    #[error("operators: {0}")]
-    Operators(#[from] crate::geometry::operators::OperatorError),
-    /// The eigensolver failed.
-    #[error("eigensolver: {0}")]
-    Eigen(#[from] crate::geometry::eigen::EigenError),
-    /// The model or the encoder rejected something.
-    #[error("core: {0}")]
-    Core(lbssd_core::Error),
+    /// The protocol (spectra, training data, evaluation) failed.
+    #[error(transparent)]
+    Experiment(#[from] ExperimentError),
+    /// Opening the data or splitting the protocol failed.
+    #[error(transparent)]
+    Data(#[from] super::protocol::ProtocolError),
+    /// The data root could not be opened.
+    #[error(transparent)]
+    Dataset(#[from] super::dataset::DatasetError),
+    /// Encoding the pair failed.
+    #[error("encoding the demo pair: {0}")]
+    Codes(#[from] CodesError),
+    /// The trained model could not be exported.
+    #[error("exporting the model: {0}")]
+    Export(#[from] crate::learning::model::ExportError),
     /// The pack could not be assembled.
     #[error("pack: {0}")]
     Pack(#[from] WebPackError),
+    /// The protocol produced no LBSSD model or fewer than two test shapes.
+    #[error("{0}")]
+    Incomplete(&'static str),
 }
 
-impl From<lbssd_core::Error> for DemoError {
-    fn from(e: lbssd_core::Error) -> Self {
-        DemoError::Core(e)
-    }
+/// The protocol's mean accuracy of the packed model over its test pairs (the eval report's row).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExpectedAccuracy {
+    /// Ordered test pairs averaged.
+    pub pairs: usize,
+    /// Mean share of vertices whose true match is among the best 1% of candidates (0–1).
+    pub hit1: f64,
+    /// Mean share within the best 5% (0–1).
+    pub hit5: f64,
+    /// Mean Figure-5 count (of 100 samples).
+    pub fig5: f64,
 }
 
-/// The demo pack and what the native core computes on it (what the page must show).
+/// What the native core computes on the packed pair, vertex for vertex what the page computes:
+/// `lbssd-core`'s bit-exact encoder on the pack's `f32` spectra, top-1 Hamming matches (lowest
+/// index among ties) and expected ranks of the true matches (ties at their expectation).
 #[derive(Clone, Debug)]
-pub struct Demo {
-    /// The pack: shape 0 (query), shape 1 (target), identity ground truth.
-    pub pack: WebPack,
-    /// 64-bit descriptors of shape 0.
-    pub codes_a: Vec<u64>,
-    /// 64-bit descriptors of shape 1.
-    pub codes_b: Vec<u64>,
-    /// Nearest shape-1 vertex of each shape-0 vertex.
-    pub a_to_b: Vec<Match>,
-    /// Nearest shape-0 vertex of each shape-1 vertex.
-    pub b_to_a: Vec<Match>,
-    /// Shape-0 vertices whose nearest match is their ground-truth vertex.
-    pub correct: usize,
+pub struct PairOutcome {
+    /// Codes of shape 0 (query) and shape 1 (target).
+    pub codes: [Codes; 2],
+    /// Top-1 match in shape 1 of each shape-0 vertex.
+    pub a_to_b: Vec<lbssd_core::Match>,
+    /// Top-1 match in shape 0 of each shape-1 vertex.
+    pub b_to_a: Vec<lbssd_core::Match>,
+    /// Share of shape-0 vertices whose true match is among the best 1% of shape 1's vertices
+    /// (the CMC's hit@1%, expected ranks).
+    pub hit1: f64,
+    /// Share of shape-0 vertices whose top-1 match is exactly the true vertex.
+    pub top1: f64,
     /// Mutual nearest-neighbour pairs.
     pub mutual: usize,
 }
 
-fn encode_all(model: &Model<'_>, shape: &PackShape) -> Result<Vec<u64>, lbssd_core::Error> {
-    let mut taps = vec![SplineTap::default(); shape.eigenvalues.len()];
-    let taps = model.spectrum_basis(&shape.eigenvalues, &mut taps)?;
-    let mut codes = vec![0u64; shape.positions.len()];
-    model.encode_rows(taps, &shape.rows, &mut codes)?;
-    Ok(codes)
+/// The demo pack and what the native core computes on it.
+#[derive(Clone, Debug)]
+pub struct Demo {
+    /// The pack: shape 0 (query), shape 1 (target), ground truth, `META` with the provenance.
+    pub pack: WebPack,
+    /// The protocol's accuracy of the model.
+    pub expected: ExpectedAccuracy,
+    /// The native results on the packed pair.
+    pub outcome: PairOutcome,
 }
 
-/// Builds the procedural demo: [`bumpy_sphere`] and [`bent_copy`], their first `s`
-/// eigenpairs from [`crate::geometry::eigen::solve`] on [`crate::geometry::operators::build`] (unit-area cotangent
-/// Laplacian, lumped mass), and an **untrained** 64-bit model: random Gaussian weights (scale `1/√inputs`), tanh
-/// hidden layers, spline knots spread evenly up to the larger of the two shapes' `λ_s`, and
-/// z-score statistics of the geometry vectors over both shapes (so each bit splits the vertices
-/// roughly in half). Then encodes and matches both shapes with the native core.
+fn fnv(bytes: impl Iterator<Item = u8>) -> u64 {
+    bytes.fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+fn code_bytes(c: &Codes) -> Vec<u8> {
+    with_codes!(c, v => {
+        let mut out = vec![0u8; v.len() * c.bits() / 8];
+        // Cannot fail: the buffer is exactly the codes' size.
+        let _ = lbssd_core::write_codes(v, &mut out);
+        out
+    })
+}
+
+/// Encodes and matches the pair as the page does and measures it against `truth`.
 ///
 /// # Errors
-/// [`DemoError`] when a spectrum, the model or the pack cannot be built.
-pub fn demo(params: &DemoParams) -> Result<Demo, DemoError> {
-    let a = bumpy_sphere(params.subdivisions);
-    let b = bent_copy(&a);
-    let s = params.eigenpairs;
-    let eigen = EigenParams {
-        k: s,
-        ..EigenParams::default()
+/// [`CodesError`] from the encoder or the matcher.
+pub fn pair_outcome(
+    model_bytes: &[u8],
+    a: &PackShape,
+    b: &PackShape,
+    truth: &[u32],
+) -> Result<PairOutcome, CodesError> {
+    let encode = |s: &PackShape| -> Result<Codes, CodesError> {
+        let k = s.eigenvalues.len();
+        let n = s.positions.len();
+        let values: Vec<f64> = s.eigenvalues.iter().map(|&x| f64::from(x)).collect();
+        let vectors = faer::Mat::from_fn(n, k, |v, j| f64::from(s.rows[v * k + j]));
+        Codes::encode_exact(model_bytes, &values, vectors.as_ref())
     };
-    let spectrum = |mesh: &Mesh| -> Result<crate::geometry::eigen::Spectrum, DemoError> {
-        let ops = crate::geometry::operators::build(mesh)?;
-        Ok(crate::geometry::eigen::solve(
-            &ops.stiffness,
-            &ops.mass,
-            &eigen,
-        )?)
-    };
-    let spec_a = spectrum(&a)?;
-    let spec_b = spectrum(&b)?;
-    let shape_a = PackShape::from_spectrum(
-        "bumpy sphere",
-        &a,
-        &spec_a.values,
-        spec_a.vectors.as_ref(),
-        s,
-    )?;
-    let shape_b = PackShape::from_spectrum(
-        "bumpy sphere, bent and stretched",
-        &b,
-        &spec_b.values,
-        spec_b.vectors.as_ref(),
-        s,
-    )?;
-
-    // The untrained model.
-    let m = params.bases;
-    let lambda_max = shape_a
-        .eigenvalues
-        .last()
-        .copied()
-        .unwrap_or(1.0)
-        .max(shape_b.eigenvalues.last().copied().unwrap_or(1.0));
-    let spacing = lambda_max / f32::from(m - 3);
-    let spline = SplineTable {
-        bases: m,
-        origin: -3.0 * spacing,
-        spacing,
-    };
-    let mut sizes = vec![m];
-    sizes.extend(&params.hidden);
-    sizes.push(64);
-    let mut rng = Rng(params.seed);
-    let mut parts = Vec::new();
-    for (li, pair) in sizes.windows(2).enumerate() {
-        let (i, o) = (pair[0], pair[1]);
-        let scale = (1.0 / f64::from(i)).sqrt();
-        let w: Vec<f32> = (0..usize::from(i) * usize::from(o))
-            .map(|_| (rng.normal() * scale) as f32)
-            .collect();
-        let bias: Vec<f32> = (0..o).map(|_| (rng.normal() * 0.1) as f32).collect();
-        let act = if li + 2 < sizes.len() {
-            Activation::Tanh
-        } else {
-            Activation::Identity
-        };
-        parts.push((i, o, act, le(&w), le(&bias)));
-    }
-    let layers = parts
+    let ca = encode(a)?;
+    let cb = encode(b)?;
+    let ranks = ca.ranks_in(&cb, truth)?;
+    let a_to_b = ca.nearest_in(&cb)?;
+    let b_to_a = cb.nearest_in(&ca)?;
+    let top1 = a_to_b
         .iter()
-        .map(|(i, o, act, w, bias)| {
-            Ok(Layer {
-                inputs: *i,
-                outputs: *o,
-                activation: *act,
-                weights: F32Le::new(w)?.into(),
-                bias: F32Le::new(bias)?,
-            })
-        })
-        .collect::<Result<Vec<_>, lbssd_core::Error>>()?;
-    // z-score statistics of the L2-normalised geometry vectors over both shapes.
-    let plain = Model::new(64, s as u16, spline, Normalization::None, &layers)?;
-    let md = usize::from(m);
-    let (mut sum, mut sum2, mut count) = (vec![0f64; md], vec![0f64; md], 0usize);
-    let mut g = vec![0f32; md];
-    for shape in [&shape_a, &shape_b] {
-        let mut taps = vec![SplineTap::default(); s];
-        let taps = plain.spectrum_basis(&shape.eigenvalues, &mut taps)?;
-        for row in shape.rows.chunks_exact(s) {
-            let gv = plain.geometry_vector(taps, row, &mut g)?;
-            for (j, &x) in gv.iter().enumerate() {
-                sum[j] += f64::from(x);
-                sum2[j] += f64::from(x) * f64::from(x);
-            }
-            count += 1;
-        }
-    }
-    let mean: Vec<f32> = sum.iter().map(|x| (x / count as f64) as f32).collect();
-    let inv_std: Vec<f32> = sum
-        .iter()
-        .zip(&sum2)
-        .map(|(s1, s2)| {
-            let mu = s1 / count as f64;
-            let var = (s2 / count as f64 - mu * mu).max(0.0);
-            (1.0 / (var.sqrt() + 1e-6)) as f32
-        })
-        .collect();
-    let (mean_b, inv_b) = (le(&mean), le(&inv_std));
-    let normalization = Normalization::ZScore {
-        mean: F32Le::new(&mean_b)?,
-        inv_std: F32Le::new(&inv_b)?,
-    };
-    let model = Model::new(64, s as u16, spline, normalization, &layers)?;
-    let mut model_bytes = vec![0u8; model.encoded_len()];
-    let used = model.write(&mut model_bytes)?.len();
-    model_bytes.truncate(used);
-
-    let codes_a = encode_all(&model, &shape_a)?;
-    let codes_b = encode_all(&model, &shape_b)?;
-    let mut a_to_b = vec![Match::default(); codes_a.len()];
-    nearest_all(&codes_a, &codes_b, &mut a_to_b)?;
-    let mut b_to_a = vec![Match::default(); codes_b.len()];
-    nearest_all(&codes_b, &codes_a, &mut b_to_a)?;
-    let correct = a_to_b
-        .iter()
-        .enumerate()
-        .filter(|(i, m)| m.index as usize == *i)
-        .count();
+        .zip(truth)
+        .filter(|(m, &t)| m.index == t)
+        .count() as f64
+        / truth.len().max(1) as f64;
     let mutual = lbssd_core::mutual_pairs(&a_to_b, &b_to_a).count();
-
-    let meta_json = format!(
-        concat!(
-            "{{\"title\": \"lbssd demo: procedural pair\", ",
-            "\"model\": \"untrained demo model: random weights (seed {seed}), {sizes}, z-score from both shapes\", ",
-            "\"shapes\": \"icosphere({sub}) with three bumps, and a bent, stretched copy\", ",
-            "\"groundTruth\": \"identity (same vertex ids)\", ",
-            "\"eigenpairs\": {s}, \"bits\": 64}}"
-        ),
-        seed = params.seed,
-        sizes = sizes
-            .iter()
-            .map(u16::to_string)
-            .collect::<Vec<_>>()
-            .join("-"),
-        sub = params.subdivisions,
-        s = s,
-    );
-    let n = shape_a.positions.len();
-    let pack = WebPack {
-        meta_json,
-        model: model_bytes,
-        shapes: vec![shape_a, shape_b],
-        ground_truth: Some((0..n as u32).collect()),
-    };
-    Ok(Demo {
-        pack,
-        codes_a,
-        codes_b,
+    Ok(PairOutcome {
+        codes: [ca, cb],
         a_to_b,
         b_to_a,
-        correct,
+        hit1: ranks.hit_rate(1.0),
+        top1,
         mutual,
     })
 }
 
+/// Mean accuracy of the LBSSD rows of `results`.
+fn expected_of(results: &[PairResult]) -> ExpectedAccuracy {
+    let rows: Vec<&PairResult> = results
+        .iter()
+        .filter(|r| r.method == MethodKind::Lbssd)
+        .collect();
+    let mean = |f: &dyn Fn(&PairResult) -> f64| {
+        rows.iter().map(|r| f(r)).sum::<f64>() / rows.len().max(1) as f64
+    };
+    ExpectedAccuracy {
+        pairs: rows.len(),
+        hit1: mean(&|r| r.cmc[2]),
+        hit5: mean(&|r| r.cmc[3]),
+        fig5: mean(&|r| r.fig5),
+    }
+}
+
+/// JSON string literal of `s` (quotes, backslashes and control characters escaped).
+fn json_str(s: &str) -> String {
+    let mut out = String::from("\"");
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            c if (c as u32) < 0x20 => out.push_str(&format!("\\u{:04x}", c as u32)),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+/// Provenance of a pack, written into its `META`.
+struct Provenance<'a> {
+    title: &'a str,
+    model: String,
+    shapes: String,
+    protocol: String,
+    redistributable: bool,
+}
+
+fn assemble(
+    model: &TrainedModel,
+    (a, b): (&PreparedShape, &PreparedShape),
+    expected: ExpectedAccuracy,
+    p: &Provenance<'_>,
+) -> Result<Demo, DemoError> {
+    let model_bytes = model.to_bytes()?;
+    let s = model.eigenpairs;
+    let shape = |p: &PreparedShape| {
+        PackShape::from_spectrum(&p.name, &p.mesh, &p.values, p.vectors.as_ref(), s)
+    };
+    let (sa, sb) = (shape(a)?, shape(b)?);
+    // Same class: the ground truth is the same vertex id (SCAPE/TOSCA and the worms alike).
+    let n = sa.positions.len().min(sb.positions.len());
+    let truth: Vec<u32> = (0..n as u32).collect();
+    if sa.positions.len() != sb.positions.len() {
+        return Err(DemoError::Incomplete(
+            "the demo pair must have the same vertex count (identity ground truth)",
+        ));
+    }
+    let outcome = pair_outcome(&model_bytes, &sa, &sb, &truth)?;
+    let meta_json = format!(
+        concat!(
+            "{{\"title\": {title}, \"model\": {model}, \"shapes\": {shapes}, ",
+            "\"groundTruth\": \"same vertex id (shapes of one class)\", ",
+            "\"protocol\": {protocol}, \"redistributable\": {redistributable}, ",
+            "\"bits\": {bits}, \"eigenpairs\": {s}, ",
+            "\"expected\": {{\"pairs\": {pairs}, \"hit1\": {hit1:.6}, \"hit5\": {hit5:.6}, \"fig5\": {fig5:.6}}}}}"
+        ),
+        title = json_str(p.title),
+        model = json_str(&p.model),
+        shapes = json_str(&p.shapes),
+        protocol = json_str(&p.protocol),
+        redistributable = p.redistributable,
+        bits = model.bits(),
+        s = s,
+        pairs = expected.pairs,
+        hit1 = expected.hit1,
+        hit5 = expected.hit5,
+        fig5 = expected.fig5,
+    );
+    let pack = WebPack {
+        meta_json,
+        model: model_bytes,
+        shapes: vec![sa, sb],
+        ground_truth: Some(truth),
+    };
+    Ok(Demo {
+        pack,
+        expected,
+        outcome,
+    })
+}
+
+fn lbssd_model(fitted: &[(Fitted, usize)]) -> Result<&TrainedModel, DemoError> {
+    fitted
+        .iter()
+        .find_map(|(f, _)| match f {
+            Fitted::Lbssd(m) => Some(m),
+            _ => None,
+        })
+        .ok_or(DemoError::Incomplete("the protocol trained no LBSSD model"))
+}
+
+/// Runs the source's protocol for LBSSD at `bits` bits and packs the model with two test
+/// shapes. `log` receives the protocol's progress lines, `progress` the training steps.
+///
+/// # Errors
+/// [`DemoError`] naming what failed.
+pub fn build(
+    source: &WebDemoSource,
+    bits: usize,
+    log: &mut dyn FnMut(&str),
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Demo, DemoError> {
+    match source {
+        WebDemoSource::Procedural => {
+            let standard = DemoConfig::standard();
+            let cfg = DemoConfig {
+                bits: vec![bits],
+                methods: vec![MethodKind::Lbssd],
+                ..standard
+            };
+            let r = run_protocol(&cfg, log)?;
+            let model = lbssd_model(&r.fitted)?;
+            let (Some(a), Some(b)) = (r.test.first(), r.test.get(1)) else {
+                return Err(DemoError::Incomplete(
+                    "the protocol has fewer than two test shapes",
+                ));
+            };
+            let expected = expected_of(&r.pairs);
+            let p = Provenance {
+                title: "lbssd demo: procedural worms",
+                model: format!(
+                    "LBSSD-{bits} trained by lbssd demo's procedural protocol ({} training poses of the worm family, {} training pairs, {} epochs, seed {})",
+                    cfg.train, cfg.train_config.pairs, cfg.train_config.epochs, cfg.train_config.seed
+                ),
+                shapes: format!(
+                    "{} and {}: test poses of the protocol, never seen in training ({} vertices, re-triangulated and jittered per pose)",
+                    a.name, b.name, a.mesh.vertices.len()
+                ),
+                protocol: format!(
+                    "lbssd demo ({} ordered test pairs of {} test poses)",
+                    expected.pairs, cfg.test
+                ),
+                redistributable: true,
+            };
+            assemble(model, (a, b), expected, &p)
+        }
+        WebDemoSource::Scape { data, cache } => {
+            let ds = super::dataset::Dataset::open(data)?;
+            let protocol = super::protocol::Protocol::Scape;
+            let split = protocol.split(&ds, Some(cache))?;
+            let cfg = protocol.recipe(Recipe::Default, bits);
+            let plan = Plan {
+                train: &split.train,
+                test: &split.test,
+                pairs: &split.pairs,
+                methods: &[MethodKind::Lbssd],
+                bits: &[bits],
+                cfg: &cfg,
+                seeds: 1,
+                samples: 1000,
+            };
+            let bench = run_benchmark(&plan, log, progress)?;
+            let model = lbssd_model(&bench.fitted)?;
+            let &(i, j) = split
+                .pairs
+                .first()
+                .ok_or(DemoError::Incomplete("the protocol has no test pair"))?;
+            let (a, b) = (&split.test[i], &split.test[j]);
+            let expected = expected_of(&bench.results);
+            let p = Provenance {
+                title: "lbssd demo: SCAPE (local build, not redistributable)",
+                model: format!(
+                    "LBSSD-{bits} trained by the SCAPE protocol ({} training poses, default recipe, {} training pairs, seed {})",
+                    split.train.len(), cfg.pairs, cfg.seed
+                ),
+                shapes: format!(
+                    "SCAPE {} and {}: a test pair of the protocol ({} vertices)",
+                    a.name, b.name, a.mesh.vertices.len()
+                ),
+                protocol: format!("lbssd eval --dataset scape ({} ordered test pairs)", expected.pairs),
+                redistributable: false,
+            };
+            assemble(model, (a, b), expected, &p)
+        }
+    }
+}
+
 impl Demo {
-    /// What the page must display, as JSON: vertex counts, `correct`, `mutual`, and FNV-1a
-    /// hashes of the descriptor bytes and of the match indices (for a cheap bit-identity check).
+    /// What the page must display, as JSON: vertex counts, the pair's measured `hit1` and
+    /// `top1` (percent with one decimal, as the page prints them), `mutual`, the expected
+    /// accuracy, and FNV-1a 64 hashes of the descriptor bytes (the core's serialised order) and
+    /// of the match indices (`u32` LE), for a cheap bit-identity check.
     pub fn expected_json(&self) -> String {
-        let fnv = |bytes: &mut dyn Iterator<Item = u8>| {
-            bytes.fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
-                (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-            })
-        };
-        let codes = |c: &[u64]| fnv(&mut c.iter().flat_map(|x| x.to_le_bytes()));
-        let idx = |m: &[Match]| fnv(&mut m.iter().flat_map(|x| x.index.to_le_bytes()));
+        let o = &self.outcome;
+        let idx = |m: &[lbssd_core::Match]| fnv(m.iter().flat_map(|x| x.index.to_le_bytes()));
         format!(
-            "{{\"verticesA\": {}, \"verticesB\": {}, \"correct\": {}, \"mutual\": {}, \"codesAHash\": \"{:016x}\", \"codesBHash\": \"{:016x}\", \"aToBHash\": \"{:016x}\", \"bToAHash\": \"{:016x}\"}}\n",
-            self.codes_a.len(),
-            self.codes_b.len(),
-            self.correct,
-            self.mutual,
-            codes(&self.codes_a),
-            codes(&self.codes_b),
-            idx(&self.a_to_b),
-            idx(&self.b_to_a)
+            concat!(
+                "{{\"verticesA\": {}, \"verticesB\": {}, \"bits\": {}, \"eigenpairs\": {}, ",
+                "\"hit1\": \"{:.1}\", \"top1\": \"{:.1}\", \"mutual\": {}, ",
+                "\"expectedHit1\": \"{:.1}\", \"expectedFig5\": \"{:.1}\", \"expectedPairs\": {}, ",
+                "\"codesAHash\": \"{:016x}\", \"codesBHash\": \"{:016x}\", ",
+                "\"aToBHash\": \"{:016x}\", \"bToAHash\": \"{:016x}\"}}\n"
+            ),
+            o.codes[0].len(),
+            o.codes[1].len(),
+            o.codes[0].bits(),
+            self.pack.shapes[0].eigenvalues.len(),
+            100.0 * o.hit1,
+            100.0 * o.top1,
+            o.mutual,
+            100.0 * self.expected.hit1,
+            self.expected.fig5,
+            self.expected.pairs,
+            fnv(code_bytes(&o.codes[0]).into_iter()),
+            fnv(code_bytes(&o.codes[1]).into_iter()),
+            idx(&o.a_to_b),
+            idx(&o.b_to_a),
         )
     }
 }
@@ -290,44 +392,65 @@ impl Demo {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::shapes::worm::{worm, WormParams};
 
     #[test]
-    fn small_demo_round_trips_and_its_counts_follow_from_the_matches() {
-        let params = DemoParams {
-            subdivisions: 2,
-            eigenpairs: 20,
-            bases: 12,
-            hidden: vec![32],
-            seed: 7,
+    fn the_pair_outcome_counts_follow_from_the_matches() {
+        // Two small worm poses and an untrained-but-valid model: what matters here is that the
+        // measured rates are those of the matches and ranks, whatever the model's quality.
+        let p = WormParams {
+            rings: 12,
+            around: 8,
+            cap_rings: 2,
+            ..WormParams::default()
         };
-        let d = demo(&params).unwrap();
+        let prep = |pose| {
+            super::super::prepare::prepare("w", "worm", worm(&p, pose, 3), 20, None, 1).unwrap()
+        };
+        let (a, b) = (prep(8), prep(9));
+        let model = TrainedModel {
+            eigenpairs: 20,
+            spline: lbssd_core::SplineTable {
+                bases: 10,
+                origin: -15.0,
+                spacing: 5.0,
+            },
+            wks_energies: None,
+            zscore: None,
+            mlp: crate::learning::nn::Mlp::new(&[10, 16, 32], crate::learning::nn::Act::Tanh, 7),
+        };
+        let expected = ExpectedAccuracy {
+            pairs: 1,
+            hit1: 0.5,
+            hit5: 0.75,
+            fig5: 40.0,
+        };
+        let d = assemble(
+            &model,
+            (&a, &b),
+            expected,
+            &Provenance {
+                title: "t",
+                model: "m \"q\"".into(),
+                shapes: "s".into(),
+                protocol: "p".into(),
+                redistributable: true,
+            },
+        )
+        .unwrap();
         let bytes = d.pack.to_bytes().unwrap();
         assert_eq!(WebPack::from_bytes(&bytes).unwrap(), d.pack);
-        let [a, b] = &d.pack.shapes[..] else {
-            panic!("two shapes expected")
-        };
-        assert_eq!((a.positions.len(), b.positions.len()), (162, 162));
-        assert_eq!(a.eigenvalues.len(), 20);
-        assert!(a.eigenvalues.windows(2).all(|w| w[0] <= w[1]));
-        assert!(a.eigenvalues[0].abs() < 1e-3 && a.eigenvalues[1] > 1.0);
-        let model = Model::from_bytes(&d.pack.model).unwrap();
-        assert_eq!((model.bits(), model.eigenpairs()), (64, 20));
-        // Codes vary over the shape, and the counts are those of the stored matches.
-        let mut distinct = d.codes_a.clone();
-        distinct.sort_unstable();
-        distinct.dedup();
-        assert!(distinct.len() > 40, "{} distinct codes", distinct.len());
-        let correct = (0..162)
-            .filter(|&i| d.a_to_b[i].index as usize == i)
-            .count();
-        assert_eq!(d.correct, correct);
+        assert!(d.pack.meta_json.contains("\"model\": \"m \\\"q\\\"\""));
+        let n = a.mesh.vertices.len();
+        let o = &d.outcome;
+        let top1 = (0..n).filter(|&i| o.a_to_b[i].index as usize == i).count();
+        assert_eq!(o.top1, top1 as f64 / n as f64);
+        assert!(o.hit1 >= o.top1 && o.hit1 <= 1.0);
         let json = d.expected_json();
-        assert!(json.contains(&format!("\"correct\": {correct},")), "{json}");
         assert!(
-            json.contains(&format!("\"mutual\": {},", d.mutual)),
+            json.contains(&format!("\"mutual\": {},", o.mutual)),
             "{json}"
         );
-        // Same parameters, same bytes.
-        assert_eq!(demo(&params).unwrap().pack.to_bytes().unwrap(), bytes);
+        assert!(json.contains("\"expectedHit1\": \"50.0\""), "{json}");
     }
 }

@@ -53,6 +53,20 @@ pub fn write_npy(path: &Path, m: &Mat<f64>) -> Result<(), SpectrumFileError> {
     write_atomically(path, &npy("<f8", &[r, c], true, &data))
 }
 
+/// [`write_npy`] staged in `tx`: the file appears when `tx` is committed.
+///
+/// # Errors
+/// The I/O error of writing the temporary file.
+pub fn stage_npy(
+    tx: &mut super::atomic::Transaction,
+    path: &Path,
+    m: &Mat<f64>,
+) -> std::io::Result<()> {
+    let (r, c) = (m.nrows(), m.ncols());
+    let data = le_f64((0..c).flat_map(|j| (0..r).map(move |i| m[(i, j)])));
+    tx.write_bytes(path, &npy("<f8", &[r, c], true, &data))
+}
+
 fn le_f64(xs: impl IntoIterator<Item = f64>) -> Vec<u8> {
     xs.into_iter().flat_map(|x| x.to_le_bytes()).collect()
 }
