@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
-# Builds what the demo page and the web tests need, installing what is missing:
-#   web/lbssd.wasm          the module (core/wasm, release, wasm32-unknown-unknown), size-checked
-#   web/node_modules/       npm ci (three, playwright-core, binaryen for wasm-opt; versions in package-lock.json)
+# Builds what the demo page, the npm package and the web tests need, installing what is missing:
+#   web/lbssd.wasm          the core module (core/wasm, release, wasm32-unknown-unknown), size-checked
+#   web/geometry.wasm       the geometry module (trainer/geometry/wasm: mesh parsing, operators,
+#                           eigenpairs; simd128, release)
+#   web/node_modules/       npm ci (three, playwright-core, binaryen for wasm-opt, typescript for
+#                           the declarations' check; versions in package-lock.json)
 #   web/vendor/             three.js copied from node_modules, so the page works offline
-#   web/demo/               the demo pack and the native core's expected results
+#   web/demo/               the demo pack (`lbssd export-web`: LBSSD-32 trained by the procedural
+#                           protocol of `lbssd demo`, two of its test poses) and the native results
 # Then serve web/ with any static server, e.g. `python3 -m http.server -d web 8000`.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -48,5 +52,20 @@ cp node_modules/three/build/three.module.js node_modules/three/build/three.core.
 cp node_modules/three/examples/jsm/controls/OrbitControls.js vendor/addons/controls/
 cp node_modules/three/LICENSE vendor/THREE-LICENSE
 
-step "demo pack (procedural pair, untrained model) and native expectations"
-(cd .. && cargo run --quiet -p lbssd-trainer --example web_demo_pack -- web/demo)
+step "build the geometry module (trainer/geometry/wasm: lbssd-geometry without threads, simd128)"
+GEO_DIR=$(cd ../trainer/geometry/wasm && pwd)
+(cd "$GEO_DIR" && CARGO_TARGET_DIR="$GEO_DIR/target" cargo build --locked --release --target wasm32-unknown-unknown)
+cp "$GEO_DIR"/target/wasm32-unknown-unknown/release/lbssd_geometry_wasm.wasm geometry.wasm
+# No wasm-opt pass here: measured, -O3 shrinks the module by 9 % (714 kB -> 652 kB) but does
+# not make the eigensolver faster (medians within noise), and it costs build time.
+echo "geometry.wasm: $(stat -c %s geometry.wasm) bytes"
+
+step "demo pack: lbssd export-web (LBSSD-32 trained by the procedural protocol, two test poses)"
+# Rebuilt only when the lbssd binary is newer than the pack (the pack is deterministic).
+(cd .. && cargo build --quiet -p lbssd-trainer --bin lbssd)
+lbssd_bin="${CARGO_TARGET_DIR:-$(cd .. && pwd)/target}/debug/lbssd"
+if [[ ! -f demo/demo.lbssdweb || ! -f demo/expected.json || "$lbssd_bin" -nt demo/demo.lbssdweb ]]; then
+    (cd .. && "$lbssd_bin" export-web -o web/demo --quiet)
+else
+    echo "web/demo is up to date"
+fi

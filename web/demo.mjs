@@ -1,46 +1,27 @@
-// The demo page: load the pack and the module, encode both shapes, match them, show the result.
+// The demo page. On load: the pack (a trained model and two test shapes of its protocol) is
+// encoded and matched in the core module and measured against its ground truth, and the Web
+// Worker (web/worker.mjs: both modules) is started, so that nothing is fetched after the page
+// has loaded. Then a person may drop or pick two meshes of their own: the worker parses them,
+// computes their eigenpairs, encodes and matches; the page colours both shapes and offers the
+// correspondence as a text file. State for tests and the curious: `window.lbssdDemo`.
 import { load } from './lbssd.mjs';
 import { readPack } from './pack.mjs';
+import { hitRate, top1Rate, mutualCount, positionColours, matchedColours, correspondenceText } from './correspondence.mjs';
 
 const $ = (id) => document.getElementById(id);
+const state = (window.lbssdDemo = { pack: null, own: null, progress: [] });
 
-function setStatus(state, text) {
-  const s = $('status');
-  s.dataset.state = state;
-  s.textContent = text;
+function setStatus(s, text) {
+  $('status').dataset.state = s;
+  $('status').textContent = text;
 }
 
-/** A colour per vertex from its position in the bounding box (hue around z, lightness by y). */
-function positionColours(positions) {
-  const n = positions.length / 3;
-  const lo = [Infinity, Infinity, Infinity];
-  const hi = [-Infinity, -Infinity, -Infinity];
-  for (let v = 0; v < n; v++) {
-    for (let k = 0; k < 3; k++) {
-      lo[k] = Math.min(lo[k], positions[3 * v + k]);
-      hi[k] = Math.max(hi[k], positions[3 * v + k]);
-    }
-  }
-  const c = new Float32Array(3 * n);
-  for (let v = 0; v < n; v++) {
-    for (let k = 0; k < 3; k++) {
-      c[3 * v + k] = 0.15 + 0.85 * (positions[3 * v + k] - lo[k]) / (hi[k] - lo[k] || 1);
-    }
-  }
-  return c;
-}
+const pct = (x) => `${(100 * x).toFixed(1)}%`;
 
-function diagonal(positions) {
-  const lo = [Infinity, Infinity, Infinity];
-  const hi = [-Infinity, -Infinity, -Infinity];
-  for (let i = 0; i < positions.length; i++) {
-    lo[i % 3] = Math.min(lo[i % 3], positions[i]);
-    hi[i % 3] = Math.max(hi[i % 3], positions[i]);
-  }
-  return Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
-}
+// ── 3D view ───────────────────────────────────────────────────────────────────────────────
+let viewer = null;
 
-async function render(shapes, colours) {
+async function makeViewer() {
   const THREE = await import('three');
   const { OrbitControls } = await import('three/addons/controls/OrbitControls.js');
   const host = $('view');
@@ -56,18 +37,6 @@ async function render(shapes, colours) {
   const sun = new THREE.DirectionalLight(0xffffff, 1.4);
   sun.position.set(2, 3, 4);
   scene.add(sun);
-  shapes.forEach((shape, i) => {
-    const g = new THREE.BufferGeometry();
-    g.setAttribute('position', new THREE.BufferAttribute(shape.positions, 3));
-    g.setAttribute('color', new THREE.BufferAttribute(colours[i], 3));
-    g.setIndex(new THREE.BufferAttribute(shape.faces, 1));
-    g.computeVertexNormals();
-    g.center();
-    const mesh = new THREE.Mesh(g, new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.8 }));
-    mesh.position.x = i === 0 ? -1.7 : 1.7;
-    mesh.rotation.x = -0.5;
-    scene.add(mesh);
-  });
   const controls = new OrbitControls(camera, renderer.domElement);
   controls.enableDamping = true;
   renderer.setAnimationLoop(() => {
@@ -79,23 +48,61 @@ async function render(shapes, colours) {
     camera.updateProjectionMatrix();
     renderer.setSize(host.clientWidth, host.clientHeight);
   });
+  let meshes = [];
+  return {
+    /** Replaces the shown pair: shapes [{positions, faces}], colours [Float32Array 3n]. */
+    show(shapes, colours) {
+      for (const m of meshes) {
+        scene.remove(m);
+        m.geometry.dispose();
+        m.material.dispose();
+      }
+      meshes = shapes.map((shape, i) => {
+        const g = new THREE.BufferGeometry();
+        g.setAttribute('position', new THREE.BufferAttribute(new Float32Array(shape.positions), 3));
+        g.setAttribute('color', new THREE.BufferAttribute(colours[i], 3));
+        g.setIndex(new THREE.BufferAttribute(new Uint32Array(shape.faces), 1));
+        g.computeVertexNormals();
+        g.center();
+        g.computeBoundingSphere();
+        const mesh = new THREE.Mesh(g, new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.8, side: THREE.DoubleSide }));
+        // Each shape scaled to the same size, whatever its units.
+        mesh.scale.setScalar(1.4 / (g.boundingSphere.radius || 1));
+        mesh.position.x = i === 0 ? -1.7 : 1.7;
+        mesh.rotation.x = -0.5;
+        scene.add(mesh);
+        return mesh;
+      });
+    },
+  };
 }
 
-async function main() {
-  const [packBuffer, lb] = await Promise.all([
-    fetch('demo/demo.lbssdweb').then((r) => {
-      if (!r.ok) throw new Error(`cannot fetch demo/demo.lbssdweb: HTTP ${r.status} (run web/build.sh)`);
-      return r.arrayBuffer();
-    }),
-    load(),
-  ]);
-  const pack = readPack(packBuffer);
-  $('note').textContent = `${pack.meta.title} — ${pack.meta.model}. Shapes: ${pack.meta.shapes}.`;
+async function show(shapes, colours, label) {
+  $('view-label').textContent = label;
+  try {
+    viewer ??= await makeViewer();
+    viewer.show(shapes, colours);
+    document.body.dataset.webgl = 'ok';
+  } catch (e) {
+    document.body.dataset.webgl = 'failed';
+    $('view-label').textContent = `3D view unavailable: ${e.message}`;
+  }
+}
+
+// ── the packed pair ───────────────────────────────────────────────────────────────────────
+function describePack(pack, modelSummary) {
+  const m = pack.meta;
+  $('note').textContent = `${m.title}. Model: ${m.model}. Shapes: ${m.shapes}.`;
+  $('model').textContent = `${modelSummary} — ${m.model}`;
+  const e = m.expected;
+  $('expected').textContent = e
+    ? `hit@1% ${pct(e.hit1)}, Fig5 ${e.fig5.toFixed(1)} of 100 (mean over ${e.pairs} test pairs; ${m.protocol})`
+    : 'not stated by this pack';
+}
+
+function showPackPair(lb, pack) {
   const [a, b] = pack.shapes;
   const model = lb.loadModel(pack.model);
-  $('model').textContent = model.summary;
-  $('vertices').textContent = `${a.vertices} / ${b.vertices}`;
-
   const t0 = performance.now();
   const sa = lb.loadSpectrum(a.eigenvalues, a.rows);
   const sb = lb.loadSpectrum(b.eigenvalues, b.rows);
@@ -105,46 +112,209 @@ async function main() {
   const ab = lb.match(codesA, codesB);
   const ba = lb.match(codesB, codesA);
   const t2 = performance.now();
-
+  const summary = model.summary;
+  for (const x of [sa, sb, model]) x.release();
   const gt = pack.groundTruth;
-  let correct = 0;
-  let mutual = 0;
-  let near = 0;
-  const tol = 0.05 * diagonal(b.positions);
-  for (let i = 0; i < a.vertices; i++) {
-    const j = ab.index[i];
-    if (ba.index[j] === i) mutual++;
-    if (gt) {
-      if (j === gt[i]) correct++;
-      const t = gt[i];
-      const d = Math.hypot(
-        b.positions[3 * j] - b.positions[3 * t],
-        b.positions[3 * j + 1] - b.positions[3 * t + 1],
-        b.positions[3 * j + 2] - b.positions[3 * t + 2],
-      );
-      if (d <= tol) near++;
-    }
-  }
-  $('encode-ms').textContent = (t1 - t0).toFixed(1);
-  $('match-ms').textContent = (t2 - t1).toFixed(1);
-  $('correct').textContent = gt ? String(correct) : 'no ground truth';
-  $('mutual').textContent = String(mutual);
-  $('near').textContent = gt ? `${near} (${((100 * near) / a.vertices).toFixed(1)}%)` : '–';
-  sa.release();
-  sb.release();
-  model.release();
-
+  const hit1 = gt ? hitRate(codesA, codesB, gt, 1) : null;
+  const top1 = gt ? top1Rate(ab, gt) : null;
+  const result = { names: [a.name, b.name], vertices: [a.vertices, b.vertices], codes: [codesA, codesB], ab, ba, hit1, top1 };
+  result.mutual = mutualCount(ab, ba);
+  result.timings = { encode: t1 - t0, match: t2 - t1 };
+  state.pack = result;
+  describePack(pack, summary);
+  showNumbers(result, gt ? pack.meta.groundTruth : null);
+  $('refinement').textContent = 'none (raw Hamming top-1 matches, as lbssd match)';
   const colA = positionColours(a.positions);
-  const colB = new Float32Array(3 * b.vertices);
-  for (let j = 0; j < b.vertices; j++) colB.set(colA.subarray(3 * ba.index[j], 3 * ba.index[j] + 3), 3 * j);
-  try {
-    await render([a, b], [colA, colB]);
-    document.body.dataset.webgl = 'ok';
-  } catch (e) {
-    document.body.dataset.webgl = 'failed';
-    $('view').textContent = `3D view unavailable: ${e.message}`;
+  return show([a, b], [colA, matchedColours(colA, ba)], `${a.name} → ${b.name} (the pack's test pair)`);
+}
+
+function showNumbers(r, truthNote) {
+  $('shapes').textContent = `${r.names[0]} / ${r.names[1]}`;
+  $('vertices').textContent = `${r.vertices[0]} / ${r.vertices[1]}`;
+  $('hit1').textContent = r.hit1 === null ? 'no ground truth for these meshes' : `${pct(r.hit1)} (ground truth: ${truthNote})`;
+  $('top1').textContent = r.top1 === null ? '–' : pct(r.top1);
+  $('mutual').textContent = `${r.mutual} of ${r.vertices[0]}`;
+  $('times').textContent = Object.entries(r.timings)
+    .map(([k, v]) => `${k} ${v < 1000 ? `${v.toFixed(0)} ms` : `${(v / 1000).toFixed(1)} s`}`)
+    .join(', ');
+}
+
+// ── a person's own meshes, in the worker ─────────────────────────────────────────────────
+let worker = null;
+let workerReady = null;
+let modelBytes = null;
+const chosen = [null, null];
+let saved = null;
+
+function startWorker() {
+  worker?.terminate();
+  worker = new Worker(new URL('./worker.mjs', import.meta.url), { type: 'module' });
+  workerReady = new Promise((resolve, reject) => {
+    worker.onmessage = (ev) => {
+      const m = ev.data;
+      if (m.type === 'ready') {
+        $('max-vertices').textContent = String(m.maxVertices);
+        worker.onmessage = onWorkerMessage;
+        resolve(m);
+      } else if (m.type === 'error') reject(new Error(m.message));
+    };
+    worker.onerror = (e) => reject(new Error(e.message || 'the worker failed to start'));
+  });
+  return workerReady;
+}
+
+function fileLabel(i) {
+  return i === 0 ? 'A' : i === 1 ? 'B' : 'both';
+}
+
+function onWorkerMessage(ev) {
+  const m = ev.data;
+  if (m.type === 'progress') {
+    state.progress.push(m);
+    const who = m.file === null ? '' : `${fileLabel(m.file)} (${chosen[m.file]?.name}): `;
+    const bar = $('progress');
+    if (m.stage === 'lanczos') {
+      bar.max = m.total;
+      bar.value = m.done;
+      $('progress-text').textContent = `${who}eigensolver: ${m.done} of at most ${m.total} Krylov vectors, ${m.converged} of ${m.wanted} eigenpairs converged${m.restarts ? `, ${m.restarts} restarts` : ''}`;
+    } else {
+      bar.removeAttribute('value');
+      const words = { parse: 'reading the file', operators: 'building the cotangent Laplacian', factor: 'factoring L − σM', refine: 'eigensolver: final refinement and checks', encode: 'encoding both shapes', match: 'matching', 'correspondence-refinement': 'refining the correspondence' };
+      $('progress-text').textContent = `${who}${words[m.stage] ?? m.stage}…`;
+    }
+  } else if (m.type === 'error') {
+    finishRun();
+    showError(m.message);
+    if (m.fatal) startWorker().catch(() => {});
+  } else if (m.type === 'result') {
+    finishRun();
+    showOwnResult(m);
   }
-  setStatus('done', `done: ${a.vertices} + ${b.vertices} vertices encoded and matched in this page`);
+}
+
+function showError(message) {
+  $('error').hidden = false;
+  $('error').textContent = message;
+  setStatus('failed', 'your meshes could not be matched (see the message above the table); the shapes on screen are unchanged');
+}
+
+function finishRun() {
+  $('run').disabled = !(chosen[0] && chosen[1]);
+  $('cancel').hidden = true;
+  $('progress').hidden = true;
+  $('progress-text').textContent = '';
+}
+
+function showOwnResult(m) {
+  const [a, b] = m.shapes;
+  const codes = m.shapes.map((s) => ({ bits: s.bits, bytes: new Uint8Array(s.codes), count: s.vertices }));
+  const r = { names: [a.name, b.name], vertices: [a.vertices, b.vertices], codes, ab: m.ab, ba: m.ba, hit1: null, top1: null };
+  r.mutual = mutualCount(m.ab, m.ba);
+  r.timings = Object.fromEntries(
+    Object.entries({ parse: m.timings.parse, 'eigenpairs A': m.timings.eigen0, 'eigenpairs B': m.timings.eigen1, encode: m.timings.encode, match: m.timings.match }),
+  );
+  r.eigenvalues = [a.eigenvalues, b.eigenvalues];
+  r.maxResidual = [a.maxResidual, b.maxResidual];
+  r.warnings = [a.warnings, b.warnings];
+  r.checksums = [a.checksum, b.checksum];
+  state.own = r;
+  showNumbers(r, null);
+  $('refinement').textContent = m.refined ? 'ZoomOut' : 'not available in this build (raw Hamming top-1 matches, as lbssd match)';
+  const warn = [a, b].flatMap((s) => s.warnings.map((w) => `${s.name}: warning: ${w}`));
+  $('progress-text').textContent = warn.join('\n');
+  const stem = (n) => n.replace(/\.[^.]*$/, '');
+  saved = { name: `${stem(a.name)}_to_${stem(b.name)}.txt`, text: correspondenceText(m.ab) };
+  $('save').disabled = false;
+  const colA = positionColours(a.positions);
+  show([a, b], [colA, matchedColours(colA, m.ba)], `${a.name} → ${b.name} (your meshes)`).then(() =>
+    setStatus('result', `done: your ${a.vertices} + ${b.vertices} vertices matched in this page (eigenpairs in ${((m.timings.eigen0 + m.timings.eigen1) / 1000).toFixed(1)} s)`),
+  );
+}
+
+async function runOwn() {
+  $('error').hidden = true;
+  $('save').disabled = true;
+  $('run').disabled = true;
+  $('cancel').hidden = false;
+  $('progress').hidden = false;
+  state.progress = [];
+  setStatus('computing', `computing: ${chosen[0].name} → ${chosen[1].name}`);
+  try {
+    await workerReady;
+  } catch (e) {
+    finishRun();
+    showError(`the geometry worker is unavailable: ${e.message}`);
+    return;
+  }
+  const files = await Promise.all(chosen.map(async (f) => ({ name: f.name, bytes: await f.arrayBuffer() })));
+  worker.postMessage({ type: 'run', files, model: modelBytes.slice().buffer }, files.map((f) => f.bytes));
+}
+
+function choose(i, file) {
+  chosen[i] = file ?? null;
+  $('run').disabled = !(chosen[0] && chosen[1]);
+}
+
+function wireUploads() {
+  $('file-a').addEventListener('change', (e) => choose(0, e.target.files[0]));
+  $('file-b').addEventListener('change', (e) => choose(1, e.target.files[0]));
+  const drop = $('drop');
+  drop.addEventListener('dragover', (e) => {
+    e.preventDefault();
+    drop.classList.add('over');
+  });
+  drop.addEventListener('dragleave', () => drop.classList.remove('over'));
+  drop.addEventListener('drop', (e) => {
+    e.preventDefault();
+    drop.classList.remove('over');
+    const files = [...e.dataTransfer.files];
+    if (files.length >= 2) {
+      choose(0, files[0]);
+      choose(1, files[1]);
+    } else if (files.length === 1) {
+      choose(chosen[0] ? 1 : 0, files[0]);
+    }
+    $('progress-text').textContent = `A: ${chosen[0]?.name ?? '–'}, B: ${chosen[1]?.name ?? '–'}`;
+  });
+  $('run').addEventListener('click', runOwn);
+  $('cancel').addEventListener('click', () => {
+    finishRun();
+    startWorker().catch(() => {});
+    setStatus('done', 'cancelled; the shapes on screen are unchanged');
+  });
+  $('save').addEventListener('click', () => {
+    if (!saved) return;
+    const url = URL.createObjectURL(new Blob([saved.text], { type: 'text/plain' }));
+    const a = document.createElement('a');
+    a.href = url;
+    a.download = saved.name;
+    document.body.appendChild(a);
+    a.click();
+    a.remove();
+    setTimeout(() => URL.revokeObjectURL(url), 10_000);
+  });
+}
+
+async function main() {
+  wireUploads();
+  const ready = startWorker();
+  const [packBuffer, lb] = await Promise.all([
+    fetch('demo/demo.lbssdweb').then((r) => {
+      if (!r.ok) throw new Error(`cannot fetch demo/demo.lbssdweb: HTTP ${r.status} (run web/build.sh)`);
+      return r.arrayBuffer();
+    }),
+    load(),
+  ]);
+  const pack = readPack(packBuffer);
+  modelBytes = pack.model;
+  await showPackPair(lb, pack);
+  try {
+    await ready;
+  } catch (e) {
+    showError(`the geometry worker is unavailable: ${e.message}`);
+  }
+  const r = state.pack;
+  setStatus('done', `done: ${r.vertices[0]} + ${r.vertices[1]} vertices encoded and matched in this page; hit@1% ${r.hit1 === null ? '–' : pct(r.hit1)}`);
 }
 
 main().catch((e) => {

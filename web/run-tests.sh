@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # The web test command: installs what is missing (rustup target, Debian chromium, npm packages),
-# builds the module (size budget checked), checks the export crate (fmt, clippy, unit tests),
-# writes native-core fixtures, then runs the Node API tests and the headless-Chromium page test.
-# About 1–2 minutes once packages are installed and the trainer is built.
+# builds both modules (core size budget checked) and the demo pack, checks both export crates
+# (fmt, clippy, unit tests), writes native-core fixtures and runs the native CLI on the meshes
+# the browser test uploads, then runs the Node tests (API, pack, geometry, npm package) and the
+# headless-Chromium page tests. About 4–5 minutes once packages are installed and the trainer
+# is built (the demo pack's training is about 1 minute of it; the geometry module's first
+# build about 2).
 set -euo pipefail
 cd "$(dirname "$0")"
 # The export crate is its own cargo workspace; pin its target directory so that a CARGO_TARGET_DIR
@@ -31,11 +34,44 @@ export_cargo clippy --locked --workspace --all-targets -- -D warnings
 export_cargo test --locked -p lbssd-wasm --quiet
 export_cargo build --locked --profile native -p lbssd-wasm-native
 
+step "geometry export crate: fmt, clippy (wasm32 and host), unit tests"
+GEO_DIR=$(cd ../trainer/geometry/wasm && pwd)
+geo_cargo() { (cd "$GEO_DIR" && CARGO_TARGET_DIR="$GEO_DIR/target" cargo "$@"); }
+geo_cargo fmt -- --check
+geo_cargo clippy --locked --target wasm32-unknown-unknown -- -D warnings
+geo_cargo clippy --locked --all-targets -- -D warnings
+geo_cargo test --locked --quiet
+
 step "native-core fixtures (web/out/fixtures)"
 rm -rf out/fixtures
 "$WASM_DIR"/target/native/lbssd-wasm-native fixture out/fixtures
 
-step "node --test (JS API bit-identity and errors; the demo page in headless Chromium)"
+step "the meshes the browser uploads, and the native CLI on them (web/out/upload)"
+# The same files and the demo's model through lbssd spectrum / encode / match: what the page
+# must reproduce. The CLI's error on a broken file is what the page must show.
+lbssd_bin="${CARGO_TARGET_DIR:-$(cd .. && pwd)/target}/debug/lbssd"
+rm -rf out/upload
+(cd .. && cargo run --quiet -p lbssd-trainer --example web_fixtures -- web/out/upload)
+k=$(node -e 'console.log(JSON.parse(require("fs").readFileSync("demo/expected.json","utf8")).eigenpairs)')
+(
+    cd out/upload
+    model=../../demo/model.lbssd
+    for m in worm_a.obj worm_b.ply; do
+        s=${m%.*}
+        "$lbssd_bin" spectrum "$m" -k "$k" -o "$s.spec" > /dev/null
+        "$lbssd_bin" encode --model "$model" "$m" --spectrum "$s.spec" -o "$s.codes" \
+            --pre-activations "${s}_pre.npy" > /dev/null
+    done
+    "$lbssd_bin" match worm_a.obj worm_b.ply --model "$model" --spectrum-a worm_a.spec \
+        --spectrum-b worm_b.spec -o corr.txt
+    if "$lbssd_bin" spectrum broken.off -k "$k" -o broken.spec 2> broken.stderr; then
+        echo "error: lbssd spectrum accepted broken.off" >&2
+        exit 1
+    fi
+    cat broken.stderr
+)
+
+step "node --test (JS API, pack, geometry module, npm package; the demo page in headless Chromium)"
 node --test test/
 
 echo

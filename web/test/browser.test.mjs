@@ -1,18 +1,42 @@
-// The demo page in headless Debian Chromium (playwright-core, executablePath /usr/bin/chromium):
-// serves web/ from a tiny static server on 127.0.0.1 (ephemeral port), waits for the page's
-// result, checks the displayed match counts against the native core's (web/demo/expected.json,
-// written by web/build.sh), checks the 3D view drew the shapes, and saves a screenshot to
-// web/out/screenshot.png. CHROMIUM overrides the browser path.
-import { test, after } from 'node:test';
+// The demo page in headless Debian Chromium (playwright-core, executablePath /usr/bin/chromium),
+// served from a tiny static server on 127.0.0.1 (ephemeral port). Checks, against the native
+// results that web/run-tests.sh wrote:
+// - the default page shows the packed trained pair with the hit rates `lbssd export-web`
+//   measured (web/demo/expected.json) and draws both shapes;
+// - two meshes uploaded through the file inputs (web/out/upload: worm_a.obj, worm_b.ply) give
+//   what `lbssd spectrum`, `lbssd encode` and `lbssd match` give on the same files with the same
+//   model: eigenvalues to 1e-10 relative, codes equal except bits whose native pre-activation is
+//   within PRE_ACTIVATION_TOLERANCE of zero, raw matches equal wherever both codes are; the saved
+//   file is the page's correspondence in the CLI's format;
+// - a broken file shows the CLI's error message; a mesh over the size limit is refused naming it;
+// - no request leaves the page's origin, and none at all is made after the page has loaded;
+// - the page works from the npm package too (`npm pack`, unpacked, served on its own).
+// Screenshots of every state go to web/out/screenshots/. CHROMIUM overrides the browser path.
+import { test, after, before } from 'node:test';
 import assert from 'node:assert/strict';
 import { createServer } from 'node:http';
-import { readFile, mkdtemp, mkdir, rm } from 'node:fs/promises';
+import { readFile, mkdtemp, mkdir, rm, writeFile } from 'node:fs/promises';
+import { execFileSync } from 'node:child_process';
 import { tmpdir } from 'node:os';
 import { fileURLToPath } from 'node:url';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
+import { readSpec, readNpy, readCodes } from './native-files.mjs';
 
 const webRoot = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..');
+const upload = path.join(webRoot, 'out', 'upload');
+const shots = path.join(webRoot, 'out', 'screenshots');
+
+/**
+ * Largest |pre-activation| (of the native batched encoder) at which a bit computed in the
+ * browser may differ from `lbssd encode`'s: the WASM eigenvectors differ from the native ones in
+ * the last digits (no FMA, other summation order), and the core's f32 encoder rounds
+ * differently from the batched one. Measured on the test pair: see web/README.md.
+ */
+const PRE_ACTIVATION_TOLERANCE = 1e-3;
+/** Eigenvalues: |λ_wasm − λ_native| ≤ 1e-10 · max(|λ_native|, 1) (λ₀ ≈ 0 of a closed mesh). */
+const EIGENVALUE_TOLERANCE = 1e-10;
+
 const TYPES = {
   '.html': 'text/html; charset=utf-8',
   '.mjs': 'text/javascript; charset=utf-8',
@@ -22,14 +46,14 @@ const TYPES = {
   '.json': 'application/json',
 };
 
-/** Serves files under web/ (GET only, no directory listing, no path escapes). */
-function serve() {
+/** Serves files under `root` (GET only, no directory listing, no path escapes). */
+function serve(root) {
   const server = createServer(async (req, res) => {
     try {
       const url = new URL(req.url, 'http://127.0.0.1');
       const rel = decodeURIComponent(url.pathname === '/' ? '/index.html' : url.pathname);
-      const file = path.resolve(webRoot, '.' + rel);
-      if (req.method !== 'GET' || !file.startsWith(webRoot + path.sep)) {
+      const file = path.resolve(root, '.' + rel);
+      if (req.method !== 'GET' || !file.startsWith(root + path.sep)) {
         res.writeHead(404).end();
         return;
       }
@@ -42,13 +66,19 @@ function serve() {
   return new Promise((resolve) => server.listen(0, '127.0.0.1', () => resolve(server)));
 }
 
-const server = await serve();
-const origin = `http://127.0.0.1:${server.address().port}`;
+const servers = [];
+async function origin(root) {
+  const server = await serve(root);
+  servers.push(server);
+  return `http://127.0.0.1:${server.address().port}`;
+}
+
 const userDataDir = await mkdtemp(path.join(tmpdir(), 'lbssd-chromium-'));
 const context = await chromium.launchPersistentContext(userDataDir, {
   executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
   headless: true,
-  viewport: { width: 1280, height: 720 },
+  acceptDownloads: true,
+  viewport: { width: 1280, height: 760 },
   args: [
     '--no-sandbox',
     '--disable-gpu',
@@ -62,43 +92,51 @@ const context = await chromium.launchPersistentContext(userDataDir, {
     '--enable-unsafe-swiftshader',
   ],
 });
+let currentRequestHandler = null;
+context.on('request', (r) => currentRequestHandler?.(r));
+before(async () => mkdir(shots, { recursive: true }));
 after(async () => {
   await context.close();
-  server.close();
+  for (const s of servers) s.close();
   await rm(userDataDir, { recursive: true, force: true });
 });
 
-test('the demo page matches the native core and renders both shapes', async () => {
-  const expected = JSON.parse(await readFile(path.join(webRoot, 'demo', 'expected.json'), 'utf8'));
+const expected = JSON.parse(await readFile(path.join(webRoot, 'demo', 'expected.json'), 'utf8'));
+
+/**
+ * Opens the page, waits until it has loaded (status "done"), and returns it with its request
+ * log: every request, and those made after loading (`late`). blob: and data: URLs are the
+ * page's own memory (the saved file), not network requests.
+ */
+async function openPage(base) {
   const page = await context.newPage();
-  const problems = [];
-  const foreign = [];
-  page.on('pageerror', (e) => problems.push(`page error: ${e.message}`));
+  const log = { problems: [], foreign: [], late: [], loaded: false };
+  page.on('pageerror', (e) => log.problems.push(`page error: ${e.message}`));
   page.on('console', (m) => {
-    if (m.type() === 'error') problems.push(`console error: ${m.text()}`);
+    if (m.type() === 'error') log.problems.push(`console error: ${m.text()}`);
   });
-  page.on('request', (r) => {
-    if (!r.url().startsWith(origin + '/')) foreign.push(r.url());
-  });
-  await page.goto(`${origin}/index.html`);
-  await page.waitForSelector('#status[data-state="done"], #status[data-state="error"]', { timeout: 60_000 });
-  const status = await page.textContent('#status');
-  assert.equal(await page.getAttribute('#status', 'data-state'), 'done', status);
+  const onRequest = (r) => {
+    const url = r.url();
+    if (url.startsWith('blob:') || url.startsWith('data:')) return;
+    if (!url.startsWith(base + '/')) log.foreign.push(url);
+    if (log.loaded) log.late.push(url);
+  };
+  page.on('request', onRequest);
+  // The context sees requests of workers too (module scripts and fetches of the Web Worker).
+  currentRequestHandler = onRequest;
+  await page.goto(`${base}/index.html`);
+  await page.waitForSelector('#status[data-state="done"], #status[data-state="error"]', { timeout: 120_000 });
+  assert.equal(await page.getAttribute('#status', 'data-state'), 'done', await page.textContent('#status'));
+  log.loaded = true;
+  return { page, log };
+}
 
-  const text = async (id) => (await page.textContent(id)).trim();
-  assert.equal(await text('#correct'), String(expected.correct));
-  assert.equal(await text('#mutual'), String(expected.mutual));
-  assert.equal(await text('#vertices'), `${expected.verticesA} / ${expected.verticesB}`);
-  for (const id of ['#encode-ms', '#match-ms']) {
-    const ms = Number(await text(id));
-    assert.ok(Number.isFinite(ms) && ms >= 0, `${id} shows ${ms}`);
-  }
-  assert.match(await text('#note'), /untrained demo model/);
+const text = async (page, id) => (await page.textContent(id)).trim();
 
-  // The 3D view: WebGL came up and both halves of the canvas hold shape pixels.
-  assert.equal(await page.getAttribute('body', 'data-webgl'), 'ok');
+/** Share of lit pixels in the left and right halves of the 3D view. */
+async function coverage(page) {
   await page.waitForTimeout(500); // a few animation frames
-  const coverage = await page.evaluate(() => {
+  return page.evaluate(() => {
     const c = document.querySelector('#view canvas');
     const off = document.createElement('canvas');
     off.width = 200;
@@ -110,17 +148,194 @@ test('the demo page matches the native core and renders both shapes', async () =
     for (let y = 0; y < 100; y++) {
       for (let x = 0; x < 200; x++) {
         const i = 4 * (y * 200 + x);
-        // background is #1a1a1a; count clearly brighter pixels
         if (d[i] + d[i + 1] + d[i + 2] > 3 * 60) lit[x < 100 ? 0 : 1]++;
       }
     }
     return lit.map((n) => n / 10000);
   });
-  assert.ok(coverage[0] > 0.05 && coverage[1] > 0.05, `shape coverage per half: ${coverage}`);
+}
 
-  await mkdir(path.join(webRoot, 'out'), { recursive: true });
-  await page.screenshot({ path: path.join(webRoot, 'out', 'screenshot.png') });
-  assert.deepEqual(foreign, [], 'the page must work offline (only its own origin)');
-  assert.deepEqual(problems, []);
+async function checkDefault(page) {
+  assert.equal(await text(page, '#vertices'), `${expected.verticesA} / ${expected.verticesB}`);
+  assert.match(await text(page, '#hit1'), new RegExp(`^${expected.hit1.replace('.', '\\.')}% `));
+  assert.equal(await text(page, '#top1'), `${expected.top1}%`);
+  assert.equal(await text(page, '#mutual'), `${expected.mutual} of ${expected.verticesA}`);
+  assert.match(await text(page, '#expected'), new RegExp(`^hit@1% ${expected.expectedHit1.replace('.', '\\.')}%, Fig5 ${expected.expectedFig5.replace('.', '\\.')} of 100 \\(mean over ${expected.expectedPairs} test pairs`));
+  assert.match(await text(page, '#note'), /trained by lbssd demo's procedural protocol/);
+  assert.equal(await page.getAttribute('body', 'data-webgl'), 'ok');
+  const cov = await coverage(page);
+  assert.ok(cov[0] > 0.03 && cov[1] > 0.03, `shape coverage per half: ${cov}`);
+}
+
+test('the default page shows the trained pair with the native hit rates', async () => {
+  const base = await origin(webRoot);
+  const { page, log } = await openPage(base);
+  await checkDefault(page);
+  await page.screenshot({ path: path.join(shots, '1-default.png') });
+  assert.deepEqual(log.foreign, [], 'the page must work offline (only its own origin)');
+  assert.deepEqual(log.late, [], 'no request after the page has loaded');
+  assert.deepEqual(log.problems, []);
   await page.close();
+});
+
+test('two uploaded meshes give what lbssd spectrum, encode and match give', async () => {
+  const base = await origin(webRoot);
+  const { page, log } = await openPage(base);
+  await page.setInputFiles('#file-a', path.join(upload, 'worm_a.obj'));
+  await page.setInputFiles('#file-b', path.join(upload, 'worm_b.ply'));
+  await page.click('#run');
+  // The eigensolver's progress reaches the page while it runs.
+  await page.waitForFunction(() => window.lbssdDemo.progress.some((p) => p.stage === 'lanczos') || document.querySelector('#status').dataset.state !== 'computing', null, { timeout: 120_000 });
+  await page.screenshot({ path: path.join(shots, '2-computing.png') });
+  await page.waitForSelector('#status[data-state="result"], #status[data-state="failed"]', { timeout: 300_000 });
+  assert.equal(await page.getAttribute('#status', 'data-state'), 'result', await text(page, '#error'));
+  const progress = await page.evaluate(() => window.lbssdDemo.progress);
+  const lanczos = progress.filter((p) => p.stage === 'lanczos');
+  assert.ok(lanczos.length >= 4, `${lanczos.length} Lanczos progress reports`);
+  assert.ok(lanczos.every((p) => p.total > 0 && p.done <= p.total && p.wanted === expected.eigenpairs));
+  assert.equal(await page.getAttribute('body', 'data-webgl'), 'ok');
+  const cov = await coverage(page);
+  assert.ok(cov[0] > 0.03 && cov[1] > 0.03, `shape coverage per half: ${cov}`);
+  await page.screenshot({ path: path.join(shots, '3-uploaded.png') });
+
+  const own = await page.evaluate(() => {
+    const o = window.lbssdDemo.own;
+    return {
+      eigenvalues: o.eigenvalues.map((e) => Array.from(e)),
+      codes: o.codes.map((c) => Array.from(c.bytes)),
+      bits: o.codes[0].bits,
+      ab: Array.from(o.ab.index),
+      abDistance: Array.from(o.ab.distance),
+      checksums: o.checksums,
+      vertices: o.vertices,
+    };
+  });
+  const names = ['worm_a', 'worm_b'];
+  const specs = await Promise.all(names.map(async (n) => readSpec(await readFile(path.join(upload, `${n}.spec`)))));
+  // The same meshes were parsed: the .spec's mesh checksum is the page's.
+  specs.forEach((s, i) => assert.equal(own.checksums[i], s.checksum.toString(16).padStart(16, '0'), `${names[i]} checksum`));
+  // Eigenvalues.
+  let worstEig = 0;
+  specs.forEach((s, i) => {
+    assert.equal(own.eigenvalues[i].length, s.k);
+    for (let j = 0; j < s.k; j++) {
+      const d = Math.abs(own.eigenvalues[i][j] - s.values[j]) / Math.max(Math.abs(s.values[j]), 1);
+      worstEig = Math.max(worstEig, d);
+    }
+  });
+  assert.ok(worstEig <= EIGENVALUE_TOLERANCE, `eigenvalues differ by ${worstEig.toExponential(2)} relative`);
+  // Codes: a bit may differ only where the native pre-activation is within the tolerance of 0.
+  const bits = own.bits;
+  const cb = bits / 8;
+  const differing = [new Set(), new Set()];
+  let flipped = 0;
+  let worstFlip = 0;
+  for (let s = 0; s < 2; s++) {
+    const native = readCodes(await readFile(path.join(upload, `${names[s]}.codes`)));
+    const pre = readNpy(await readFile(path.join(upload, `${names[s]}_pre.npy`)));
+    assert.equal(native.bits, bits);
+    assert.deepEqual(pre.shape, [native.count, bits]);
+    for (let v = 0; v < native.count; v++) {
+      for (let i = 0; i < bits; i++) {
+        const a = (own.codes[s][v * cb + (i >> 3)] >> (i & 7)) & 1;
+        const b = (native.bytes[v * cb + (i >> 3)] >> (i & 7)) & 1;
+        if (a !== b) {
+          const z = Math.abs(pre.at(v, i));
+          flipped++;
+          worstFlip = Math.max(worstFlip, z);
+          differing[s].add(v);
+          assert.ok(z <= PRE_ACTIVATION_TOLERANCE, `${names[s]} vertex ${v} bit ${i}: pre-activation ${z} flipped`);
+        }
+      }
+    }
+  }
+  // Raw matches: equal for every query whose code is equal, unless a differing target code is
+  // the winner on either side (then the two runs minimise over different sets).
+  const nativeLines = (await readFile(path.join(upload, 'corr.txt'), 'utf8')).trimEnd().split('\n');
+  assert.equal(nativeLines.length, own.vertices[0]);
+  let compared = 0;
+  nativeLines.forEach((line, q) => {
+    const [j, d] = line.split(' ').map(Number);
+    if (differing[0].has(q) || differing[1].has(j) || differing[1].has(own.ab[q])) return;
+    compared++;
+    assert.equal(own.ab[q], j, `query ${q}`);
+    assert.equal(own.abDistance[q], d, `query ${q} distance`);
+  });
+  const summary = {
+    eigenvalueMaxRelDiff: worstEig,
+    bitsCompared: 2 * own.vertices[0] * bits,
+    bitsFlipped: flipped,
+    worstFlippedPreActivation: worstFlip,
+    verticesWithFlips: [differing[0].size, differing[1].size],
+    matchesCompared: compared,
+    matchesTotal: nativeLines.length,
+  };
+  console.log(`# upload vs native: ${JSON.stringify(summary)}`);
+  await writeFile(path.join(webRoot, 'out', 'upload-vs-native.json'), JSON.stringify(summary, null, 1));
+  assert.ok(compared >= 0.9 * nativeLines.length, `only ${compared} matches comparable`);
+
+  // The saved file: the page's raw matches in the CLI's format.
+  const [download] = await Promise.all([page.waitForEvent('download'), page.click('#save')]);
+  assert.equal(download.suggestedFilename(), 'worm_a_to_worm_b.txt');
+  const savedPath = path.join(webRoot, 'out', 'saved-correspondence.txt');
+  await download.saveAs(savedPath);
+  const saved = (await readFile(savedPath, 'utf8')).trimEnd().split('\n');
+  assert.equal(saved.length, own.vertices[0]);
+  saved.forEach((l, q) => assert.equal(l, `${own.ab[q]} ${own.abDistance[q]}`));
+
+  assert.deepEqual(log.foreign, []);
+  assert.deepEqual(log.late, [], 'no request after the page has loaded (the meshes stay in the page)');
+  assert.deepEqual(log.problems, []);
+  await page.close();
+});
+
+test('a broken file shows the CLI message; a mesh over the limit is refused naming it', async () => {
+  const base = await origin(webRoot);
+  const { page, log } = await openPage(base);
+  const cliError = (await readFile(path.join(upload, 'broken.stderr'), 'utf8')).trim();
+  assert.match(cliError, /^lbssd: error: /);
+  await page.setInputFiles('#file-a', path.join(upload, 'broken.off'));
+  await page.setInputFiles('#file-b', path.join(upload, 'worm_b.ply'));
+  await page.click('#run');
+  await page.waitForSelector('#status[data-state="result"], #status[data-state="failed"]', { timeout: 120_000 });
+  assert.equal(await page.getAttribute('#status', 'data-state'), 'failed');
+  assert.equal(await text(page, '#error'), cliError.replace(/^lbssd: error: /, ''));
+  // The packed pair stays on screen.
+  await checkDefault(page);
+  await page.screenshot({ path: path.join(shots, '4-broken-file.png') });
+
+  const max = Number(await text(page, '#max-vertices'));
+  let big = `OFF\n${max + 1} 1 0\n`;
+  for (let i = 0; i <= max; i++) big += `${i} 0 ${i % 2}\n`;
+  big += '3 0 1 2\n';
+  await page.setInputFiles('#file-a', { name: 'big.off', mimeType: 'text/plain', buffer: Buffer.from(big) });
+  await page.click('#run');
+  await page.waitForSelector('#status[data-state="failed"]', { timeout: 120_000 });
+  assert.equal(
+    await text(page, '#error'),
+    `big.off: ${max + 1} vertices is more than this page's limit of ${max} vertices (the lbssd command line has no limit)`,
+  );
+  await page.screenshot({ path: path.join(shots, '5-too-large.png') });
+  assert.deepEqual(log.late, []);
+  assert.deepEqual(log.problems, []);
+  await page.close();
+});
+
+test('the page works offline from the npm package', async () => {
+  const dir = await mkdtemp(path.join(tmpdir(), 'lbssd-npm-'));
+  try {
+    const out = execFileSync('npm', ['pack', '--silent', '--pack-destination', dir], { cwd: webRoot, encoding: 'utf8' });
+    const tarball = path.join(dir, out.trim().split('\n').pop());
+    execFileSync('tar', ['-xzf', tarball, '-C', dir]);
+    const base = await origin(path.join(dir, 'package'));
+    const { page, log } = await openPage(base);
+    await checkDefault(page);
+    await page.screenshot({ path: path.join(shots, '6-from-npm-package.png') });
+    assert.deepEqual(log.foreign, []);
+    assert.deepEqual(log.late, []);
+    assert.deepEqual(log.problems, []);
+    await page.close();
+  } finally {
+    await rm(dir, { recursive: true, force: true });
+  }
 });

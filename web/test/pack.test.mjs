@@ -1,6 +1,7 @@
-// The demo pack (web/demo, written by web/build.sh from lbssd_trainer::formats::web_pack): the JS reader
-// accepts it and rejects damaged copies, and the module reproduces the native core's results on
-// real mesh spectra (hashes and counts in web/demo/expected.json).
+// The demo pack (web/demo, written by `lbssd export-web` in web/build.sh; format
+// lbssd_trainer::formats::web_pack): the JS reader accepts it and rejects damaged copies, and the
+// module reproduces the native core's codes, matches and hit rates on the trained pair (hashes
+// and rates in web/demo/expected.json).
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { readFileSync } from 'node:fs';
@@ -8,6 +9,7 @@ import { fileURLToPath } from 'node:url';
 import path from 'node:path';
 import { load } from '../lbssd.mjs';
 import { readPack, crc32 } from '../pack.mjs';
+import { hitRate, top1Rate, mutualCount } from '../correspondence.mjs';
 
 const demoDir = path.join(path.dirname(fileURLToPath(import.meta.url)), '..', 'demo');
 const raw = readFileSync(path.join(demoDir, 'demo.lbssdweb'));
@@ -30,7 +32,10 @@ test('the JS CRC-32 agrees with the module', () => {
 
 test('the demo pack reads back with its documented contents', () => {
   const pack = readPack(buffer());
-  assert.match(pack.meta.model, /untrained demo model/);
+  assert.match(pack.meta.model, /^LBSSD-\d+ trained by lbssd demo's procedural protocol/);
+  assert.equal(pack.meta.redistributable, true);
+  assert.equal(pack.meta.bits, expected.bits);
+  assert.equal((100 * pack.meta.expected.hit1).toFixed(1), expected.expectedHit1);
   assert.equal(pack.shapes.length, 2);
   const [a, b] = pack.shapes;
   assert.equal(a.vertices, expected.verticesA);
@@ -65,14 +70,10 @@ test('encoding and matching the demo pack in WASM reproduces the native core', (
   const ba = lb.match(cb, ca);
   assert.equal(fnv(new Uint8Array(ab.index.buffer)), expected.aToBHash);
   assert.equal(fnv(new Uint8Array(ba.index.buffer)), expected.bToAHash);
-  let correct = 0;
-  let mutual = 0;
-  for (let i = 0; i < ca.count; i++) {
-    if (ab.index[i] === pack.groundTruth[i]) correct++;
-    if (ba.index[ab.index[i]] === i) mutual++;
-  }
-  assert.equal(correct, expected.correct);
-  assert.equal(mutual, expected.mutual);
+  // The page's measurements, with the native values export-web wrote.
+  assert.equal((100 * hitRate(ca, cb, pack.groundTruth, 1)).toFixed(1), expected.hit1);
+  assert.equal((100 * top1Rate(ab, pack.groundTruth)).toFixed(1), expected.top1);
+  assert.equal(mutualCount(ab, ba), expected.mutual);
   for (const x of [a, b, model]) x.release();
   assert.equal(lb.liveCount(), 0);
 });

@@ -1,0 +1,147 @@
+// Benchmark of the browser's eigensolver: operators + the k smallest eigenpairs of a 4,898- and a
+// 12,542-vertex mesh (k = 100 and 300) by the geometry module in Node and in headless Chromium,
+// next to native `lbssd spectrum --threads 1` on the same files, in the same run.
+//   node bench-eigen.mjs DIR LBSSD_BIN [RUNS]     (web/bench-eigen.sh prepares DIR and the binary)
+// Each (mesh, k) runs native, Node and Chromium in turn, RUNS times (default 3), alternating, and
+// reports the medians; every WASM result must match the native eigenvalues to 1e-10 relative.
+// Times: native = the CLI's own "operators" + "eigenpairs" seconds (no file parsing or
+// writing); WASM = the geometry module's spectrum() call (operators and eigenpairs, same work).
+// Chromium runs the module on the page's main thread of an otherwise empty page.
+import { readFileSync, mkdtempSync, rmSync } from 'node:fs';
+import { execFileSync } from 'node:child_process';
+import { createServer } from 'node:http';
+import { tmpdir, loadavg } from 'node:os';
+import { fileURLToPath } from 'node:url';
+import path from 'node:path';
+import { chromium } from 'playwright-core';
+import { loadGeometry } from './geometry.mjs';
+import { readSpec } from './test/native-files.mjs';
+
+const [dir, lbssd, runsArg] = process.argv.slice(2);
+if (!dir || !lbssd) {
+  console.error('usage: node bench-eigen.mjs DIR LBSSD_BIN [RUNS]');
+  process.exit(2);
+}
+const runs = Number(runsArg ?? 3);
+const webRoot = path.dirname(fileURLToPath(import.meta.url));
+const cases = [
+  ['worm5k.off', 100],
+  ['worm5k.off', 300],
+  ['worm12k.off', 100],
+  ['worm12k.off', 300],
+];
+
+const median = (xs) => {
+  const s = [...xs].sort((a, b) => a - b);
+  return s.length % 2 ? s[(s.length - 1) / 2] : (s[s.length / 2 - 1] + s[s.length / 2]) / 2;
+};
+
+function checkAgainst(native, values, what) {
+  let worst = 0;
+  for (let j = 0; j < native.k; j++) worst = Math.max(worst, Math.abs(values[j] - native.values[j]) / Math.max(Math.abs(native.values[j]), 1));
+  if (!(worst <= 1e-10)) throw new Error(`${what}: eigenvalues differ from native by ${worst} relative`);
+  return worst;
+}
+
+// Native: `lbssd spectrum MESH -k K --threads 1`, its printed operator and eigenpair seconds.
+const tmp = mkdtempSync(path.join(tmpdir(), 'lbssd-bench-eigen-'));
+function native(mesh, k) {
+  const spec = path.join(tmp, 'n.spec');
+  const out = execFileSync(lbssd, ['spectrum', path.join(dir, mesh), '-k', String(k), '--threads', '1', '-o', spec], { encoding: 'utf8' });
+  const ops = Number(out.match(/operators: ([\d.]+) s/)[1]);
+  const eig = Number(out.match(/eigenpairs: \d+ in ([\d.]+) s/)[1]);
+  return { seconds: ops + eig, spec: readSpec(readFileSync(spec)) };
+}
+
+// Node.
+const geo = await loadGeometry();
+function node(mesh, k) {
+  const m = geo.parseMesh(new Uint8Array(readFileSync(path.join(dir, mesh))), mesh);
+  const t = process.hrtime.bigint();
+  const s = geo.spectrum(m, k);
+  const seconds = Number(process.hrtime.bigint() - t) / 1e9;
+  m.release();
+  return { seconds, values: s.eigenvalues };
+}
+
+// Chromium: serve web/ and DIR, import geometry.mjs in the page, time spectrum() there.
+const server = createServer((req, res) => {
+  const url = new URL(req.url, 'http://127.0.0.1');
+  const [root, rel] = url.pathname.startsWith('/meshes/') ? [dir, url.pathname.slice(8)] : [webRoot, url.pathname.slice(1) || 'index.html'];
+  const file = path.resolve(root, rel);
+  try {
+    const type = file.endsWith('.wasm') ? 'application/wasm' : file.endsWith('.mjs') ? 'text/javascript' : 'text/html';
+    res.writeHead(200, { 'content-type': type }).end(readFileSync(file));
+  } catch {
+    res.writeHead(404).end();
+  }
+});
+await new Promise((r) => server.listen(0, '127.0.0.1', r));
+const origin = `http://127.0.0.1:${server.address().port}`;
+const profile = mkdtempSync(path.join(tmpdir(), 'lbssd-chromium-'));
+const context = await chromium.launchPersistentContext(profile, {
+  executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
+  headless: true,
+  args: ['--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--no-first-run', '--disable-quic'],
+});
+const page = await context.newPage();
+await page.goto(`${origin}/meshes/`).catch(() => {});
+const chromiumVersion = context.browser()?.version() ?? (await page.evaluate(() => navigator.userAgent));
+await page.evaluate(async (o) => {
+  const { loadGeometry } = await import(`${o}/geometry.mjs`);
+  window.geo = await loadGeometry(`${o}/geometry.wasm`);
+}, origin);
+async function browser(mesh, k) {
+  const r = await page.evaluate(
+    async ([o, mesh, k]) => {
+      const bytes = new Uint8Array(await (await fetch(`${o}/meshes/${mesh}`)).arrayBuffer());
+      const m = window.geo.parseMesh(bytes, mesh);
+      const t = performance.now();
+      const s = window.geo.spectrum(m, k);
+      const ms = performance.now() - t;
+      m.release();
+      return { ms, values: Array.from(s.eigenvalues) };
+    },
+    [origin, mesh, k],
+  );
+  return { seconds: r.ms / 1000, values: r.values };
+}
+
+const rows = [];
+const load0 = loadavg()[0];
+for (const [mesh, k] of cases) {
+  const t = { native: [], node: [], chromium: [] };
+  let worst = 0;
+  for (let r = 0; r < runs; r++) {
+    const n = native(mesh, k);
+    t.native.push(n.seconds);
+    const a = node(mesh, k);
+    t.node.push(a.seconds);
+    worst = Math.max(worst, checkAgainst(n.spec, a.values, `node ${mesh} k=${k}`));
+    const b = await browser(mesh, k);
+    t.chromium.push(b.seconds);
+    worst = Math.max(worst, checkAgainst(n.spec, b.values, `chromium ${mesh} k=${k}`));
+  }
+  const n = readSpec(readFileSync(path.join(tmp, 'n.spec'))).n;
+  const row = { mesh, vertices: n, k, native: median(t.native), node: median(t.node), chromium: median(t.chromium), worstRelDiff: worst, runs: t };
+  rows.push(row);
+  console.log(
+    `${mesh.padEnd(12)} n=${String(n).padStart(6)} k=${String(k).padStart(3)}  native ${row.native.toFixed(2)} s  node ${row.node.toFixed(2)} s (${(row.node / row.native).toFixed(2)}×)  chromium ${row.chromium.toFixed(2)} s (${(row.chromium / row.native).toFixed(2)}×)  eigenvalues within ${worst.toExponential(1)}`,
+  );
+}
+const load1 = loadavg()[0];
+console.log(
+  JSON.stringify({
+    node: process.version,
+    chromium: chromiumVersion,
+    geometryWasmBytes: readFileSync(path.join(webRoot, 'geometry.wasm')).length,
+    lbssdWasmBytes: readFileSync(path.join(webRoot, 'lbssd.wasm')).length,
+    loadAverage: [load0, load1],
+    runs,
+    rows: rows.map(({ runs: _, ...r }) => r),
+  }),
+);
+await context.close();
+server.close();
+rmSync(tmp, { recursive: true, force: true });
+rmSync(profile, { recursive: true, force: true });

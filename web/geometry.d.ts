@@ -1,0 +1,76 @@
+// Type declarations of geometry.mjs, the JS API of the geometry WASM module (geometry.wasm):
+// mesh parsing, unit-area cotangent operators and eigenpairs, as `lbssd spectrum` computes them.
+
+import type { WasmSource } from './lbssd.js';
+
+/** An error of the geometry module; the message is the lbssd command line's. */
+export declare class GeometryError extends Error {
+  constructor(message: string);
+}
+
+/** Eigensolver stages of a progress report. */
+export declare const Stage: Readonly<{ 0: 'factor'; 1: 'lanczos'; 2: 'refine' }>;
+
+/** One progress report of the eigensolver. */
+export interface Progress {
+  stage: 'factor' | 'lanczos' | 'refine' | string;
+  /** Lanczos: basis vectors built since the start or the last restart. */
+  done: number;
+  /** Lanczos: the basis size at which the run restarts. */
+  total: number;
+  /** Wanted eigenpairs converged at the last convergence test. */
+  converged: number;
+  /** Eigenpairs wanted. */
+  wanted: number;
+  restarts: number;
+}
+
+/** The eigenpairs of one mesh. */
+export interface SpectrumResult {
+  /** k eigenvalues of the unit-area shape, ascending (float64). */
+  eigenvalues: Float64Array;
+  /** n·k M-orthonormal eigenvector entries, row-major (vertex v at v·k), rounded to float32. */
+  rows: Float32Array;
+  vertices: number;
+  eigenpairs: number;
+  maxResidual: number;
+  orthogonalityError: number;
+  restarts: number;
+  basis: number;
+  power: number;
+  operatorColumns: number;
+  /** s with x_unit = s·x. */
+  areaScale: number;
+  shift: number;
+}
+
+/** Instantiates the module (default: ./geometry.wasm next to geometry.mjs). */
+export declare function loadGeometry(source?: WasmSource): Promise<Geometry>;
+
+/** The loaded geometry module. Its calls are synchronous: use it from a Web Worker. */
+export declare class Geometry {
+  /** Largest vertex count parseMesh accepts. */
+  readonly maxVertices: number;
+  liveCount(): number;
+  /** Parses an OFF/OBJ/PLY file (format from the name's extension, else the first bytes). @throws GeometryError */
+  parseMesh(bytes: Uint8Array, name: string): MeshShape;
+  /** Operators and the k smallest eigenpairs (lbssd spectrum -k K, one thread). @throws GeometryError */
+  spectrum(shape: MeshShape, k: number, onProgress?: (p: Progress) => void): SpectrumResult;
+}
+
+/** A parsed mesh (held by the module until release()). */
+export declare class MeshShape {
+  readonly name: string;
+  readonly vertices: number;
+  readonly faceCount: number;
+  /** n·3 positions in the file's units, file order. */
+  readonly positions: Float32Array;
+  /** 3 vertex indices per triangle. */
+  readonly faces: Uint32Array;
+  /** The reader's warnings. */
+  readonly warnings: string[];
+  /** CRC-64/XZ mesh checksum, as stored in .spec files. */
+  readonly checksum: bigint;
+  readonly handle: number;
+  release(): void;
+}
