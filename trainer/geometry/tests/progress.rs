@@ -46,7 +46,10 @@ fn reports_follow_the_solve_and_change_nothing() {
     let lanczos: Vec<&Progress> = seen.iter().filter(|p| p.stage == Stage::Lanczos).collect();
     assert!(lanczos.len() >= 4, "{} Lanczos reports", lanczos.len());
     for p in &lanczos {
-        assert!(p.done < p.total && p.wanted == 60 && p.converged <= 60, "{p:?}");
+        assert!(
+            p.done < p.total && p.wanted == 60 && p.converged <= 60,
+            "{p:?}"
+        );
     }
     // Within one run (no restart between them) the basis grows one block at a time.
     for w in lanczos.windows(2) {
