@@ -67,14 +67,21 @@ function node(mesh, k) {
 // Chromium: serve web/ and DIR, import geometry.mjs in the page, time spectrum() there.
 const server = createServer((req, res) => {
   const url = new URL(req.url, 'http://127.0.0.1');
+  if (url.pathname === '/blank.html') {
+    res.writeHead(200, { 'content-type': 'text/html' }).end('<!doctype html><title>lbssd eigensolver benchmark</title>');
+    return;
+  }
   const [root, rel] = url.pathname.startsWith('/meshes/') ? [dir, url.pathname.slice(8)] : [webRoot, url.pathname.slice(1) || 'index.html'];
   const file = path.resolve(root, rel);
+  let body;
   try {
-    const type = file.endsWith('.wasm') ? 'application/wasm' : file.endsWith('.mjs') ? 'text/javascript' : 'text/html';
-    res.writeHead(200, { 'content-type': type }).end(readFileSync(file));
+    body = readFileSync(file);
   } catch {
     res.writeHead(404).end();
+    return;
   }
+  const type = file.endsWith('.wasm') ? 'application/wasm' : file.endsWith('.mjs') ? 'text/javascript' : 'text/html';
+  res.writeHead(200, { 'content-type': type }).end(body);
 });
 await new Promise((r) => server.listen(0, '127.0.0.1', r));
 const origin = `http://127.0.0.1:${server.address().port}`;
@@ -85,7 +92,7 @@ const context = await chromium.launchPersistentContext(profile, {
   args: ['--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--no-first-run', '--disable-quic'],
 });
 const page = await context.newPage();
-await page.goto(`${origin}/meshes/`).catch(() => {});
+await page.goto(`${origin}/blank.html`);
 const chromiumVersion = context.browser()?.version() ?? (await page.evaluate(() => navigator.userAgent));
 await page.evaluate(async (o) => {
   const { loadGeometry } = await import(`${o}/geometry.mjs`);

@@ -14,6 +14,8 @@
 // semi-definite cotangent L, lumped barycentric mass, unit-area shape, ascending eigenvalues,
 // M-orthonormal eigenvectors whose largest-magnitude entry is positive).
 
+import { readWasmSource, instantiate } from './wasm-source.mjs';
+
 /** An error reported by the geometry module; `message` is the lbssd command line's text. */
 export class GeometryError extends Error {
   constructor(message) {
@@ -25,35 +27,15 @@ export class GeometryError extends Error {
 /** Eigensolver stages of a progress report (lbssd_geometry::progress::Stage). */
 export const Stage = Object.freeze({ 0: 'factor', 1: 'lanczos', 2: 'refine' });
 
-const isNode = typeof process !== 'undefined' && !!process.versions?.node;
-
-async function readSource(source) {
-  if (source instanceof WebAssembly.Module) return source;
-  if (source instanceof ArrayBuffer || ArrayBuffer.isView(source)) return source;
-  const url = source === undefined ? new URL('./geometry.wasm', import.meta.url) : new URL(source, import.meta.url);
-  if (url.protocol === 'file:' && isNode) {
-    const { readFile } = await import('node:fs/promises');
-    return readFile(url);
-  }
-  const response = await fetch(url);
-  if (!response.ok) throw new Error(`lbssd: cannot fetch ${url}: HTTP ${response.status}`);
-  return response.arrayBuffer();
-}
-
 /**
  * Instantiates the geometry module. `source`: a URL or path (relative to this file), the module
  * bytes, or a compiled WebAssembly.Module; default ./geometry.wasm.
  * @returns {Promise<Geometry>}
  */
 export async function loadGeometry(source) {
-  const bytes = await readSource(source);
+  const bytes = await readWasmSource(source, 'geometry.wasm');
   const geo = new Geometry();
-  const imports = { lbssd: { progress: (...a) => geo._progress(...a) } };
-  const instance =
-    bytes instanceof WebAssembly.Module
-      ? await WebAssembly.instantiate(bytes, imports)
-      : (await WebAssembly.instantiate(bytes, imports)).instance;
-  geo._attach(instance);
+  geo._attach(await instantiate(bytes, { lbssd: { progress: (...a) => geo._progress(...a) } }));
   return geo;
 }
 

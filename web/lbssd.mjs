@@ -20,6 +20,8 @@
 // detected here, LbssdError (with .code and .codeName) for anything the module rejects. A call
 // that throws returns nothing, so no wrong result can pass silently.
 
+import { readWasmSource, instantiate } from './wasm-source.mjs';
+
 /** Numeric error codes of the module (core/wasm/src/error.rs). */
 export const ErrorCode = Object.freeze({
   OK: 0,
@@ -58,33 +60,14 @@ export class LbssdError extends Error {
   }
 }
 
-const isNode = typeof process !== 'undefined' && !!process.versions?.node;
-
-async function readSource(source) {
-  if (source instanceof WebAssembly.Module) return source;
-  if (source instanceof ArrayBuffer || ArrayBuffer.isView(source)) return source;
-  const url = source === undefined ? new URL('./lbssd.wasm', import.meta.url) : new URL(source, import.meta.url);
-  if (url.protocol === 'file:' && isNode) {
-    const { readFile } = await import('node:fs/promises');
-    return readFile(url);
-  }
-  const response = await fetch(url);
-  if (!response.ok) throw new Error(`lbssd: cannot fetch ${url}: HTTP ${response.status}`);
-  return response.arrayBuffer();
-}
-
 /**
  * Instantiates the module. `source`: a URL or path string (relative to this file), a URL, the
  * module bytes (ArrayBuffer or view), or a compiled WebAssembly.Module; default ./lbssd.wasm.
  * @returns {Promise<Lbssd>}
  */
 export async function load(source) {
-  const bytes = await readSource(source);
-  const instance =
-    bytes instanceof WebAssembly.Module
-      ? await WebAssembly.instantiate(bytes, {})
-      : (await WebAssembly.instantiate(bytes, {})).instance;
-  return new Lbssd(instance);
+  const bytes = await readWasmSource(source, 'lbssd.wasm');
+  return new Lbssd(await instantiate(bytes, {}));
 }
 
 function asBytes(data, what) {

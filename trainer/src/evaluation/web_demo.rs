@@ -405,20 +405,10 @@ mod tests {
             ..WormParams::default()
         };
         let prep = |pose| {
-            super::super::prepare::prepare("w", "worm", worm(&p, pose, 3), 20, None, 1).unwrap()
+            super::super::prepare::prepare("w", "worm", worm(&p, pose, 3), 30, None, 1).unwrap()
         };
         let (a, b) = (prep(8), prep(9));
-        let model = TrainedModel {
-            eigenpairs: 20,
-            spline: lbssd_core::SplineTable {
-                bases: 10,
-                origin: -15.0,
-                spacing: 5.0,
-            },
-            wks_energies: None,
-            zscore: None,
-            mlp: crate::learning::nn::Mlp::new(&[10, 16, 32], crate::learning::nn::Act::Tanh, 7),
-        };
+        let model = crate::learning::model::fixtures::model(7);
         let expected = ExpectedAccuracy {
             pairs: 1,
             hit1: 0.5,
