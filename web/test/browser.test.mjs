@@ -230,6 +230,7 @@ test('two uploaded meshes give what lbssd spectrum, encode and match give', asyn
   const differing = [new Set(), new Set()];
   let flipped = 0;
   let worstFlip = 0;
+  let nearZero = 0; // native bits whose pre-activation is within the tolerance: the ones that may flip
   for (let s = 0; s < 2; s++) {
     const native = readCodes(await readFile(path.join(upload, `${names[s]}.codes`)));
     const pre = readNpy(await readFile(path.join(upload, `${names[s]}_pre.npy`)));
@@ -237,6 +238,7 @@ test('two uploaded meshes give what lbssd spectrum, encode and match give', asyn
     assert.deepEqual(pre.shape, [native.count, bits]);
     for (let v = 0; v < native.count; v++) {
       for (let i = 0; i < bits; i++) {
+        if (Math.abs(pre.at(v, i)) <= PRE_ACTIVATION_TOLERANCE) nearZero++;
         const a = (own.codes[s][v * cb + (i >> 3)] >> (i & 7)) & 1;
         const b = (native.bytes[v * cb + (i >> 3)] >> (i & 7)) & 1;
         if (a !== b) {
@@ -264,6 +266,7 @@ test('two uploaded meshes give what lbssd spectrum, encode and match give', asyn
   const summary = {
     eigenvalueMaxRelDiff: worstEig,
     bitsCompared: 2 * own.vertices[0] * bits,
+    bitsWithinTolerance: nearZero,
     bitsFlipped: flipped,
     worstFlippedPreActivation: worstFlip,
     verticesWithFlips: [differing[0].size, differing[1].size],
@@ -289,13 +292,20 @@ test('two uploaded meshes give what lbssd spectrum, encode and match give', asyn
   await page.close();
 });
 
-test('a broken file shows the CLI message; a mesh over the limit is refused naming it', async () => {
+test('a broken file (dropped) shows the CLI message; a mesh over the limit is refused naming it', async () => {
   const base = await origin(webRoot);
   const { page, log } = await openPage(base);
   const cliError = (await readFile(path.join(upload, 'broken.stderr'), 'utf8')).trim();
   assert.match(cliError, /^lbssd: error: /);
-  await page.setInputFiles('#file-a', path.join(upload, 'broken.off'));
-  await page.setInputFiles('#file-b', path.join(upload, 'worm_b.ply'));
+  // This time by drag and drop: both files dropped at once, A first.
+  const files = await Promise.all(['broken.off', 'worm_b.ply'].map(async (n) => ({ name: n, data: Array.from(await readFile(path.join(upload, n))) })));
+  const dt = await page.evaluateHandle((fs) => {
+    const t = new DataTransfer();
+    for (const f of fs) t.items.add(new File([new Uint8Array(f.data)], f.name));
+    return t;
+  }, files);
+  await page.dispatchEvent('#drop', 'drop', { dataTransfer: dt });
+  assert.equal(await text(page, '#progress-text'), 'A: broken.off, B: worm_b.ply');
   await page.click('#run');
   await page.waitForSelector('#status[data-state="result"], #status[data-state="failed"]', { timeout: 120_000 });
   assert.equal(await page.getAttribute('#status', 'data-state'), 'failed');

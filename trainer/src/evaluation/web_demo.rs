@@ -435,7 +435,23 @@ mod tests {
         let o = &d.outcome;
         let top1 = (0..n).filter(|&i| o.a_to_b[i].index as usize == i).count();
         assert_eq!(o.top1, top1 as f64 / n as f64);
-        assert!(o.hit1 >= o.top1 && o.hit1 <= 1.0);
+        // hit@1%: expected rank (ties at their expectation) within max(1, 1% of B), recomputed
+        // here from the core's rank_of on the stored codes.
+        let Codes::B32(ca) = &o.codes[0] else {
+            panic!("32-bit codes expected")
+        };
+        let Codes::B32(cb) = &o.codes[1] else {
+            panic!("32-bit codes expected")
+        };
+        let limit = (0.01 * n as f64).max(1.0);
+        let hits = (0..n)
+            .filter(|&i| lbssd_core::rank_of(&ca[i], cb, i).unwrap().expected() <= limit)
+            .count();
+        assert_eq!(o.hit1, hits as f64 / n as f64);
+        assert!(
+            o.hit1 > 0.0,
+            "a fixture model still ranks some true matches first"
+        );
         let json = d.expected_json();
         assert!(
             json.contains(&format!("\"mutual\": {},", o.mutual)),
