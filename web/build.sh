@@ -32,7 +32,7 @@ step "build the WASM module (core/wasm, release profile: opt-level s, fat LTO, p
 export_cargo build --locked --release --target wasm32-unknown-unknown -p lbssd-wasm
 raw="$WASM_DIR"/target/wasm32-unknown-unknown/release/lbssd_wasm.wasm
 # Binaryen's wasm-opt (npm package `binaryen`, pinned in package-lock.json) shrinks rustc's output
-# by about 17 % (71,624 -> 59,174 bytes on format v2 with the WKS path). -Oz keeps IEEE float semantics, so the
+# by about 17 % (72,570 -> 60,030 bytes on format v2 with the WKS path). -Oz keeps IEEE float semantics, so the
 # module's results stay bit-identical to the native core (checked by the tests).
 node_modules/.bin/wasm-opt -Oz --enable-bulk-memory --enable-sign-ext --enable-mutable-globals \
     --enable-nontrapping-float-to-int "$raw" -o lbssd.wasm.tmp

@@ -33,6 +33,13 @@ async function makeViewer() {
   scene.background = new THREE.Color(0x1a1a1a);
   const camera = new THREE.PerspectiveCamera(35, host.clientWidth / host.clientHeight, 0.1, 100);
   camera.position.set(0, 0.6, 7.5);
+  // Far enough that both shapes (x in ±3.1, y in ±1.4, see show()) fit the view whatever its
+  // aspect; the direction the user rotated to is kept.
+  const fit = () => {
+    const t = Math.tan(THREE.MathUtils.degToRad(camera.fov / 2));
+    camera.position.setLength(Math.max(1.7 / t, 3.3 / (t * camera.aspect)));
+  };
+  fit();
   scene.add(new THREE.HemisphereLight(0xffffff, 0x444444, 1.6));
   const sun = new THREE.DirectionalLight(0xffffff, 1.4);
   sun.position.set(2, 3, 4);
@@ -46,6 +53,7 @@ async function makeViewer() {
   window.addEventListener('resize', () => {
     camera.aspect = host.clientWidth / host.clientHeight;
     camera.updateProjectionMatrix();
+    fit();
     renderer.setSize(host.clientWidth, host.clientHeight);
   });
   let meshes = [];

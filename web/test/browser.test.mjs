@@ -10,13 +10,14 @@
 //   file is the page's correspondence in the CLI's format;
 // - a broken file shows the CLI's error message; a mesh over the size limit is refused naming it;
 // - no request leaves the page's origin, and none at all is made after the page has loaded;
-// - the page works from the npm package too (`npm pack`, unpacked, served on its own).
+// - the page works offline from `python3 -m http.server` and from the npm package (`npm pack`,
+//   unpacked, served on its own).
 // Screenshots of every state go to web/out/screenshots/. CHROMIUM overrides the browser path.
 import { test, after, before } from 'node:test';
 import assert from 'node:assert/strict';
 import { createServer } from 'node:http';
 import { readFile, mkdtemp, mkdir, rm, writeFile } from 'node:fs/promises';
-import { execFileSync } from 'node:child_process';
+import { execFileSync, spawn } from 'node:child_process';
 import { tmpdir } from 'node:os';
 import { fileURLToPath } from 'node:url';
 import path from 'node:path';
@@ -78,7 +79,8 @@ const context = await chromium.launchPersistentContext(userDataDir, {
   executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
   headless: true,
   acceptDownloads: true,
-  viewport: { width: 1280, height: 760 },
+  // Tall enough that the side panel (its table of numbers) is whole in the screenshots.
+  viewport: { width: 1280, height: 1200 },
   args: [
     '--no-sandbox',
     '--disable-gpu',
@@ -331,6 +333,42 @@ test('a broken file (dropped) shows the CLI message; a mesh over the limit is re
   await page.close();
 });
 
+/** `python3 -m http.server` on 127.0.0.1 (ephemeral port) serving `root`; resolves to its origin. */
+function pythonServer(root) {
+  const py = spawn('python3', ['-u', '-m', 'http.server', '--bind', '127.0.0.1', '--directory', root, '0'], { stdio: ['ignore', 'pipe', 'pipe'] });
+  const stop = () => py.kill();
+  return new Promise((resolve, reject) => {
+    let out = '';
+    const timer = setTimeout(() => reject(new Error(`python3 -m http.server did not start: ${out}`)), 20_000);
+    py.on('error', reject);
+    py.on('exit', (code) => reject(new Error(`python3 -m http.server exited (${code}): ${out}`)));
+    py.stdout.on('data', (d) => {
+      out += d;
+      const m = /port (\d+)/.exec(out);
+      if (m) {
+        clearTimeout(timer);
+        resolve({ base: `http://127.0.0.1:${m[1]}`, stop });
+      }
+    });
+    py.stderr.on('data', () => {}); // its request log
+  });
+}
+
+test('the page works offline from python3 -m http.server', async () => {
+  const { base, stop } = await pythonServer(webRoot);
+  try {
+    const { page, log } = await openPage(base);
+    await checkDefault(page);
+    await page.screenshot({ path: path.join(shots, '6-python-http-server.png') });
+    assert.deepEqual(log.foreign, []);
+    assert.deepEqual(log.late, []);
+    assert.deepEqual(log.problems, []);
+    await page.close();
+  } finally {
+    stop();
+  }
+});
+
 test('the page works offline from the npm package', async () => {
   const dir = await mkdtemp(path.join(tmpdir(), 'lbssd-npm-'));
   try {
@@ -340,7 +378,7 @@ test('the page works offline from the npm package', async () => {
     const base = await origin(path.join(dir, 'package'));
     const { page, log } = await openPage(base);
     await checkDefault(page);
-    await page.screenshot({ path: path.join(shots, '6-from-npm-package.png') });
+    await page.screenshot({ path: path.join(shots, '7-from-npm-package.png') });
     assert.deepEqual(log.foreign, []);
     assert.deepEqual(log.late, []);
     assert.deepEqual(log.problems, []);
