@@ -227,14 +227,16 @@ function showOwnResult(m) {
   r.checksums = [a.checksum, b.checksum];
   state.own = r;
   showNumbers(r, null);
-  $('refinement').textContent = m.refined ? 'ZoomOut' : 'not available in this build (raw Hamming top-1 matches, as lbssd match)';
+  // With a refinement (worker.mjs, refineCorrespondence) the refined matches are shown and saved.
+  const final = m.refined ?? { ab: m.ab, ba: m.ba };
+  $('refinement').textContent = m.refined ? `${m.refined.method} (the colours and the saved file use the refined matches)` : 'not available in this build (raw Hamming top-1 matches, as lbssd match)';
   const warn = [a, b].flatMap((s) => s.warnings.map((w) => `${s.name}: warning: ${w}`));
   $('progress-text').textContent = warn.join('\n');
   const stem = (n) => n.replace(/\.[^.]*$/, '');
-  saved = { name: `${stem(a.name)}_to_${stem(b.name)}.txt`, text: correspondenceText(m.ab) };
+  saved = { name: `${stem(a.name)}_to_${stem(b.name)}.txt`, text: correspondenceText(final.ab) };
   $('save').disabled = false;
   const colA = positionColours(a.positions);
-  show([a, b], [colA, matchedColours(colA, m.ba)], `${a.name} → ${b.name} (your meshes)`).then(() =>
+  show([a, b], [colA, matchedColours(colA, final.ba)], `${a.name} → ${b.name} (your meshes)`).then(() =>
     setStatus('result', `done: your ${a.vertices} + ${b.vertices} vertices matched in this page (eigenpairs in ${((m.timings.eigen0 + m.timings.eigen1) / 1000).toFixed(1)} s)`),
   );
 }

@@ -35,10 +35,13 @@ const isTrap = (e) => e instanceof WebAssembly.RuntimeError || e?.cause instance
 /**
  * The correspondence refinement step — the plug-in point for the correspondence issue's ZoomOut
  * (lbssd-geometry's refinement, not on this branch yet). It receives both spectra and the raw
- * Hamming matches and returns refined matches `{ index: Uint32Array }` for every vertex of A, or
- * null when no refinement is available (then the page shows and saves the raw matches, as
- * `lbssd match` does). When the geometry module gains a refinement export, call it here through
- * `geo` (it runs in this worker, with its own progress stage 'correspondence-refinement').
+ * Hamming matches (`ab`: A → B, `ba`: B → A, each `{ index, distance }`) and returns null when no
+ * refinement is available (then the page shows and saves the raw matches, as `lbssd match`
+ * does), or `{ method, ab, ba }` in the same shapes as the raw matches (`distance`: the Hamming
+ * distance of the refined pair's codes, so the saved file keeps `lbssd match`'s format). The page
+ * already uses them when present: it colours B by the refined `ba`, saves the refined `ab` and
+ * names `method`. When the geometry module gains a refinement export, call it here through `geo`
+ * (it runs in this worker, with its own progress stage 'correspondence-refinement').
  */
 function refineCorrespondence(/* geo, spectra, raw */) {
   return null;
@@ -102,7 +105,7 @@ async function run({ files, model: modelBytes }) {
     timings.match = performance.now() - t2;
     // ── Correspondence refinement (ZoomOut) plugs in here ─────────────────────────────────
     progress(null, 'correspondence-refinement');
-    const refined = refineCorrespondence(geo, spectra, ab);
+    const refined = refineCorrespondence(geo, spectra, { ab, ba });
     // ───────────────────────────────────────────────────────────────────────────────────────
     timings.total = performance.now() - t0;
     const shapes = meshes.map((m, i) => ({
@@ -119,6 +122,7 @@ async function run({ files, model: modelBytes }) {
       bits: codes[i].bits,
     }));
     const transfer = [ab.index.buffer, ab.distance.buffer, ba.index.buffer, ba.distance.buffer];
+    if (refined) for (const x of [refined.ab, refined.ba]) transfer.push(x.index.buffer, x.distance.buffer);
     for (const s of shapes) transfer.push(s.positions.buffer, s.faces.buffer, s.codes.buffer);
     postMessage({ type: 'result', shapes, ab, ba, refined, timings, model: model.summary }, transfer);
   } catch (e) {
