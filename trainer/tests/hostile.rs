@@ -401,12 +401,19 @@ fn multi_file_commands_write_all_their_outputs_or_none() {
     assert_eq!(code, Some(1), "{stderr}");
     assert!(stderr.contains("busy.npz"), "{stderr}");
     assert_eq!(tree(&d), before);
-    // `export-web`: the pack and expected.json go together.
+    // `export-web`: the pack, expected.json and the model go together; a folder where one of
+    // them goes is refused (before the training), naming it, with nothing written.
     std::fs::create_dir_all(d.join("web/expected.json")).unwrap();
     let before = tree(&d);
-    let (code, stderr) = lbssd_in(&d, "export-web -o {d}/web --subdivisions 1 -k 4");
+    let (code, stderr) = lbssd_in(&d, "export-web -o {d}/web --quiet");
     assert_eq!(code, Some(1), "{stderr}");
-    assert!(stderr.contains("expected.json"), "{stderr}");
+    assert!(stderr.contains("expected.json: is a folder"), "{stderr}");
+    assert_eq!(tree(&d), before);
+    std::fs::write(d.join("webfile"), b"not a folder").unwrap();
+    let before = tree(&d);
+    let (code, stderr) = lbssd_in(&d, "export-web -o {d}/webfile --quiet");
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("webfile: is not a folder"), "{stderr}");
     assert_eq!(tree(&d), before);
     // Two inputs with the same stem cannot share one PLY name: refused before any work.
     let (code, stderr) = lbssd_in(

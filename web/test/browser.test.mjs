@@ -135,6 +135,14 @@ async function openPage(base) {
 
 const text = async (page, id) => (await page.textContent(id)).trim();
 
+/** The page made no request to another origin, none after loading, and logged no error; closes it. */
+async function closeClean(page, log) {
+  assert.deepEqual(log.foreign, [], 'the page must work offline (only its own origin)');
+  assert.deepEqual(log.late, [], 'no request after the page has loaded (a person\'s meshes stay in the page)');
+  assert.deepEqual(log.problems, []);
+  await page.close();
+}
+
 /** Share of lit pixels in the left and right halves of the 3D view. */
 async function coverage(page) {
   await page.waitForTimeout(500); // a few animation frames
@@ -174,10 +182,7 @@ test('the default page shows the trained pair with the native hit rates', async 
   const { page, log } = await openPage(base);
   await checkDefault(page);
   await page.screenshot({ path: path.join(shots, '1-default.png') });
-  assert.deepEqual(log.foreign, [], 'the page must work offline (only its own origin)');
-  assert.deepEqual(log.late, [], 'no request after the page has loaded');
-  assert.deepEqual(log.problems, []);
-  await page.close();
+  await closeClean(page, log);
 });
 
 test('two uploaded meshes give what lbssd spectrum, encode and match give', async () => {
@@ -288,10 +293,7 @@ test('two uploaded meshes give what lbssd spectrum, encode and match give', asyn
   assert.equal(saved.length, own.vertices[0]);
   saved.forEach((l, q) => assert.equal(l, `${own.ab[q]} ${own.abDistance[q]}`));
 
-  assert.deepEqual(log.foreign, []);
-  assert.deepEqual(log.late, [], 'no request after the page has loaded (the meshes stay in the page)');
-  assert.deepEqual(log.problems, []);
-  await page.close();
+  await closeClean(page, log);
 });
 
 test('a broken file (dropped) shows the CLI message; a mesh over the limit is refused naming it', async () => {
@@ -328,9 +330,7 @@ test('a broken file (dropped) shows the CLI message; a mesh over the limit is re
     `big.off: ${max + 1} vertices is more than this page's limit of ${max} vertices (the lbssd command line has no limit)`,
   );
   await page.screenshot({ path: path.join(shots, '5-too-large.png') });
-  assert.deepEqual(log.late, []);
-  assert.deepEqual(log.problems, []);
-  await page.close();
+  await closeClean(page, log);
 });
 
 /** `python3 -m http.server` on 127.0.0.1 (ephemeral port) serving `root`; resolves to its origin. */
@@ -360,10 +360,7 @@ test('the page works offline from python3 -m http.server', async () => {
     const { page, log } = await openPage(base);
     await checkDefault(page);
     await page.screenshot({ path: path.join(shots, '6-python-http-server.png') });
-    assert.deepEqual(log.foreign, []);
-    assert.deepEqual(log.late, []);
-    assert.deepEqual(log.problems, []);
-    await page.close();
+    await closeClean(page, log);
   } finally {
     stop();
   }
@@ -379,10 +376,7 @@ test('the page works offline from the npm package', async () => {
     const { page, log } = await openPage(base);
     await checkDefault(page);
     await page.screenshot({ path: path.join(shots, '7-from-npm-package.png') });
-    assert.deepEqual(log.foreign, []);
-    assert.deepEqual(log.late, []);
-    assert.deepEqual(log.problems, []);
-    await page.close();
+    await closeClean(page, log);
   } finally {
     await rm(dir, { recursive: true, force: true });
   }

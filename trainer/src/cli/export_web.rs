@@ -10,6 +10,13 @@ use crate::formats::atomic::Transaction;
 use crate::learning::train::Progress;
 use std::path::Path;
 
+/// The pack's file name in the output folder.
+const PACK: &str = "demo.lbssdweb";
+/// The native results' file name.
+const EXPECTED: &str = "expected.json";
+/// The packed model's file name.
+const MODEL: &str = "model.lbssd";
+
 /// Builds the demo pack into `dir`: without `data` from `lbssd demo`'s procedural protocol,
 /// with it from the SCAPE protocol (never to be redistributed); LBSSD at `bits` bits.
 ///
@@ -24,6 +31,23 @@ pub fn run(
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<(), JobError> {
     check_bits(bits)?;
+    // The outputs are checked before the minute of training: a folder where a file goes (or a
+    // file where the folder goes) is refused now, naming it, with nothing written.
+    for (path, want_dir) in [
+        (dir.to_path_buf(), true),
+        (dir.join(PACK), false),
+        (dir.join(EXPECTED), false),
+        (dir.join(MODEL), false),
+    ] {
+        if let Ok(m) = std::fs::metadata(&path) {
+            if m.is_dir() != want_dir {
+                let what = if want_dir { "not a folder" } else { "a folder" };
+                return Err(io(&path)(std::io::Error::other(format!(
+                    "is {what}; export-web writes {PACK}, {EXPECTED} and {MODEL} into a folder"
+                ))));
+            }
+        }
+    }
     let source = match data {
         None => WebDemoSource::Procedural,
         Some(root) => WebDemoSource::Scape {
@@ -37,13 +61,13 @@ pub fn run(
     // Both files or neither: the page and its browser test read them as a pair.
     let mut tx = Transaction::new();
     tx.create_dir_all(dir).map_err(io(dir))?;
-    let pack = dir.join("demo.lbssdweb");
+    let pack = dir.join(PACK);
     tx.write_bytes(&pack, &bytes).map_err(io(&pack))?;
-    let expected = dir.join("expected.json");
+    let expected = dir.join(EXPECTED);
     tx.write_bytes(&expected, d.expected_json().as_bytes())
         .map_err(io(&expected))?;
     // The packed model on its own, for the CLI (`lbssd match --model web/demo/model.lbssd`).
-    let model = dir.join("model.lbssd");
+    let model = dir.join(MODEL);
     tx.write_bytes(&model, &d.pack.model).map_err(io(&model))?;
     tx.commit()?;
     let o = &d.outcome;
