@@ -405,7 +405,8 @@ mod tests {
             ..WormParams::default()
         };
         let prep = |pose| {
-            super::super::prepare::prepare("w", "worm", worm(&p, pose, 3), 30, None, 1).unwrap()
+            crate::evaluation::prepare::prepare("w", "worm", worm(&p, pose, 3), 30, None, 1)
+                .unwrap()
         };
         let (a, b) = (prep(8), prep(9));
         let model = crate::learning::model::fixtures::model(7);
