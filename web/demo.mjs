@@ -278,11 +278,18 @@ function wireUploads() {
     e.preventDefault();
     drop.classList.remove('over');
     const files = [...e.dataTransfer.files];
+    // The file inputs show the dropped files too (assigning `files` fires no change event).
+    const pick = (i, f) => {
+      choose(i, f);
+      const t = new DataTransfer();
+      t.items.add(f);
+      $(i === 0 ? 'file-a' : 'file-b').files = t.files;
+    };
     if (files.length >= 2) {
-      choose(0, files[0]);
-      choose(1, files[1]);
+      pick(0, files[0]);
+      pick(1, files[1]);
     } else if (files.length === 1) {
-      choose(chosen[0] ? 1 : 0, files[0]);
+      pick(chosen[0] ? 1 : 0, files[0]);
     }
     $('progress-text').textContent = `A: ${chosen[0]?.name ?? '–'}, B: ${chosen[1]?.name ?? '–'}`;
   });

@@ -310,6 +310,7 @@ test('a broken file (dropped) shows the CLI message; a mesh over the limit is re
   }, files);
   await page.dispatchEvent('#drop', 'drop', { dataTransfer: dt });
   assert.equal(await text(page, '#progress-text'), 'A: broken.off, B: worm_b.ply');
+  assert.deepEqual(await page.evaluate(() => ['file-a', 'file-b'].map((id) => document.getElementById(id).files[0]?.name)), ['broken.off', 'worm_b.ply']);
   await page.click('#run');
   await page.waitForSelector('#status[data-state="result"], #status[data-state="failed"]', { timeout: 120_000 });
   assert.equal(await page.getAttribute('#status', 'data-state'), 'failed');
