@@ -61,6 +61,7 @@ fn run(shapes: &[PreparedShape], seeds: usize) -> Result<Vec<PairResult>, Experi
         cfg: &config(),
         seeds,
         samples: 60,
+        maps: None,
     };
     run_benchmark(&plan, &mut |_| {}, &mut |_| {}).map(|b| b.results)
 }

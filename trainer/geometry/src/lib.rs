@@ -4,7 +4,8 @@
 //! eigensolver build on it): triangle meshes and their file formats ([`mesh`]), the cotangent
 //! Laplace–Beltrami operator and lumped mass ([`operators`]), the `k` smallest eigenpairs of
 //! `L φ = λ M φ` ([`eigen`]), heat-method geodesics ([`geodesic`]), a mesh's spectrum end to end
-//! with its `.spec` format ([`spectrum`]), and procedural shapes ([`shapes`]).
+//! with its `.spec` format ([`spectrum`]), procedural shapes ([`shapes`]), and map refinement
+//! with the orientation cue ([`refine`]: ZoomOut, nearest neighbours, reflection-odd descriptors).
 //!
 //! Conventions (stated in full in each module): `L` is positive semi-definite, `M` lumped
 //! barycentric, shapes are scaled to unit area before their spectrum, eigenvalues ascend and
@@ -23,5 +24,6 @@ pub mod interrupt;
 pub mod mesh;
 pub mod operators;
 mod par;
+pub mod refine;
 pub mod shapes;
 pub mod spectrum;

@@ -159,6 +159,10 @@ pub enum Command {
         /// Output folder.
         #[arg(long, default_value = "out/eval")]
         out: PathBuf,
+        /// Skip the map rows (the raw, refined and oriented LBSSD maps and the refined WKS
+        /// maps, scored by geodesic error and failure rate; see docs/correspondence.md).
+        #[arg(long)]
+        no_maps: bool,
         // Progress display (`--quiet`, `--log`); undocumented here so clap adds no heading.
         #[allow(missing_docs)]
         #[command(flatten)]
@@ -200,6 +204,53 @@ pub enum Command {
         /// colour.
         #[arg(long)]
         ply: Option<PathBuf>,
+        /// A precomputed `.spec` of mesh A (checked against it).
+        #[arg(long)]
+        spectrum_a: Option<PathBuf>,
+        /// A precomputed `.spec` of mesh B (checked against it).
+        #[arg(long)]
+        spectrum_b: Option<PathBuf>,
+    },
+    /// A dense correspondence from A to B: codes (batched encoder), the initial Hamming map,
+    /// ZoomOut refinement (the basis growing from --k-start to --k-end eigenfunctions) with the
+    /// orientation cue (reflection-odd descriptors; both meshes need consistently oriented
+    /// faces). Writes one line per vertex of A, in A's vertex order: the 0-based index of its
+    /// image on B.
+    Correspond {
+        /// Mesh A (.off, .obj, .ply): every vertex of A gets a line.
+        a: PathBuf,
+        /// Mesh B: the map's images are vertices of B.
+        b: PathBuf,
+        /// Model file.
+        #[arg(long)]
+        model: PathBuf,
+        /// Output map file (written atomically).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Also write both meshes as PLY into this folder, coloured so matched vertices share a
+        /// colour.
+        #[arg(long)]
+        ply: Option<PathBuf>,
+        /// The raw Hamming map, not refined (and without the orientation cue).
+        #[arg(long)]
+        raw: bool,
+        /// Refine without the orientation cue (intrinsic only: a left/right mirror map is then
+        /// as likely as the right one; for meshes whose faces are not consistently oriented).
+        #[arg(long)]
+        no_orientation: bool,
+        /// Eigenfunctions of the first refinement step.
+        #[arg(long, default_value_t = 20)]
+        k_start: usize,
+        /// Eigenfunctions of the last refinement step.
+        #[arg(long, default_value_t = 120)]
+        k_end: usize,
+        /// Eigenfunctions added per step.
+        #[arg(long, default_value_t = 5)]
+        step: usize,
+        /// Vertices of A the refinement iterates on (spectral farthest points; 0 = all); the
+        /// last step maps every vertex.
+        #[arg(long, default_value_t = 2000)]
+        samples: usize,
         /// A precomputed `.spec` of mesh A (checked against it).
         #[arg(long)]
         spectrum_a: Option<PathBuf>,

@@ -45,6 +45,7 @@ pub fn demo(
                     title: "Procedural worms",
                     preamble: &preamble,
                     results: &r.pairs,
+                    maps: &[],
                     fitted: &r.fitted,
                     pair: (&r.test[0], &r.test[1]),
                 },
@@ -62,6 +63,7 @@ pub fn demo(
                 epochs: None,
                 seeds: 1,
                 command: "lbssd demo --data DIR".into(),
+                maps: Some(crate::evaluation::runner::MapPlan::default()),
             };
             let scape = eval(&options(Protocol::Scape), outputs, log, progress)?;
             if !root.join("tosca").is_dir() {

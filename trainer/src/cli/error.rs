@@ -81,6 +81,22 @@ pub enum JobError {
         /// Why.
         source: crate::geometry::geodesic::GeodesicError,
     },
+    /// A correspondence could not be computed (`lbssd correspond`).
+    #[error("{path}: {source}")]
+    Correspond {
+        /// Shape A's file (the map's queries).
+        path: PathBuf,
+        /// Why.
+        source: crate::evaluation::mapping::MapError,
+    },
+    /// A mesh's faces are not consistently oriented (needed by the orientation cue).
+    #[error("{path}: {source}")]
+    Orientation {
+        /// The mesh.
+        path: PathBuf,
+        /// What is wrong.
+        source: crate::geometry::refine::OrientationError,
+    },
     /// The browser demo's pack could not be built.
     #[error(transparent)]
     WebDemo(#[from] crate::evaluation::web_demo::DemoError),

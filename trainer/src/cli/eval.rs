@@ -68,6 +68,9 @@ pub struct EvalOptions {
     pub seeds: usize,
     /// The command line to quote in the report.
     pub command: String,
+    /// The map rows (raw, refined and oriented LBSSD maps, refined WKS maps); `None`:
+    /// descriptors only (`--no-maps`).
+    pub maps: Option<crate::evaluation::runner::MapPlan>,
 }
 
 /// `lbssd eval`: fits the methods on the protocol's training shapes and evaluates every test
@@ -118,6 +121,7 @@ pub fn eval(
         cfg: &cfg,
         seeds: opts.seeds,
         samples: 1000,
+        maps: opts.maps,
     };
     let bench = run_benchmark(&plan, log, progress)?;
     let seeds = if opts.seeds > 1 {
@@ -146,6 +150,7 @@ pub fn eval(
             title: dataset.title(),
             preamble: &preamble,
             results: &bench.results,
+            maps: &bench.maps,
             fitted: &bench.fitted,
             pair: (&split.test[0], &split.test[1]),
         },

@@ -6,6 +6,7 @@
 
 pub mod args;
 pub mod bench;
+pub mod correspond;
 pub mod demo;
 pub mod encode;
 pub mod error;
@@ -95,6 +96,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
             epochs,
             seeds,
             out,
+            no_maps,
             ui,
         } => {
             let opts = eval::EvalOptions {
@@ -108,6 +110,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
                 epochs,
                 seeds,
                 command: std::env::args().collect::<Vec<_>>().join(" "),
+                maps: (!no_maps).then(crate::evaluation::runner::MapPlan::default),
             };
             let o = with_ui(&ui, |outputs, log, progress| {
                 eval::eval(&opts, outputs, log, progress)
@@ -151,6 +154,65 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
                 ply.as_deref(),
             )?;
             println!("wrote {} ({} matches)", output.display(), m.len());
+        }
+        Command::Correspond {
+            a,
+            b,
+            model,
+            output,
+            ply,
+            raw,
+            no_orientation,
+            k_start,
+            k_end,
+            step,
+            samples,
+            spectrum_a,
+            spectrum_b,
+        } => {
+            let params = crate::evaluation::mapping::CorrespondParams {
+                refine: (!raw).then_some(crate::geometry::refine::ZoomOutParams {
+                    k_start,
+                    k_end,
+                    step,
+                    samples,
+                    ..Default::default()
+                }),
+                cue: (!raw && !no_orientation)
+                    .then(crate::evaluation::mapping::OrientationCue::default),
+            };
+            let job = correspond::CorrespondJob {
+                model: &model,
+                shapes: [&a, &b],
+                spectra: [spectrum_a.as_deref(), spectrum_b.as_deref()],
+                output: &output,
+                ply: ply.as_deref(),
+                params,
+            };
+            let r = correspond::run(&job)?;
+            let o = r.orientation;
+            println!(
+                "wrote {} ({} lines, one per vertex of A; mapped triangles: {:.1}% of A's area \
+                 keeps its orientation, {:.1}% is turned over)",
+                output.display(),
+                r.map.len(),
+                100.0 * o.preserved,
+                100.0 * o.reversed
+            );
+            if o.is_mirrored() {
+                eprintln!(
+                    "lbssd: warning: the map turns most of A's triangles over: it is a mirror \
+                     (left/right) map{}",
+                    if params.cue.is_none() {
+                        "; run without --raw/--no-orientation to use the orientation cue"
+                    } else {
+                        "; check that both meshes' faces point outward"
+                    }
+                );
+            }
+            if let Some(dir) = &ply {
+                println!("wrote {}", dir.display());
+            }
         }
         Command::Inspect { model } => inspect::run(&model)?,
         Command::Quantize { model, output } => quantize::run(&model, &output)?,

@@ -51,6 +51,8 @@ pub struct RunOutputs<'a> {
     pub preamble: &'a str,
     /// Every per-pair result.
     pub results: &'a [PairResult],
+    /// The map rows (empty: none).
+    pub maps: &'a [crate::evaluation::map_eval::MapResult],
     /// The fitted methods with their widths.
     pub fitted: &'a [(Fitted, usize)],
     /// The pair whose correspondence is written.
@@ -69,13 +71,13 @@ pub fn save_outputs(
 ) -> Result<DemoOutputs, JobError> {
     let (out, stem) = place;
     crate::geometry::interrupt::check()?;
-    let files = crate::evaluation::report::stage_report(
+    let files = crate::evaluation::report::stage_report_with(
         tx,
         out,
         stem,
-        run.title,
-        run.preamble,
+        (run.title, run.preamble),
         run.results,
+        run.maps,
     )
     .map_err(io(out))?;
     let mut models = Vec::new();

@@ -158,6 +158,17 @@ impl Codes {
         self.len() == 0
     }
 
+    /// The codes as a `#V × r` matrix of signs: entry `(v, i)` is `+1` when bit `i` of vertex
+    /// `v`'s code is set, `−1` otherwise (bit order as in `lbssd_core`). For two such rows `a`,
+    /// `b`, `‖a − b‖² = 4 · Hamming distance`, so Euclidean nearest neighbours over these rows are
+    /// Hamming nearest neighbours (what the refinement's initial map uses).
+    pub fn signs(&self) -> faer::Mat<f64> {
+        let r = self.bits();
+        with_codes!(self, v => faer::Mat::from_fn(v.len(), r, |x, i| {
+            if v[x].bit(i) { 1.0 } else { -1.0 }
+        }))
+    }
+
     /// For every code of `self`, its nearest code in `db` (lowest index among equals), through
     /// [`super::fastmatch`] (identical to `lbssd_core::nearest`, SIMD and all cores).
     ///

@@ -1,5 +1,5 @@
 //! Colouring a correspondence: per-vertex colours for two meshes so that matched vertices share a
-//! colour (the `--ply` output of `lbssd match` and the demos). The text file is
+//! colour (the `--ply` output of `lbssd match`, `lbssd correspond` and the demos). The text file is
 //! `crate::formats::correspondence`.
 
 use crate::geometry::mesh::Mesh;
@@ -41,6 +41,18 @@ pub fn pair_colors(a: &Mesh, b_to_a: &[Match]) -> (Vec<[u8; 3]>, Vec<[u8; 3]>) {
     let cb = b_to_a
         .iter()
         .map(|m| ca.get(m.index as usize).copied().unwrap_or([128, 128, 128]))
+        .collect();
+    (ca, cb)
+}
+
+/// Colours for a map `A → B` (one vertex of B per vertex of A): B by position
+/// ([`position_colors`]), and each vertex `i` of A by the colour of its image `a_to_b[i]`, so
+/// matched vertices share a colour. An image outside B gives grey.
+pub fn map_colors(a_to_b: &[u32], b: &Mesh) -> (Vec<[u8; 3]>, Vec<[u8; 3]>) {
+    let cb = position_colors(b);
+    let ca = a_to_b
+        .iter()
+        .map(|&j| cb.get(j as usize).copied().unwrap_or([128, 128, 128]))
         .collect();
     (ca, cb)
 }

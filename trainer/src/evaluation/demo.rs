@@ -113,6 +113,7 @@ pub fn run(cfg: &DemoConfig, log: &mut dyn FnMut(&str)) -> Result<DemoResults, E
         cfg: &cfg.train_config,
         seeds: 1,
         samples: cfg.samples,
+        maps: None,
     };
     let bench = run_benchmark(&plan, log, &mut |_| {})?;
     Ok(DemoResults {

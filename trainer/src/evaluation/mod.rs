@@ -6,6 +6,8 @@
 //!   ([`protocol::Protocol`]); [`prepare`]: cached unit-area spectra of their shapes;
 //! - [`geodesics`]: geodesic ground truth of test shapes; [`pair`]: one method on one test pair;
 //!   [`runner`]: every method on every test pair ([`runner::run_benchmark`]);
+//! - [`mapping`]: dense maps (initial map, ZoomOut refinement, orientation cue) and
+//!   [`map_eval`]: their geodesic errors and failure rate; [`map_report`]: their report files;
 //! - [`report`]: CSV, markdown and SVG plots; [`correspond`]: colours for a correspondence;
 //! - [`demo`]: `lbssd demo` on procedural worms; [`web_demo`]: the browser demo's pack.
 //!
@@ -17,6 +19,9 @@ pub mod dataset;
 pub mod demo;
 pub mod error;
 pub mod geodesics;
+pub mod map_eval;
+pub mod map_report;
+pub mod mapping;
 pub mod methods;
 pub mod metrics;
 pub mod pair;

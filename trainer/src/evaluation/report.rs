@@ -423,6 +423,23 @@ pub fn stage_report(
     preamble: &str,
     results: &[PairResult],
 ) -> std::io::Result<ReportFiles> {
+    stage_report_with(tx, dir, stem, (title, preamble), results, &[])
+}
+
+/// [`stage_report`] plus the map rows of [`super::runner::Benchmark::maps`]:
+/// `<stem>_maps.csv`, `<stem>_maps_summary.csv` and a "Maps" section at the end of the markdown
+/// ([`super::map_report::stage_maps`]). Without map rows it is [`stage_report`] exactly.
+///
+/// # Errors
+/// As [`write_report`].
+pub fn stage_report_with(
+    tx: &mut Transaction,
+    dir: &Path,
+    stem: &str,
+    (title, preamble): (&str, &str),
+    results: &[PairResult],
+    maps: &[super::map_eval::MapResult],
+) -> std::io::Result<ReportFiles> {
     tx.create_dir_all(dir)?;
     let per_seed = summarise_per_seed(results);
     let summaries = summarise_seeds(&per_seed);
@@ -500,6 +517,9 @@ pub fn stage_report(
         write_text(tx, &dir.join(&ename), &svg, &mut files)?;
         let _ = writeln!(md, "\n![CMC {r} bits]({name}) ![errors {r} bits]({ename})");
     }
+    let (map_files, map_md) = super::map_report::stage_maps(tx, dir, stem, maps, results)?;
+    files.paths.extend(map_files);
+    md.push_str(&map_md);
     write_text(tx, &dir.join(format!("{stem}.md")), &md, &mut files)?;
     Ok(files)
 }

@@ -4,8 +4,12 @@
 
 use super::error::ExperimentError;
 use super::geodesics::eval_geodesics;
+use super::map_eval::{score_map, MapKind, MapResult};
+use super::mapping::{correspond, CorrespondParams, MapShape, OrientationCue, Start};
+use super::methods::Descriptors;
 use super::methods::{describe_all, fit_method, Fitted, MethodKind};
 use super::pair::{evaluate_pair, PairResult};
+use crate::geometry::refine::ZoomOutParams;
 use crate::geometry::spectrum::PreparedShape;
 use crate::learning::data::training_data;
 use crate::learning::recipe::TrainConfig;
@@ -32,6 +36,112 @@ pub struct Plan<'a> {
     pub seeds: usize,
     /// Geodesic farthest-point samples per test class for the error curves and Fig5.
     pub samples: usize,
+    /// Dense maps to evaluate as well ([`MapPlan`]); `None`: descriptors only.
+    pub maps: Option<MapPlan>,
+}
+
+/// The map rows of [`run_benchmark`]: for every LBSSD fit (each width and seed) its raw map,
+/// its refined map and its refined map with the orientation cue; for real-valued WKS its
+/// refined map with and without the cue ([`MapKind`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MapPlan {
+    /// The refinement schedule.
+    pub refine: ZoomOutParams,
+    /// The orientation cue of the oriented rows.
+    pub cue: OrientationCue,
+}
+
+impl Default for MapPlan {
+    /// The defaults of `lbssd correspond`.
+    fn default() -> Self {
+        MapPlan {
+            refine: ZoomOutParams::default(),
+            cue: OrientationCue::default(),
+        }
+    }
+}
+
+/// The map kinds run from one method's descriptors, with their settings.
+fn map_kinds(method: MethodKind, plan: &MapPlan) -> Vec<(MapKind, CorrespondParams)> {
+    let refined = CorrespondParams {
+        refine: Some(plan.refine),
+        cue: None,
+    };
+    let oriented = CorrespondParams {
+        refine: Some(plan.refine),
+        cue: Some(plan.cue),
+    };
+    match method {
+        MethodKind::Lbssd => vec![
+            (
+                MapKind::LbssdRaw,
+                CorrespondParams {
+                    refine: None,
+                    cue: None,
+                },
+            ),
+            (MapKind::LbssdRefined, refined),
+            (MapKind::LbssdOriented, oriented),
+        ],
+        MethodKind::Wks => vec![
+            (MapKind::WksRefined, refined),
+            (MapKind::WksOriented, oriented),
+        ],
+        _ => Vec::new(),
+    }
+}
+
+/// The map rows of one fitted method on every pair (see [`MapPlan`]).
+#[allow(clippy::too_many_arguments)]
+fn evaluate_maps(
+    method: MethodKind,
+    bits: usize,
+    seed: Option<u64>,
+    plan: &MapPlan,
+    (test, shapes): (&[PreparedShape], &[MapShape<'_>]),
+    descs: &[Descriptors],
+    pairs: &[(usize, usize)],
+    geo: &[super::geodesics::EvalGeodesics],
+) -> Result<Vec<MapResult>, ExperimentError> {
+    let kinds = map_kinds(method, plan);
+    if kinds.is_empty() {
+        return Ok(Vec::new());
+    }
+    let real: Vec<Option<faer::Mat<f64>>> = descs
+        .iter()
+        .map(|d| match d {
+            Descriptors::Real(m) => Some(faer::Mat::from_fn(m.ncols(), m.nrows(), |i, k| {
+                f64::from(m[(k, i)])
+            })),
+            Descriptors::Binary(_) => None,
+        })
+        .collect();
+    let start = |i: usize| match (&descs[i], &real[i]) {
+        (Descriptors::Binary(c), _) => Start::Codes(c),
+        (_, Some(m)) => Start::Real(m.as_ref()),
+        _ => unreachable!("real descriptors were converted"),
+    };
+    let mut out = Vec::new();
+    for &(i, j) in pairs {
+        for &(kind, params) in &kinds {
+            crate::geometry::interrupt::check()?;
+            let t = Instant::now();
+            let c =
+                correspond(&shapes[i], &shapes[j], start(i), start(j), &params).map_err(|e| {
+                    ExperimentError::Config(format!("{} → {}: {e}", test[i].name, test[j].name))
+                })?;
+            out.push(MapResult {
+                kind,
+                bits: if kind.is_lbssd() { bits } else { 0 },
+                pair: (test[i].name.clone(), test[j].name.clone()),
+                seed,
+                scores: score_map(&c.map, &geo[j], &geo[j].samples),
+                mirrored: c.orientation.is_mirrored(),
+                seconds: t.elapsed().as_secs_f64(),
+            });
+        }
+    }
+    Ok(out)
 }
 
 /// Fits every method of `plan` on its training shapes and evaluates it on the ordered test
@@ -65,6 +175,7 @@ pub fn run_benchmark(
         cfg,
         seeds,
         samples,
+        maps,
     } = *plan;
     if test.is_empty() {
         return Err(ExperimentError::Config("no test shapes".into()));
@@ -87,7 +198,18 @@ pub fn run_benchmark(
     crate::geometry::interrupt::check()?;
     let geo = eval_geodesics(test, samples)?;
     crate::geometry::interrupt::check()?;
+    let map_shapes: Vec<MapShape<'_>> = match maps {
+        Some(_) => test
+            .iter()
+            .map(|p| {
+                MapShape::new(&p.mesh, &p.values, p.vectors.as_ref())
+                    .map_err(|e| ExperimentError::Config(format!("{}: {e}", p.name)))
+            })
+            .collect::<Result<_, _>>()?,
+        None => Vec::new(),
+    };
     let mut results = Vec::new();
+    let mut map_results = Vec::new();
     let mut fitted_all = Vec::new();
     for &method in methods {
         let widths: Vec<usize> = if method.is_binary() {
@@ -126,6 +248,39 @@ pub fn run_benchmark(
                     r.seed = seed;
                     results.push(r);
                 }
+                if let Some(mp) = &maps {
+                    let m0 = map_results.len();
+                    map_results.extend(evaluate_maps(
+                        method,
+                        w,
+                        seed,
+                        mp,
+                        (test, &map_shapes),
+                        &descs,
+                        pairs,
+                        &geo,
+                    )?);
+                    for kind in MapKind::ALL {
+                        let rows: Vec<&MapResult> = map_results[m0..]
+                            .iter()
+                            .filter(|r| r.kind == kind)
+                            .collect();
+                        if rows.is_empty() {
+                            continue;
+                        }
+                        let n = rows.len() as f64;
+                        log(&format!(
+                            "{:>9} {:>3} bits{}: map {}: mean error {:.4} of the diameter, {} of {} pairs failed",
+                            method.name(),
+                            w,
+                            seed.filter(|_| seeds > 1).map_or(String::new(), |s| format!(" seed {s}")),
+                            kind.name(),
+                            rows.iter().map(|r| r.scores.mean_error).sum::<f64>() / n,
+                            rows.iter().filter(|r| r.scores.failed()).count(),
+                            rows.len()
+                        ));
+                    }
+                }
                 let rows = &results[start..];
                 let mean = |f: &dyn Fn(&PairResult) -> f64| {
                     rows.iter().map(f).sum::<f64>() / rows.len().max(1) as f64
@@ -153,6 +308,7 @@ pub fn run_benchmark(
     Ok(Benchmark {
         results,
         fitted: fitted_all,
+        maps: map_results,
     })
 }
 
@@ -163,4 +319,6 @@ pub struct Benchmark {
     pub results: Vec<PairResult>,
     /// The fitted methods with their widths, in the order run; of several seeds, the first's.
     pub fitted: Vec<(Fitted, usize)>,
+    /// The map rows ([`Plan::maps`]): one per (method, width, seed, pair, map kind).
+    pub maps: Vec<MapResult>,
 }

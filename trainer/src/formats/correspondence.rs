@@ -1,5 +1,7 @@
-//! Correspondence text files: one line per vertex of A, `"<matched vertex of B> <Hamming
-//! distance>"`, in A's vertex order (0-based ids), written atomically ([`super::atomic`]).
+//! Correspondence text files, written atomically ([`super::atomic`]): `lbssd match`'s one line
+//! per vertex of A, `"<matched vertex of B> <Hamming distance>"`, and `lbssd correspond`'s map
+//! file, one line per vertex of A holding its image on B ([`stage_map`]); both in A's vertex
+//! order, 0-based ids.
 
 use super::atomic::{write_atomic, Transaction};
 use lbssd_core::Match;
@@ -32,4 +34,18 @@ fn correspondence_body(w: &mut impl Write, matches: &[Match]) -> std::io::Result
         writeln!(w, "{} {}", m.index, m.distance)?;
     }
     Ok(())
+}
+
+/// Stages a map `A → B` in `tx`: one line per vertex of A, in A's vertex order, holding the
+/// 0-based index of its image on B (the `lbssd correspond` output).
+///
+/// # Errors
+/// The I/O error of writing the temporary file.
+pub fn stage_map(tx: &mut Transaction, path: &Path, map: &[u32]) -> std::io::Result<()> {
+    tx.write(path, |w| {
+        for j in map {
+            writeln!(w, "{j}")?;
+        }
+        Ok(())
+    })
 }

@@ -1,0 +1,306 @@
+//! Correspondence settings (refinement schedule, orientation cue) on validation splits of
+//! **training** shapes only, the splits of `examples/tune.rs` (no test shape of any protocol is
+//! loaded or scored):
+//!
+//! ```text
+//! cargo run --release -p lbssd-trainer --example maps_tune -- [--tosca|--humans] DATA CACHE BITS VARIANT...
+//! ```
+//!
+//! SCAPE (default): LBSSD trained on 9 of the 12 training poses, the 3 pairs among mesh012, 042
+//! and 066 scored. `--tosca`: trained on the TOSCA protocol's training shapes less dog and
+//! horse7/15; scored on dog0–2, horse7–15 and michael0–1. `--humans`: trained on SCAPE's 12
+//! training poses; scored on the pairs among gorilla1, 5, 8, 14 and among michael7–10.
+//! Models are trained once per split, width and seed and kept in `CACHE/maps-tune-*.lbssd`.
+//!
+//! Each `VARIANT` is `key=value` overrides: `start` (`lbssd` or `wks`), `refine` (`true`/`false`),
+//! `k0`, `kend`, `step`, `samples` (the schedule), `cue` (`true`/`false`), `iw` and `rw` (the
+//! cue's weights in the initial map and in the refinement), `times`, `eig`, `smooth` (the odd
+//! descriptors), `seed` (the model's). Prints per pair the mean geodesic error (fraction of the
+//! diameter), whether it fails (> 0.10) and whether the map is mirrored, then the means.
+
+use lbssd_trainer::evaluation::dataset::{load_class, Dataset, SCAPE_CLASS};
+use lbssd_trainer::evaluation::geodesics::eval_geodesics;
+use lbssd_trainer::evaluation::map_eval::score_map;
+use lbssd_trainer::evaluation::mapping::{
+    correspond, CorrespondParams, MapShape, OrientationCue, Start,
+};
+use lbssd_trainer::evaluation::methods::{fit_method, spectral_descriptor, Fitted, MethodKind};
+use lbssd_trainer::evaluation::prepare::prepare;
+use lbssd_trainer::geometry::refine::ZoomOutParams;
+use lbssd_trainer::geometry::spectrum::PreparedShape;
+use lbssd_trainer::learning::data::training_data;
+use lbssd_trainer::learning::model::TrainedModel;
+use lbssd_trainer::learning::recipe::TrainConfig;
+use std::path::Path;
+use std::time::Instant;
+
+type Error = Box<dyn std::error::Error>;
+
+struct Validation {
+    train: Vec<PreparedShape>,
+    val: Vec<PreparedShape>,
+    pairs: Vec<(usize, usize)>,
+    recipe: fn(usize) -> TrainConfig,
+}
+
+fn scape_poses(ds: &Dataset, poses: &[u32], cache: &Path) -> Result<Vec<PreparedShape>, Error> {
+    let shapes: Vec<_> = poses
+        .iter()
+        .map(|p| {
+            ds.class(SCAPE_CLASS)
+                .iter()
+                .find(|s| s.index == *p)
+                .cloned()
+                .ok_or_else(|| format!("pose {p} missing"))
+        })
+        .collect::<Result<_, _>>()?;
+    let meshes = load_class(&shapes, None)?;
+    shapes
+        .iter()
+        .zip(meshes.meshes)
+        .map(|(s, m)| Ok(prepare(&s.name, SCAPE_CLASS, m, 300, Some(cache), 1)?))
+        .collect()
+}
+
+fn pairs_among(groups: &[std::ops::Range<usize>]) -> Vec<(usize, usize)> {
+    groups
+        .iter()
+        .flat_map(|r| {
+            let first = r.start;
+            lbssd_trainer::evaluation::protocol::unordered_pairs(r.len())
+                .into_iter()
+                .map(move |(i, j)| (first + i, first + j))
+        })
+        .collect()
+}
+
+fn split(which: &str, ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
+    use lbssd_trainer::evaluation::protocol::{scape, tosca};
+    Ok(match which {
+        "--tosca" => {
+            let split = tosca(ds, 300, Some(cache), None)?;
+            let held =
+                |p: &PreparedShape| p.class == "dog" || p.name == "horse7" || p.name == "horse15";
+            let (held_out, train): (Vec<_>, Vec<_>) = split.train.into_iter().partition(held);
+            let mut val: Vec<PreparedShape> = ["dog0", "dog1", "dog2", "horse7", "horse15"]
+                .iter()
+                .map(|n| held_out.iter().find(|p| p.name == *n).cloned())
+                .collect::<Option<_>>()
+                .ok_or("validation shape missing")?;
+            val.extend(
+                train
+                    .iter()
+                    .filter(|p| p.name == "michael0" || p.name == "michael1")
+                    .cloned(),
+            );
+            Validation {
+                train,
+                val,
+                pairs: pairs_among(&[0..3, 3..5, 5..7]),
+                recipe: TrainConfig::tosca_recipe,
+            }
+        }
+        "--humans" => {
+            let train = scape(ds, 300, Some(cache))?.train;
+            let t = tosca(ds, 300, Some(cache), None)?;
+            let names = [
+                "gorilla1",
+                "gorilla5",
+                "gorilla8",
+                "gorilla14",
+                "michael7",
+                "michael8",
+                "michael9",
+                "michael10",
+            ];
+            let val = names
+                .iter()
+                .map(|n| t.train.iter().find(|p| p.name == *n).cloned())
+                .collect::<Option<_>>()
+                .ok_or("validation shape missing")?;
+            Validation {
+                train,
+                val,
+                pairs: pairs_among(&[0..4, 4..8]),
+                recipe: TrainConfig::transfer_recipe,
+            }
+        }
+        _ => Validation {
+            train: scape_poses(ds, &[0, 6, 24, 30, 36, 48, 54, 60, 70], cache)?,
+            val: scape_poses(ds, &[12, 42, 66], cache)?,
+            pairs: vec![(0, 1), (0, 2), (1, 2)],
+            recipe: TrainConfig::default_recipe,
+        },
+    })
+}
+
+fn main() -> Result<(), Error> {
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let which = match args.first().map(String::as_str) {
+        Some(f @ ("--tosca" | "--humans")) => {
+            let f = f.to_string();
+            args.remove(0);
+            f
+        }
+        _ => String::new(),
+    };
+    if args.len() < 4 {
+        return Err("usage: maps_tune [--tosca|--humans] DATA CACHE BITS VARIANT...".into());
+    }
+    let ds = Dataset::open(&args[0])?;
+    let cache = Path::new(&args[1]);
+    let bits: usize = args[2].parse()?;
+    let v = split(&which, &ds, cache)?;
+    let geo = eval_geodesics(&v.val, 1000)?;
+    let shapes: Vec<MapShape<'_>> = v
+        .val
+        .iter()
+        .map(|p| MapShape::new(&p.mesh, &p.values, p.vectors.as_ref()))
+        .collect::<Result<_, _>>()?;
+    let tag = if which.is_empty() {
+        "scape"
+    } else {
+        &which[2..]
+    };
+    let mut models: Vec<(u64, TrainedModel)> = Vec::new();
+    for spec in &args[3..] {
+        let (mut zo, mut cue) = (ZoomOutParams::default(), OrientationCue::default());
+        let (mut refine, mut use_cue, mut start, mut seed) = (true, true, "lbssd", 1u64);
+        for kv in spec.split_whitespace() {
+            let (k, val) = kv.split_once('=').ok_or(format!("{kv}: not key=value"))?;
+            match k {
+                "start" => {
+                    start = match val {
+                        "wks" => "wks",
+                        "truth" => "truth",
+                        _ => "lbssd",
+                    }
+                }
+                "refine" => refine = val.parse()?,
+                "cue" => use_cue = val.parse()?,
+                "k0" => zo.k_start = val.parse()?,
+                "kend" => zo.k_end = val.parse()?,
+                "step" => zo.step = val.parse()?,
+                "samples" => zo.samples = val.parse()?,
+                "polish" => zo.polish = val.parse()?,
+                "ortho" => zo.orthogonal = val.parse()?,
+                "iw" => cue.init_weight = val.parse()?,
+                "rw" => cue.refine_weight = val.parse()?,
+                "times" => cue.odd.times = val.parse()?,
+                "eig" => cue.odd.eigenpairs = val.parse()?,
+                "smooth" => cue.odd.smooth = val.parse()?,
+                "seed" => seed = val.parse()?,
+                other => return Err(format!("unknown key {other}").into()),
+            }
+        }
+        let params = CorrespondParams {
+            refine: refine.then_some(zo),
+            cue: use_cue.then_some(cue),
+        };
+        let descs: Vec<Start<'_>>;
+        let wks: Vec<faer::Mat<f64>>;
+        let codes: Vec<lbssd_trainer::encoding::codes::Codes>;
+        if start == "wks" || start == "truth" {
+            wks = v
+                .val
+                .iter()
+                .map(|p| {
+                    let d = spectral_descriptor(MethodKind::Wks, &p.values, p.vectors.as_ref());
+                    faer::Mat::from_fn(d.ncols(), d.nrows(), |i, k| f64::from(d[(k, i)]))
+                })
+                .collect();
+            descs = wks.iter().map(|m| Start::Real(m.as_ref())).collect();
+        } else {
+            if !models.iter().any(|(s, _)| *s == seed) {
+                let path = cache.join(format!("maps-tune-{tag}-{bits}-{seed}.lbssd"));
+                let model = if path.exists() {
+                    TrainedModel::load(&path)?
+                } else {
+                    let cfg = TrainConfig {
+                        seed,
+                        ..(v.recipe)(bits)
+                    };
+                    let data = training_data(&v.train, &cfg)?;
+                    let Fitted::Lbssd(m) =
+                        fit_method(MethodKind::Lbssd, bits, &v.train, &data, &cfg, &mut |_| {})
+                    else {
+                        unreachable!("LBSSD fits a model")
+                    };
+                    m.save(&path)?;
+                    m
+                };
+                models.push((seed, model));
+            }
+            let model = &models.iter().find(|(s, _)| *s == seed).expect("trained").1;
+            codes = v
+                .val
+                .iter()
+                .map(|p| model.encode_exact(&p.values, p.vectors.as_ref()))
+                .collect::<Result<_, _>>()?;
+            descs = codes.iter().map(Start::Codes).collect();
+        }
+        let (mut err, mut fail, mut mirror, mut secs) = (0.0, 0, 0, 0.0);
+        let (mut w5, mut init_err) = (0.0, 0.0);
+        let mut line = String::new();
+        for &(i, j) in &v.pairs {
+            let t = Instant::now();
+            let c = if start == "truth" {
+                // The ground truth (same vertex ids) as the initial map: the refinement's floor.
+                let init: Vec<u32> = (0..v.val[i].mesh.vertices.len() as u32).collect();
+                let zo = params.refine.unwrap_or_default();
+                let map = lbssd_trainer::geometry::refine::zoomout(
+                    lbssd_trainer::geometry::refine::SpectralShape {
+                        vectors: v.val[i].vectors.as_ref(),
+                        mass: &shapes[i].mass,
+                    },
+                    lbssd_trainer::geometry::refine::SpectralShape {
+                        vectors: v.val[j].vectors.as_ref(),
+                        mass: &shapes[j].mass,
+                    },
+                    &init,
+                    &zo,
+                    None,
+                )?
+                .map;
+                lbssd_trainer::evaluation::mapping::Correspondence {
+                    orientation: lbssd_trainer::geometry::refine::map_orientation(
+                        &v.val[i].mesh,
+                        &v.val[j].mesh,
+                        &map,
+                    ),
+                    initial: init,
+                    map,
+                    seconds: (0.0, 0.0),
+                }
+            } else {
+                correspond(&shapes[i], &shapes[j], descs[i], descs[j], &params)?
+            };
+            secs += t.elapsed().as_secs_f64();
+            let s = score_map(&c.map, &geo[j], &geo[j].samples);
+            let s0 = score_map(&c.initial, &geo[j], &geo[j].samples);
+            w5 += s.within_5 / v.pairs.len() as f64;
+            init_err += s0.mean_error / v.pairs.len() as f64;
+            err += s.mean_error;
+            fail += usize::from(s.failed());
+            mirror += usize::from(c.orientation.is_mirrored());
+            line += &format!(
+                " {}-{} {:.3} ({:.3} of √area){}{}",
+                v.val[i].name,
+                v.val[j].name,
+                s.mean_error,
+                s.mean_error_area,
+                if s.failed() { "F" } else { "" },
+                if c.orientation.is_mirrored() { "M" } else { "" }
+            );
+        }
+        let n = v.pairs.len() as f64;
+        println!(
+            "{bits} [{spec}]: mean error {:.4} (initial {init_err:.4})  within 5% {:.1}  failed {fail}/{}  mirrored {mirror}  {:.2} s/pair\n   {line}",
+            err / n,
+            100.0 * w5,
+            v.pairs.len(),
+            secs / n
+        );
+    }
+    Ok(())
+}

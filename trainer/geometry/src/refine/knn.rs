@@ -1,0 +1,165 @@
+//! Nearest neighbours between two point sets in a low-dimensional embedding (the rows of two
+//! matrices), by blocked brute force on faer's GEMM: `‖q − y‖² = ‖q‖² − 2 q·y + ‖y‖²`, where the
+//! `q·y` of a block of queries against a block of points is one matrix product in `f32`.
+//!
+//! Chosen over a k-d tree by measurement (`docs/correspondence.md`, "Nearest neighbours"): in
+//! the 20–200 dimensions of a spectral embedding a k-d tree visits most of its leaves, while the
+//! products run at the machine's GEMM speed.
+//!
+//! Ties (equal `f32` scores) go to the lowest point index, whatever the block split or the
+//! number of threads, so results are deterministic.
+
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, MatRef, Par};
+
+/// Queries per block: one block's product is `QUERY_BLOCK × POINT_BLOCK` `f32` (512 KiB).
+const QUERY_BLOCK: usize = 256;
+/// Points per block.
+const POINT_BLOCK: usize = 512;
+
+/// Points prepared for repeated queries: the rows of an `n × d` matrix, stored transposed in
+/// `f32` with their squared norms.
+#[derive(Clone, Debug)]
+pub struct PointSet {
+    /// `d × n`, one column per point.
+    points: Mat<f32>,
+    /// `‖y_j‖²`, computed in `f64`.
+    norms: Vec<f32>,
+}
+
+impl PointSet {
+    /// The rows of `rows` (`n × d`) as points.
+    pub fn new(rows: MatRef<'_, f64>) -> PointSet {
+        let points = Mat::from_fn(rows.ncols(), rows.nrows(), |k, j| rows[(j, k)] as f32);
+        let norms = (0..rows.nrows())
+            .map(|j| {
+                (0..rows.ncols())
+                    .map(|k| rows[(j, k)] * rows[(j, k)])
+                    .sum::<f64>() as f32
+            })
+            .collect();
+        PointSet { points, norms }
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.norms.len()
+    }
+
+    /// `true` when there are no points.
+    pub fn is_empty(&self) -> bool {
+        self.norms.is_empty()
+    }
+
+    /// Dimension of the points.
+    pub fn dim(&self) -> usize {
+        self.points.nrows()
+    }
+
+    /// For each row of `queries` (`q × d`, `d` = [`PointSet::dim`]), the index of the nearest
+    /// point (Euclidean; ties to the lowest index). Query blocks run in parallel where threads
+    /// are available (the crate's `parallel` feature).
+    ///
+    /// # Panics
+    /// When `queries.ncols() != self.dim()` or the set is empty.
+    pub fn nearest(&self, queries: MatRef<'_, f64>) -> Vec<u32> {
+        assert_eq!(queries.ncols(), self.dim(), "query dimension");
+        assert!(!self.is_empty(), "no points to search");
+        let blocks = queries.nrows().div_ceil(QUERY_BLOCK);
+        let per_block = crate::par::map_range(blocks, |b| {
+            let q0 = b * QUERY_BLOCK;
+            let rows = QUERY_BLOCK.min(queries.nrows() - q0);
+            self.nearest_block(queries.subrows(q0, rows))
+        });
+        per_block.into_iter().flatten().collect()
+    }
+
+    /// [`PointSet::nearest`] of one block of queries, on the calling thread.
+    fn nearest_block(&self, queries: MatRef<'_, f64>) -> Vec<u32> {
+        let q = queries.nrows();
+        let qf = Mat::from_fn(q, queries.ncols(), |i, k| queries[(i, k)] as f32);
+        let mut best = vec![f32::INFINITY; q];
+        let mut arg = vec![0u32; q];
+        let mut dots = Mat::<f32>::zeros(q, POINT_BLOCK);
+        let n = self.len();
+        let mut p0 = 0;
+        while p0 < n {
+            let w = POINT_BLOCK.min(n - p0);
+            let mut d = dots.as_mut().subcols_mut(0, w);
+            matmul(
+                d.as_mut(),
+                Accum::Replace,
+                qf.as_ref(),
+                self.points.as_ref().subcols(p0, w),
+                1.0f32,
+                Par::Seq,
+            );
+            for j in 0..w {
+                let col = d.as_ref().col(j);
+                let yn = self.norms[p0 + j];
+                for i in 0..q {
+                    // ‖q‖² is the same for every point: left out.
+                    let s = yn - 2.0 * col[i];
+                    if s < best[i] {
+                        best[i] = s;
+                        arg[i] = (p0 + j) as u32;
+                    }
+                }
+            }
+            p0 += w;
+        }
+        arg
+    }
+}
+
+/// For each row of `queries` (`q × d`), the index of the nearest row of `points` (`n × d`)
+/// ([`PointSet::nearest`]; ties to the lowest index).
+///
+/// # Panics
+/// When the column counts differ or `points` has no rows.
+///
+/// ```
+/// use faer::mat;
+/// use lbssd_geometry::refine::nearest_rows;
+/// let points = mat![[0.0, 0.0], [1.0, 0.0], [0.0, 2.0]];
+/// let queries = mat![[0.9, 0.1], [0.1, 1.5], [-1.0, -1.0]];
+/// assert_eq!(nearest_rows(queries.as_ref(), points.as_ref()), vec![1, 2, 0]);
+/// ```
+pub fn nearest_rows(queries: MatRef<'_, f64>, points: MatRef<'_, f64>) -> Vec<u32> {
+    PointSet::new(points).nearest(queries)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lbssd_core::SplitMix64;
+
+    #[test]
+    fn blocked_search_equals_a_plain_scan() {
+        let mut rng = SplitMix64(3);
+        // Sizes that are not multiples of the blocks.
+        let points = Mat::from_fn(1_337, 7, |_, _| rng.normal());
+        let queries = Mat::from_fn(601, 7, |_, _| rng.normal());
+        let got = nearest_rows(queries.as_ref(), points.as_ref());
+        for i in 0..queries.nrows() {
+            let d = |j: usize| {
+                (0..7)
+                    .map(|k| (queries[(i, k)] - points[(j, k)]).powi(2))
+                    .sum::<f64>()
+            };
+            let best = (0..points.nrows())
+                .min_by(|&x, &y| d(x).total_cmp(&d(y)))
+                .unwrap();
+            // f32 products: the found point is the nearest up to rounding.
+            assert!(d(got[i] as usize) <= d(best) + 1e-4, "query {i}");
+        }
+    }
+
+    #[test]
+    fn ties_go_to_the_lowest_index_and_points_find_themselves() {
+        let points = Mat::from_fn(1_000, 3, |j, k| ((j / 2) * 3 + k) as f64 * 0.01);
+        // Every point appears twice (rows 2m and 2m + 1): the first copy wins.
+        let got = nearest_rows(points.as_ref(), points.as_ref());
+        assert!(got.iter().enumerate().all(|(i, &j)| j as usize == i & !1));
+    }
+}

@@ -1,0 +1,73 @@
+//! Map refinement: turning a rough pointwise correspondence (nearest descriptors) into a smooth
+//! dense map, and telling left from right.
+//!
+//! - [`zoomout()`]: ZoomOut-style iterative spectral upsampling (Melzi et al. 2019): functional
+//!   map from the pointwise map with the mass matrix, pointwise map from the functional map by
+//!   nearest neighbours, the basis growing from `k_start` to `k_end` ([`ZoomOutParams`]);
+//!   optionally with extra columns in every search ([`Cue`]).
+//! - [`knn`]: the nearest-neighbour search (blocked brute force on faer's GEMM, [`PointSet`]).
+//! - [`orientation`]: consistent face orientation ([`check_orientation`]), reflection-odd
+//!   descriptors ([`odd_descriptors`]) and the orientation of a map's triangles
+//!   ([`map_orientation`]).
+//!
+//! Map direction everywhere: a map `A → B` is one 0-based index into B per vertex of A.
+//! Builds for `wasm32-unknown-unknown` without the `parallel` feature (the only parallel loop,
+//! over blocks of queries, goes through the crate's `par` module).
+
+pub mod knn;
+pub mod orientation;
+pub mod zoomout;
+
+pub use knn::{nearest_rows, PointSet};
+pub use orientation::{
+    check_orientation, map_orientation, odd_descriptors, MapOrientation, OddParams,
+    OrientationError, OrientationReport,
+};
+pub use zoomout::{zoomout, Cue, Refined, SpectralShape, ZoomOutParams};
+
+/// Why a refinement could not run.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum RefineError {
+    /// The iteration schedule is impossible (see the message).
+    #[error("refinement schedule: {0}")]
+    Schedule(String),
+    /// `k_end` exceeds the eigenpairs available.
+    #[error("refinement needs {needed} eigenpairs of each shape, but only {have} are available")]
+    BasisTooSmall {
+        /// `k_end`.
+        needed: usize,
+        /// The smaller of the two shapes' eigenpair counts.
+        have: usize,
+    },
+    /// An input has the wrong length.
+    #[error("{what}: expected {expected} entries, found {found}")]
+    Length {
+        /// Which input.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Found.
+        found: usize,
+    },
+    /// The initial map names a vertex B does not have.
+    #[error("initial map: vertex {vertex} of A maps to {index}, but B has {vertices} vertices")]
+    IndexOutOfRange {
+        /// The vertex of A.
+        vertex: usize,
+        /// Its image.
+        index: u32,
+        /// B's vertex count.
+        vertices: usize,
+    },
+    /// The least-squares fit of the functional map is singular (too few distinct samples).
+    #[error("functional map of size {k} is singular on {samples} samples")]
+    Singular {
+        /// Basis size.
+        k: usize,
+        /// Samples.
+        samples: usize,
+    },
+    /// Stopped by [`crate::interrupt::request`].
+    #[error("interrupted")]
+    Interrupted,
+}
