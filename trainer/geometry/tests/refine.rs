@@ -1,0 +1,252 @@
+//! Map refinement and orientation on analytic cases: a shape matched to a re-triangulated copy of
+//! itself converges to the identity; a mirrored copy is detected as mirrored, and the
+//! reflection-odd descriptors change sign on it (and nowhere else: not under a rigid motion, not
+//! when every face is turned inward). The shape is the demo's bumpy sphere, which has no
+//! symmetry, so the identity is the only near-isometry.
+
+use lbssd_core::SplitMix64;
+use lbssd_geometry::eigen::EigenParams;
+use lbssd_geometry::mesh::Mesh;
+use lbssd_geometry::refine::{
+    check_orientation, map_orientation, odd_descriptors, zoomout, OddParams, SpectralShape,
+    ZoomOutParams,
+};
+use lbssd_geometry::shapes::bumpy::bumpy_sphere;
+use lbssd_geometry::spectrum::{compute, Computed};
+use std::collections::HashMap;
+
+fn spectrum(mesh: &Mesh, k: usize) -> Computed {
+    compute(
+        mesh,
+        &EigenParams {
+            k,
+            ..EigenParams::default()
+        },
+    )
+    .unwrap()
+}
+
+fn shape(c: &Computed) -> SpectralShape<'_> {
+    SpectralShape {
+        vectors: c.record.vectors.as_ref(),
+        mass: &c.operators.mass,
+    }
+}
+
+/// The same vertices, re-triangulated: every third interior edge whose two faces are still
+/// untouched is flipped (the quad's other diagonal), so about a third of the faces change.
+fn retriangulate(mesh: &Mesh) -> Mesh {
+    let mut edge_faces: HashMap<(u32, u32), Vec<usize>> = HashMap::new();
+    for (fi, f) in mesh.faces.iter().enumerate() {
+        for (a, b) in [(f[0], f[1]), (f[1], f[2]), (f[2], f[0])] {
+            edge_faces.entry((a.min(b), a.max(b))).or_default().push(fi);
+        }
+    }
+    let mut edges: Vec<_> = edge_faces.into_iter().collect();
+    edges.sort();
+    let mut faces = mesh.faces.clone();
+    let mut touched = vec![false; faces.len()];
+    for (n, ((a, b), fs)) in edges.into_iter().enumerate() {
+        if n % 3 != 0 || fs.len() != 2 || touched[fs[0]] || touched[fs[1]] {
+            continue;
+        }
+        let opposite = |f: [u32; 3]| *f.iter().find(|&&v| v != a && v != b).unwrap();
+        let (f, g) = (faces[fs[0]], faces[fs[1]]);
+        let (c, d) = (opposite(f), opposite(g));
+        // Keep the orientation of f: it runs a → b or b → a.
+        let a_to_b = (0..3).any(|i| f[i] == a && f[(i + 1) % 3] == b);
+        let (p, q) = if a_to_b { (a, b) } else { (b, a) };
+        faces[fs[0]] = [p, d, c];
+        faces[fs[1]] = [d, q, c];
+        touched[fs[0]] = true;
+        touched[fs[1]] = true;
+    }
+    Mesh {
+        vertices: mesh.vertices.clone(),
+        faces,
+    }
+}
+
+/// `x → −x`, with every face's corner order reversed so the faces still point outward.
+fn mirrored(mesh: &Mesh) -> Mesh {
+    Mesh {
+        vertices: mesh.vertices.iter().map(|p| [-p[0], p[1], p[2]]).collect(),
+        faces: mesh.faces.iter().map(|f| [f[0], f[2], f[1]]).collect(),
+    }
+}
+
+/// The identity on vertex ids with a share `wrong` of the vertices sent to random vertices.
+fn noisy_identity(n: usize, wrong: f64, seed: u64) -> Vec<u32> {
+    let mut rng = SplitMix64(seed);
+    (0..n as u32)
+        .map(|i| {
+            if rng.uniform() < wrong {
+                (rng.uniform() * n as f64) as u32 % n as u32
+            } else {
+                i
+            }
+        })
+        .collect()
+}
+
+fn exact_share(map: &[u32]) -> f64 {
+    map.iter()
+        .enumerate()
+        .filter(|(i, &j)| *i == j as usize)
+        .count() as f64
+        / map.len() as f64
+}
+
+/// Share of vertices mapped to themselves or to a neighbour (an edge of `mesh`).
+fn within_one_ring(mesh: &Mesh, map: &[u32]) -> f64 {
+    let mut ring: Vec<Vec<u32>> = vec![Vec::new(); mesh.vertices.len()];
+    for f in &mesh.faces {
+        for k in 0..3 {
+            ring[f[k] as usize].push(f[(k + 1) % 3]);
+            ring[f[k] as usize].push(f[(k + 2) % 3]);
+        }
+    }
+    map.iter()
+        .enumerate()
+        .filter(|(i, &j)| *i == j as usize || ring[*i].contains(&j))
+        .count() as f64
+        / map.len() as f64
+}
+
+#[test]
+fn a_retriangulated_copy_converges_to_the_identity() {
+    let a = bumpy_sphere(4);
+    let b = retriangulate(&a);
+    let changed = a.faces.iter().zip(&b.faces).filter(|(f, g)| f != g).count();
+    assert!(changed > a.faces.len() / 5, "{changed} faces changed");
+    assert!(check_orientation(&b).is_consistent());
+    let (sa, sb) = (spectrum(&a, 60), spectrum(&b, 60));
+    let init = noisy_identity(a.vertices.len(), 0.3, 7);
+    assert!(exact_share(&init) < 0.75);
+    for params in [
+        ZoomOutParams {
+            k_start: 8,
+            k_end: 50,
+            step: 3,
+            samples: 0,
+            ..ZoomOutParams::default()
+        },
+        // Sampled, with the orthogonal projection.
+        ZoomOutParams {
+            k_start: 8,
+            k_end: 50,
+            step: 3,
+            samples: 600,
+            polish: 2,
+            orthogonal: true,
+        },
+    ] {
+        let r = zoomout(shape(&sa), shape(&sb), &init, &params, None).unwrap();
+        let (share, ring) = (exact_share(&r.map), within_one_ring(&a, &r.map));
+        // Sampled: the last step maps every vertex from a C fitted on 600 of them.
+        let floor = if params.samples == 0 { 0.97 } else { 0.9 };
+        assert!(share > floor, "{params:?}: {share} of the vertices exact");
+        assert!(ring > 0.995, "{params:?}: {ring} within one ring");
+        assert_eq!(r.fmap.nrows(), 50);
+        // The map keeps the orientation: it is no mirror map.
+        let o = map_orientation(&a, &b, &r.map);
+        assert!(!o.is_mirrored() && o.score() > 0.95, "{o:?}");
+    }
+}
+
+#[test]
+fn a_mirrored_copy_is_detected_as_mirrored() {
+    let a = bumpy_sphere(4);
+    let b = mirrored(&a);
+    let (ra, rb) = (check_orientation(&a), check_orientation(&b));
+    assert!(ra.is_consistent() && rb.is_consistent());
+    assert_eq!((ra.sign(), rb.sign()), (1.0, 1.0), "both face outward");
+    // Intrinsically the mirror image is the same shape: refinement from a noisy identity finds
+    // the identity on ids, which is the reflection, and the orientation test says so.
+    let (sa, sb) = (spectrum(&a, 60), spectrum(&b, 60));
+    let init = noisy_identity(a.vertices.len(), 0.3, 9);
+    let params = ZoomOutParams {
+        k_start: 8,
+        k_end: 50,
+        step: 3,
+        samples: 0,
+        ..ZoomOutParams::default()
+    };
+    let r = zoomout(shape(&sa), shape(&sb), &init, &params, None).unwrap();
+    assert!(exact_share(&r.map) > 0.97);
+    let o = map_orientation(&a, &b, &r.map);
+    assert!(o.is_mirrored() && o.score() < -0.95, "{o:?}");
+    // The reflection-odd descriptors change sign vertex by vertex.
+    let odd = |m: &Mesh, c: &Computed| {
+        odd_descriptors(
+            m,
+            &c.record.values,
+            shape(c),
+            &check_orientation(m),
+            &OddParams::default(),
+        )
+    };
+    let (oa, ob) = (odd(&a, &sa), odd(&b, &sb));
+    assert_eq!(oa.ncols(), 6);
+    let mut worst = 0.0f64;
+    for i in 0..oa.nrows() {
+        for c in 0..oa.ncols() {
+            worst = worst.max((oa[(i, c)] + ob[(i, c)]).abs());
+        }
+    }
+    assert!(worst < 1e-6, "o_A + o_B up to {worst}");
+}
+
+#[test]
+fn odd_descriptors_ignore_rigid_motion_and_face_direction() {
+    let a = bumpy_sphere(3);
+    let sa = spectrum(&a, 50);
+    let base = odd_descriptors(
+        &a,
+        &sa.record.values,
+        shape(&sa),
+        &check_orientation(&a),
+        &OddParams::default(),
+    );
+    // Each column has unit RMS on the unit-area surface and is not constant.
+    for c in 0..base.ncols() {
+        let rms = (0..base.nrows())
+            .map(|i| sa.operators.mass[i] * base[(i, c)].powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!((rms - 1.0).abs() < 1e-9, "column {c}: RMS {rms}");
+    }
+    // Rotated about z and shifted; and, separately, every face turned inward.
+    let (s, co) = 0.7f64.sin_cos();
+    let moved = Mesh {
+        vertices: a
+            .vertices
+            .iter()
+            .map(|p| [co * p[0] - s * p[1] + 3.0, s * p[0] + co * p[1], p[2] - 1.0])
+            .collect(),
+        faces: a.faces.clone(),
+    };
+    let inward = Mesh {
+        vertices: a.vertices.clone(),
+        faces: a.faces.iter().map(|f| [f[0], f[2], f[1]]).collect(),
+    };
+    assert_eq!(check_orientation(&inward).sign(), -1.0);
+    for m in [&moved, &inward] {
+        let c = spectrum(m, 50);
+        let o = odd_descriptors(
+            m,
+            &c.record.values,
+            shape(&c),
+            &check_orientation(m),
+            &OddParams::default(),
+        );
+        for i in 0..o.nrows() {
+            for k in 0..o.ncols() {
+                assert!(
+                    (o[(i, k)] - base[(i, k)]).abs() < 1e-5,
+                    "vertex {i}, column {k}"
+                );
+            }
+        }
+    }
+}
