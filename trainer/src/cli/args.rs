@@ -318,6 +318,42 @@ pub enum BenchCommand {
     Train(TrainArgs),
     /// Peak resident memory of spectrum + encode + match on one mesh (default TOSCA michael0).
     Memory(MemoryArgs),
+    /// `lbssd correspond` next to pyFM's full pipeline on a protocol's test pairs: map quality
+    /// by the same geodesic metric, wall time per pair (scripts/bench_correspond.sh).
+    Correspond(CorrespondArgs),
+}
+
+/// Options of `lbssd bench correspond`.
+#[derive(Args, Debug)]
+pub struct CorrespondArgs {
+    /// Data root holding scape/ and tosca/.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Protocol whose test pairs are run: `scape`, `tosca` or `scape-humans`.
+    #[arg(long, default_value = "scape")]
+    pub dataset: Protocol,
+    /// LBSSD model (repeat for several; one row each).
+    #[arg(long = "model", required = true)]
+    pub models: Vec<PathBuf>,
+    /// At most this many test pairs.
+    #[arg(long)]
+    pub pairs: Option<usize>,
+    /// Spectrum cache of the protocol's shapes.
+    #[arg(long, default_value = "out/cache")]
+    pub cache: PathBuf,
+    /// Scratch folder for the meshes and maps.
+    #[arg(long, default_value = "target/bench-correspond")]
+    pub out: PathBuf,
+    /// A Python interpreter with pyfmaps (scripts/bench_correspond.sh makes one); without it
+    /// only lbssd runs.
+    #[arg(long)]
+    pub python: Option<PathBuf>,
+    /// The pyFM side's script.
+    #[arg(long, default_value = "scripts/bench_correspond.py")]
+    pub script: PathBuf,
+    /// Also write the figures to this CSV file.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
 }
 
 /// Options of `lbssd bench train`.

@@ -90,7 +90,7 @@ pub enum JobError {
         source: crate::evaluation::mapping::MapError,
     },
     /// A mesh's faces are not consistently oriented (needed by the orientation cue).
-    #[error("{path}: {source}")]
+    #[error("{path}: {source}; `lbssd correspond --no-orientation` runs without the cue")]
     Orientation {
         /// The mesh.
         path: PathBuf,

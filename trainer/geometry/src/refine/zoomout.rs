@@ -34,9 +34,10 @@ use faer::linalg::matmul::matmul;
 use faer::linalg::solvers::Solve;
 use faer::{Accum, Mat, MatRef, Par, Side};
 
-/// The iteration schedule of [`zoomout`]. Defaults: `k_start` 20, `k_end` 120, `step` 5,
-/// `samples` 2000 (the schedule the paper and pyFM use on human shapes: about 15
-/// eigenfunctions tell front from back; measured here in `docs/correspondence.md`).
+/// The iteration schedule of [`zoomout`]. Defaults: `k_start` 20, `k_end` 120, `step` 5 (the
+/// schedule the paper and pyFM use on human shapes: about 15 eigenfunctions tell front from
+/// back), `samples` 2000, no polish, orthogonal projection on (chosen on validation splits,
+/// `docs/correspondence.md`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ZoomOutParams {
     /// Basis size of the first step (≥ 1).
@@ -64,7 +65,7 @@ impl Default for ZoomOutParams {
             step: 5,
             samples: 2000,
             polish: 0,
-            orthogonal: false,
+            orthogonal: true,
         }
     }
 }

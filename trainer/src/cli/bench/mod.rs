@@ -1,6 +1,8 @@
 //! `lbssd bench`: throughput figures printed as Markdown tables next to their peers, measured in
 //! the same run, and optionally written to CSV.
 //!
+//! - [`correspond`]: `lbssd correspond` next to pyFM's full pipeline on a protocol's test pairs
+//!   (map quality by the same geodesic metric, wall time per pair);
 //! - [`matching`]: all-pairs top-1 / top-k Hamming matching ([`crate::encoding::fastmatch`]) against
 //!   `faiss.IndexBinaryFlat` on the same codes, with the fraction of the popcount limit.
 //!
@@ -8,6 +10,7 @@
 //! machine); every table states the load average around it.
 
 pub mod clock;
+pub mod correspond;
 pub mod encoding;
 pub mod matching;
 pub mod memory;
@@ -68,6 +71,20 @@ pub fn run(args: BenchArgs) -> Result<(), BenchError> {
                 cache: a.cache,
             };
             let (md, rec) = training::run(&opts, &mut log)?;
+            (md, rec, a.csv)
+        }
+        BenchCommand::Correspond(a) => {
+            let opts = correspond::CorrespondBenchOptions {
+                data: a.data,
+                dataset: a.dataset,
+                models: a.models,
+                pairs: a.pairs,
+                cache: a.cache,
+                out: a.out,
+                python: a.python,
+                script: a.script,
+            };
+            let (md, rec) = correspond::run(&opts, &mut log)?;
             (md, rec, a.csv)
         }
         BenchCommand::Memory(a) => {
