@@ -328,6 +328,7 @@ pub fn build(
                 cfg: &cfg,
                 seeds: 1,
                 samples: 1000,
+                maps: None,
             };
             let bench = run_benchmark(&plan, log, progress)?;
             let model = lbssd_model(&bench.fitted)?;
