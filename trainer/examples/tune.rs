@@ -41,7 +41,7 @@ use lbssd_trainer::evaluation::geodesics::EvalGeodesics;
 use lbssd_trainer::evaluation::methods::Descriptors;
 use lbssd_trainer::evaluation::methods::MethodKind;
 use lbssd_trainer::evaluation::methods::{describe_all, fit_method};
-use lbssd_trainer::evaluation::pair::evaluate_pair;
+use lbssd_trainer::evaluation::pair::{evaluate_pair, PairTruth};
 use lbssd_trainer::evaluation::prepare::prepare;
 use lbssd_trainer::geometry::spectrum::PreparedShape;
 use lbssd_trainer::learning::data::training_data;
@@ -270,6 +270,7 @@ fn main() -> Result<(), Error> {
                     (&split.val[i], &descs[i]),
                     (&split.val[j], &descs[j]),
                     &geo[j],
+                    &PairTruth::identity(&split.val[i], &split.val[j]),
                 )?;
                 h1 += 100.0 * r.cmc[2] / n;
                 h5 += 100.0 * r.cmc[3] / n;

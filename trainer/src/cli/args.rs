@@ -81,20 +81,31 @@ pub enum Command {
         /// Data root holding scape/ and tosca/ (run the SCAPE and TOSCA protocols instead of the demo).
         #[arg(long)]
         data: Option<PathBuf>,
+        /// Instead of running the demo, write the generated worm collection into this folder
+        /// (meshes with shuffled vertex orders, .vts correspondences, manifest.json) for `lbssd
+        /// train|eval --manifest` (see docs/collections.md).
+        #[arg(long, value_name = "DIR", conflicts_with = "data")]
+        export_collection: Option<PathBuf>,
         // Progress display (`--quiet`, `--log`); undocumented here so clap adds no heading.
         #[allow(missing_docs)]
         #[command(flatten)]
         ui: Ui,
     },
-    /// Train an LBSSD model on the protocol's training shapes and write a `.lbssd` model file.
+    /// Train an LBSSD model on the protocol's (or `--manifest` collection's) training shapes and
+    /// write a `.lbssd` model file.
     Train {
         /// Data root holding scape/ and tosca/.
-        #[arg(long)]
-        data: PathBuf,
+        #[arg(long, required_unless_present = "manifest")]
+        data: Option<PathBuf>,
         /// Protocol: `scape`, `tosca` or `scape-humans` (trained on SCAPE, tested on TOSCA's
         /// david and michael; see `lbssd_trainer::evaluation::protocol`).
         #[arg(long, default_value = "scape")]
         dataset: Protocol,
+        /// A collection of one's own instead of a protocol: a JSON manifest naming meshes,
+        /// classes, training shapes and test pairs, with same-vertex-id or .vts template ground
+        /// truth (docs/collections.md). Trains with the transfer recipe unless `--recipe paper`.
+        #[arg(long, value_name = "FILE", conflicts_with_all = ["data", "dataset"])]
+        manifest: Option<PathBuf>,
         /// Descriptor bits (16, 32, 64, 128, 192, 256).
         #[arg(long, default_value_t = 32)]
         bits: usize,
@@ -123,15 +134,21 @@ pub enum Command {
         #[command(flatten)]
         ui: Ui,
     },
-    /// Fit and evaluate methods on the protocol's test pairs; write CSV, markdown and SVG plots.
+    /// Fit and evaluate methods on the protocol's (or `--manifest` collection's) test pairs;
+    /// write CSV, markdown and SVG plots.
     Eval {
         /// Data root holding scape/ and tosca/.
-        #[arg(long)]
-        data: PathBuf,
+        #[arg(long, required_unless_present = "manifest")]
+        data: Option<PathBuf>,
         /// Protocol: `scape`, `tosca` or `scape-humans` (trained on SCAPE, tested on TOSCA's
         /// david and michael; see `lbssd_trainer::evaluation::protocol`).
         #[arg(long, default_value = "scape")]
         dataset: Protocol,
+        /// A collection of one's own instead of a protocol: a JSON manifest naming meshes,
+        /// classes, training shapes and test pairs, with same-vertex-id or .vts template ground
+        /// truth (docs/collections.md). Trains with the transfer recipe unless `--recipe paper`.
+        #[arg(long, value_name = "FILE", conflicts_with_all = ["data", "dataset"])]
+        manifest: Option<PathBuf>,
         /// Comma-separated methods: lbssd, ossd-lsh, hks-lsh, wks-lsh, hks, wks.
         #[arg(
             long,

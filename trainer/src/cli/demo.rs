@@ -4,6 +4,7 @@
 use super::error::{io, JobError};
 use super::eval::{eval, EvalOptions};
 use super::outputs::{save_outputs, DemoOutputs, RunOutputs};
+use super::train::DataSource;
 use crate::evaluation::demo::{run as run_demo, DemoConfig};
 use crate::evaluation::methods::MethodKind;
 use crate::evaluation::protocol::Protocol;
@@ -52,8 +53,10 @@ pub fn demo(
         }
         Some(root) => {
             let options = |dataset| EvalOptions {
-                data: root.to_path_buf(),
-                dataset,
+                source: DataSource::Protocol {
+                    data: root.to_path_buf(),
+                    dataset,
+                },
                 methods: MethodKind::ALL.to_vec(),
                 bits: vec![16, 32, 64],
                 out: out.to_path_buf(),
@@ -72,4 +75,27 @@ pub fn demo(
             Ok(scape.and(tosca))
         }
     }
+}
+
+/// `lbssd demo --export-collection DIR`: stages the generated worm collection (the demo's worm
+/// family: 8 training and 4 test poses, vertices shuffled per pose, `.vts` correspondences to the
+/// template, `manifest.json`; [`crate::evaluation::collection::export_worms`]) in `outputs`.
+/// Returns the manifest path and the number of meshes.
+///
+/// # Errors
+/// [`JobError::Io`] naming `dir`.
+pub fn export_collection(
+    dir: &Path,
+    outputs: &mut Transaction,
+) -> Result<(std::path::PathBuf, usize), JobError> {
+    let cfg = DemoConfig::standard();
+    let e = crate::evaluation::collection::export_worms(
+        dir,
+        &cfg.worm,
+        (cfg.train, cfg.test),
+        cfg.seed,
+        outputs,
+    )
+    .map_err(io(dir))?;
+    Ok((e.manifest, e.meshes))
 }

@@ -45,6 +45,9 @@ pub enum JobError {
     /// The dataset folder is unusable.
     #[error(transparent)]
     Dataset(#[from] DatasetError),
+    /// A user's collection (`--manifest`) is unusable.
+    #[error(transparent)]
+    Collection(#[from] crate::evaluation::collection::CollectionError),
     /// A model could not be written or read.
     #[error(transparent)]
     Export(#[from] ExportError),

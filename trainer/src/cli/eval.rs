@@ -1,12 +1,14 @@
-//! `lbssd eval`: fit the methods on a protocol's training shapes and evaluate every test pair;
-//! the report, plots, models and one correspondence are staged for the caller to commit.
+//! `lbssd eval`: fit the methods on a protocol's (or a user collection's) training shapes and
+//! evaluate every test pair; the report, plots, models and one correspondence are staged for the
+//! caller to commit.
 
 use super::error::{io, JobError, UsageError};
 use super::outputs::{save_outputs, DemoOutputs, RunOutputs};
+use super::train::DataSource;
+use crate::evaluation::collection::Collection;
 use crate::evaluation::dataset::Dataset;
 use crate::evaluation::methods::MethodKind;
-use crate::evaluation::protocol::Protocol;
-use crate::evaluation::runner::{run_benchmark, Plan};
+use crate::evaluation::runner::{run_benchmark_with, Plan};
 use crate::formats::atomic::Transaction;
 use crate::learning::recipe::Recipe;
 use crate::learning::train::Progress;
@@ -46,10 +48,8 @@ pub fn parse_methods(names: &[String]) -> Result<Vec<MethodKind>, UsageError> {
 /// Options of `lbssd eval`.
 #[derive(Clone, Debug)]
 pub struct EvalOptions {
-    /// The data root.
-    pub data: PathBuf,
-    /// The protocol.
-    pub dataset: Protocol,
+    /// The protocol or collection.
+    pub source: DataSource,
     /// Methods to compare.
     pub methods: Vec<MethodKind>,
     /// Bit counts for the binary methods.
@@ -84,7 +84,6 @@ pub fn eval(
     log: &mut dyn FnMut(&str),
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<DemoOutputs, JobError> {
-    let dataset = opts.dataset;
     if opts.seeds == 0 {
         return Err(UsageError(
             "--seeds 0: must be at least 1 (each randomised method is fitted once per seed)".into(),
@@ -94,15 +93,51 @@ pub fn eval(
     for &b in &opts.bits {
         check_bits(b)?;
     }
+    let collection = match &opts.source {
+        DataSource::Collection { manifest } => Some(Collection::load(manifest)?),
+        DataSource::Protocol { .. } => None,
+    };
     outputs.create_dir_all(&opts.out).map_err(io(&opts.out))?;
-    let ds = Dataset::open(&opts.data)?;
     let cache = opts.out.join("cache");
-    log(&format!(
-        "preparing {} spectra (cached under <out>/cache)",
-        dataset.title()
-    ));
-    let split = dataset.split(&ds, Some(&cache))?;
-    let mut cfg = dataset.recipe(opts.recipe, 32);
+    let (split, templates, mut cfg, describe, title, stem) = match (&opts.source, collection) {
+        (DataSource::Protocol { data, dataset }, _) => {
+            let ds = Dataset::open(data)?;
+            log(&format!(
+                "preparing {} spectra (cached under <out>/cache)",
+                dataset.title()
+            ));
+            let split = dataset.split(&ds, Some(&cache))?;
+            let templates = (vec![None; split.train.len()], vec![None; split.test.len()]);
+            let describe = dataset.describe(&split);
+            let cfg = dataset.recipe(opts.recipe, 32);
+            (
+                split,
+                templates,
+                cfg,
+                describe,
+                dataset.title().to_string(),
+                dataset.stem().to_string(),
+            )
+        }
+        (DataSource::Collection { .. }, Some(c)) => {
+            log(&format!(
+                "preparing spectra of {} (cached under <out>/cache)",
+                c.describe()
+            ));
+            let cfg = Collection::recipe(opts.recipe, 32);
+            let s = c.split(cfg.eigenpairs, Some(&cache))?;
+            let title = format!("Collection {}", c.name);
+            (
+                s.split,
+                (s.train_templates, s.test_templates),
+                cfg,
+                c.describe(),
+                title,
+                c.name,
+            )
+        }
+        (DataSource::Collection { .. }, None) => unreachable!("loaded above"),
+    };
     if let Some(p) = opts.pairs {
         cfg.pairs = p;
     }
@@ -119,7 +154,7 @@ pub fn eval(
         seeds: opts.seeds,
         samples: 1000,
     };
-    let bench = run_benchmark(&plan, log, progress)?;
+    let bench = run_benchmark_with(&plan, (&templates.0, &templates.1), log, progress)?;
     let seeds = if opts.seeds > 1 {
         format!(
             "; every randomised method fitted with seeds {}–{}, the real-valued ones once; \
@@ -133,21 +168,17 @@ pub fn eval(
     };
     let preamble = format!(
         "Produced by `{}` ({}; {:?} recipe, {} training pairs, {} epochs{seeds}).",
-        opts.command,
-        dataset.describe(&split),
-        opts.recipe,
-        cfg.pairs,
-        cfg.epochs
+        opts.command, describe, opts.recipe, cfg.pairs, cfg.epochs
     );
     save_outputs(
         outputs,
-        (&opts.out, dataset.stem()),
+        (&opts.out, &stem),
         &RunOutputs {
-            title: dataset.title(),
+            title: &title,
             preamble: &preamble,
             results: &bench.results,
             fitted: &bench.fitted,
-            pair: (&split.test[0], &split.test[1]),
+            pair: (&split.test[split.pairs[0].0], &split.test[split.pairs[0].1]),
         },
     )
 }

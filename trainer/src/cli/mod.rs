@@ -51,7 +51,19 @@ fn report_outputs(o: &outputs::DemoOutputs) {
 
 fn dispatch(command: Command) -> anyhow::Result<()> {
     match command {
-        Command::Demo { out, data, ui } => {
+        Command::Demo {
+            export_collection: Some(dir),
+            ui,
+            ..
+        } => {
+            let (manifest, meshes) =
+                with_ui(&ui, |outputs, _, _| demo::export_collection(&dir, outputs))?;
+            println!(
+                "wrote {} ({meshes} meshes with their .vts files)",
+                manifest.display()
+            );
+        }
+        Command::Demo { out, data, ui, .. } => {
             let o = with_ui(&ui, |outputs, log, progress| {
                 demo::demo(&out, data.as_deref(), outputs, log, progress)
             })?;
@@ -60,6 +72,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Train {
             data,
             dataset,
+            manifest,
             bits,
             recipe,
             pairs,
@@ -70,8 +83,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
             ui,
         } => {
             let opts = train::TrainOptions {
-                data,
-                dataset,
+                source: train::DataSource::from_args(data, dataset, manifest)?,
                 bits,
                 recipe,
                 pairs,
@@ -88,6 +100,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Eval {
             data,
             dataset,
+            manifest,
             methods,
             bits,
             recipe,
@@ -98,8 +111,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
             ui,
         } => {
             let opts = eval::EvalOptions {
-                data,
-                dataset,
+                source: train::DataSource::from_args(data, dataset, manifest)?,
                 methods: eval::parse_methods(&methods).map_err(JobError::from)?,
                 bits,
                 out,

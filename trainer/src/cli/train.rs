@@ -1,24 +1,62 @@
-//! `lbssd train`: train an LBSSD model on a protocol's training shapes with its recipe and stage
-//! the `.lbssd` file.
+//! `lbssd train`: train an LBSSD model on a protocol's (or a user collection's) training shapes
+//! with its recipe and stage the `.lbssd` file. Also [`DataSource`], what `train` and `eval`
+//! read.
 
-use super::error::JobError;
+use super::error::{JobError, UsageError};
 use super::eval::check_bits;
+use crate::evaluation::collection::Collection;
 use crate::evaluation::dataset::Dataset;
 use crate::evaluation::protocol::Protocol;
 use crate::formats::atomic::Transaction;
-use crate::learning::data::training_data;
+use crate::learning::data::training_data_with;
 use crate::learning::fit::{train_lbssd, TrainSummary};
 use crate::learning::recipe::Recipe;
 use crate::learning::train::Progress;
 use std::path::PathBuf;
 
+/// The data `lbssd train` and `lbssd eval` use.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum DataSource {
+    /// A real-data protocol (`--data DIR --dataset NAME`): its split and recipe.
+    Protocol {
+        /// The data root.
+        data: PathBuf,
+        /// The protocol.
+        dataset: Protocol,
+    },
+    /// A user's collection (`--manifest FILE`, [`Collection`]): trains with
+    /// [`crate::learning::recipe::TrainConfig::transfer_recipe`] by default.
+    Collection {
+        /// The manifest.
+        manifest: PathBuf,
+    },
+}
+
+impl DataSource {
+    /// The source the flags name: `--manifest FILE`, else `--data DIR` with `--dataset`.
+    ///
+    /// # Errors
+    /// [`UsageError`] when neither `--data` nor `--manifest` is given.
+    pub fn from_args(
+        data: Option<PathBuf>,
+        dataset: Protocol,
+        manifest: Option<PathBuf>,
+    ) -> Result<DataSource, UsageError> {
+        match (manifest, data) {
+            (Some(manifest), _) => Ok(DataSource::Collection { manifest }),
+            (None, Some(data)) => Ok(DataSource::Protocol { data, dataset }),
+            (None, None) => Err(UsageError(
+                "give --data DIR (with --dataset) or --manifest FILE".into(),
+            )),
+        }
+    }
+}
+
 /// Options of `lbssd train`.
 #[derive(Clone, Debug)]
 pub struct TrainOptions {
-    /// The data root.
-    pub data: PathBuf,
-    /// The protocol whose training shapes and recipe are used.
-    pub dataset: Protocol,
+    /// The protocol or collection whose training shapes and recipe are used.
+    pub source: DataSource,
     /// Descriptor bits.
     pub bits: usize,
     /// The recipe.
@@ -47,11 +85,30 @@ pub fn train(
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<TrainSummary, JobError> {
     check_bits(opts.bits)?;
-    let dataset = opts.dataset;
-    let ds = Dataset::open(&opts.data)?;
-    log("preparing spectra");
-    let split = dataset.split(&ds, opts.cache.as_deref())?;
-    let mut cfg = dataset.recipe(opts.recipe, opts.bits);
+    let (train, templates, mut cfg) = match &opts.source {
+        DataSource::Protocol { data, dataset } => {
+            let ds = Dataset::open(data)?;
+            log("preparing spectra");
+            let split = dataset.split(&ds, opts.cache.as_deref())?;
+            let templates = vec![None; split.train.len()];
+            (
+                split.train,
+                templates,
+                dataset.recipe(opts.recipe, opts.bits),
+            )
+        }
+        DataSource::Collection { manifest } => {
+            let collection = Collection::load(manifest)?;
+            let cfg = Collection::recipe(opts.recipe, opts.bits);
+            log(&format!("preparing spectra of {}", collection.describe()));
+            let c = Collection {
+                test_pairs: Vec::new(),
+                ..collection
+            };
+            let split = c.split(cfg.eigenpairs, opts.cache.as_deref())?;
+            (split.split.train, split.train_templates, cfg)
+        }
+    };
     if let Some(p) = opts.pairs {
         cfg.pairs = p;
     }
@@ -59,7 +116,7 @@ pub fn train(
         cfg.epochs = e;
     }
     log("building training data");
-    let data = training_data(&split.train, &cfg)?;
+    let data = training_data_with(&train, &templates, &cfg)?;
     let (model, summary) = train_lbssd(&data, &cfg, progress);
     // Training stops early when interrupted: never save that model.
     crate::geometry::interrupt::check()?;

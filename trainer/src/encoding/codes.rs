@@ -158,6 +158,27 @@ impl Codes {
         self.len() == 0
     }
 
+    /// The codes at `indices`, in that order (an index may repeat): the query codes of a test
+    /// pair whose ground truth names only some vertices (template points).
+    ///
+    /// # Panics
+    /// When an index is out of range.
+    pub fn select(&self, indices: &[u32]) -> Codes {
+        macro_rules! pick {
+            ($variant:ident, $v:expr) => {
+                Codes::$variant(indices.iter().map(|&i| $v[i as usize]).collect())
+            };
+        }
+        match self {
+            Codes::B16(v) => pick!(B16, v),
+            Codes::B32(v) => pick!(B32, v),
+            Codes::B64(v) => pick!(B64, v),
+            Codes::B128(v) => pick!(B128, v),
+            Codes::B192(v) => pick!(B192, v),
+            Codes::B256(v) => pick!(B256, v),
+        }
+    }
+
     /// For every code of `self`, its nearest code in `db` (lowest index among equals), through
     /// [`super::fastmatch`] (identical to `lbssd_core::nearest`, SIMD and all cores).
     ///

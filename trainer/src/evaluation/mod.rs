@@ -4,6 +4,7 @@
 //! - [`methods`]: LBSSD, OSSD-LSH, HKS-/WKS-LSH and real HKS/WKS in one framework;
 //! - [`dataset`]: the SCAPE / TOSCA layout and ground truth; [`protocol`]: the fixed splits
 //!   ([`protocol::Protocol`]); [`prepare`]: cached unit-area spectra of their shapes;
+//! - [`collection`]: a user's own collection (JSON manifest, `.vts` template correspondences);
 //! - [`geodesics`]: geodesic ground truth of test shapes; [`pair`]: one method on one test pair;
 //!   [`runner`]: every method on every test pair ([`runner::run_benchmark`]);
 //! - [`report`]: CSV, markdown and SVG plots; [`correspond`]: colours for a correspondence;
@@ -12,6 +13,7 @@
 //! May import: `crate::geometry`, `crate::encoding`, `crate::learning`, `crate::formats`; never
 //! `crate::cli`.
 
+pub mod collection;
 pub mod correspond;
 pub mod dataset;
 pub mod demo;

@@ -1,6 +1,6 @@
 //! One method on one test pair, as the paper evaluates it: the CMC (expected ranks of the true
 //! matches), the geodesic-error curve of the top-1 matches and the Figure-5 count, with ties at
-//! their expectation ([`evaluate_pair`]).
+//! their expectation ([`evaluate_pair`]), against the pair's ground truth ([`PairTruth`]).
 
 use super::error::ExperimentError;
 use super::geodesics::EvalGeodesics;
@@ -51,9 +51,84 @@ pub struct PairResult {
     pub seed: Option<u64>,
 }
 
-/// Evaluates one method on a test pair `(a, b)` with identity ground truth, given both shapes'
-/// descriptors under `method` ([`super::methods::describe_all`]); `geo_b` holds B's distance fields from the
-/// evaluation samples.
+/// The ground truth of one test pair `(A, B)`, indexed by template point: query `t` is vertex
+/// `queries[t]` of A (vertex `t` when `queries` is `None`: the same-vertex-id ground truth) and
+/// its true match is vertex `truth[t]` of B.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PairTruth {
+    /// A's vertex at each template point; `None`: every vertex of A, in order.
+    pub queries: Option<Vec<u32>>,
+    /// B's vertex at each template point.
+    pub truth: Vec<u32>,
+}
+
+impl PairTruth {
+    /// "Same vertex id": vertex `i` of A matches vertex `i` of B, `i < min(#A, #B)`.
+    pub fn identity(a: &PreparedShape, b: &PreparedShape) -> Self {
+        let n = a.mesh.vertices.len().min(b.mesh.vertices.len());
+        PairTruth {
+            queries: None,
+            truth: (0..n as u32).collect(),
+        }
+    }
+
+    /// The truth of `(a, b)` from each shape's template correspondence (`None`: same vertex
+    /// ids; see [`crate::learning::data::Templates`]).
+    ///
+    /// # Errors
+    /// [`ExperimentError::Config`] when one shape has a template correspondence and the other
+    /// not, the two have different template sizes, or a template vertex is out of range.
+    pub fn between(
+        (a, ta): (&PreparedShape, Option<&[u32]>),
+        (b, tb): (&PreparedShape, Option<&[u32]>),
+    ) -> Result<Self, ExperimentError> {
+        let no_truth = |why: String| {
+            ExperimentError::Config(format!(
+                "test pair {} → {} has no ground truth: {why}",
+                a.name, b.name
+            ))
+        };
+        match (ta, tb) {
+            (None, None) => Ok(PairTruth::identity(a, b)),
+            (Some(ta), Some(tb)) => {
+                if ta.len() != tb.len() {
+                    return Err(no_truth(format!(
+                        "{} and {} template points",
+                        ta.len(),
+                        tb.len()
+                    )));
+                }
+                for (shape, t) in [(a, ta), (b, tb)] {
+                    let n = shape.mesh.vertices.len();
+                    if let Some(v) = t.iter().find(|&&v| v as usize >= n) {
+                        return Err(no_truth(format!(
+                            "{} has no vertex {v} ({n} vertices)",
+                            shape.name
+                        )));
+                    }
+                }
+                Ok(PairTruth {
+                    queries: Some(ta.to_vec()),
+                    truth: tb.to_vec(),
+                })
+            }
+            _ => Err(no_truth(
+                "one shape has a template correspondence, the other not".into(),
+            )),
+        }
+    }
+
+    /// A's vertex of query `t`.
+    pub fn query(&self, t: usize) -> u32 {
+        self.queries.as_ref().map_or(t as u32, |q| q[t])
+    }
+}
+
+/// Evaluates one method on a test pair `(a, b)` against `truth` ([`PairTruth::identity`] for
+/// the same-vertex-id ground truth), given both shapes' descriptors under `method`
+/// ([`super::methods::describe_all`]); `geo_b` holds B's distance fields from the evaluation
+/// samples (template points [`EvalGeodesics::points`]; the sample's query on A is
+/// [`PairTruth::query`] of its template point).
 ///
 /// # Errors
 /// [`ExperimentError::Codes`] when the two descriptor sets cannot be compared.
@@ -66,21 +141,27 @@ pub fn evaluate_pair(
     (a, da): (&PreparedShape, &Descriptors),
     (b, db): (&PreparedShape, &Descriptors),
     geo_b: &EvalGeodesics,
+    pair_truth: &PairTruth,
 ) -> Result<PairResult, ExperimentError> {
-    let n = a.mesh.vertices.len().min(b.mesh.vertices.len());
-    let truth: Vec<u32> = (0..n as u32).collect();
+    let truth = &pair_truth.truth;
+    let n = truth.len();
     let t = Instant::now();
     let ranks: Ranks = match (da, db) {
-        (Descriptors::Binary(ca), Descriptors::Binary(cb)) => {
-            ca.ranks_in(cb, &truth)
-                .map_err(|source| ExperimentError::Codes {
-                    shape: a.name.clone(),
-                    source,
-                })?
+        (Descriptors::Binary(ca), Descriptors::Binary(cb)) => match &pair_truth.queries {
+            None => ca.ranks_in(cb, truth),
+            Some(q) => ca.select(q).ranks_in(cb, truth),
         }
-        (Descriptors::Real(ra), Descriptors::Real(rb)) => {
-            ranks_real(&ra.columns(0, n).into_owned(), rb, &truth)
-        }
+        .map_err(|source| ExperimentError::Codes {
+            shape: a.name.clone(),
+            source,
+        })?,
+        (Descriptors::Real(ra), Descriptors::Real(rb)) => match &pair_truth.queries {
+            None => ranks_real(&ra.columns(0, n).into_owned(), rb, truth),
+            Some(q) => {
+                let columns: Vec<usize> = q.iter().map(|&v| v as usize).collect();
+                ranks_real(&ra.select_columns(&columns), rb, truth)
+            }
+        },
         _ => unreachable!("both shapes are described by the same method"),
     };
     // Time top-1 matching alone (ranks also counts every candidate for the CMC).
@@ -94,9 +175,10 @@ pub fn evaluate_pair(
     };
     // Every candidate tied at each sample's minimum distance, and their errors.
     let tied: Vec<Vec<u32>> = geo_b
-        .samples
+        .points
         .par_iter()
-        .map(|&s| match (da, db) {
+        .map(|&t| pair_truth.query(t as usize))
+        .map(|s| match (da, db) {
             (Descriptors::Binary(ca), Descriptors::Binary(cb)) => ca.tied_minima_in(s as usize, cb),
             (Descriptors::Real(ra), Descriptors::Real(rb)) => {
                 tied_minima_real(ra.column(s as usize).as_slice(), rb)
@@ -119,12 +201,12 @@ pub fn evaluate_pair(
         .map(|e| fraction_below(e, 0.1, false))
         .sum();
     let fig5_lowest_index = geo_b
-        .samples
+        .points
         .iter()
         .enumerate()
         .take(100)
-        .filter(|(j, &s)| {
-            let m = ranks.top1[s as usize] as usize;
+        .filter(|(j, &t)| {
+            let m = ranks.top1[t as usize] as usize;
             f64::from(geo_b.fields[(m, *j)]) / geo_b.diameter < 0.1
         })
         .count();

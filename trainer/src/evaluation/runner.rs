@@ -1,13 +1,13 @@
 //! The experiment runner behind `lbssd eval` and `lbssd demo`: fit every method on a protocol's
 //! training shapes, describe the test shapes once per fit, and evaluate every test pair
-//! ([`run_benchmark`] with a [`Plan`]).
+//! ([`run_benchmark`] with a [`Plan`]; [`run_benchmark_with`] for template ground truth).
 
 use super::error::ExperimentError;
-use super::geodesics::eval_geodesics;
+use super::geodesics::eval_geodesics_with;
 use super::methods::{describe_all, fit_method, Fitted, MethodKind};
-use super::pair::{evaluate_pair, PairResult};
+use super::pair::{evaluate_pair, PairResult, PairTruth};
 use crate::geometry::spectrum::PreparedShape;
-use crate::learning::data::training_data;
+use crate::learning::data::{training_data_with, Templates};
 use crate::learning::recipe::TrainConfig;
 use crate::learning::train::Progress;
 use std::time::Instant;
@@ -56,6 +56,24 @@ pub fn run_benchmark(
     log: &mut dyn FnMut(&str),
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<Benchmark, ExperimentError> {
+    let (train, test) = (vec![None; plan.train.len()], vec![None; plan.test.len()]);
+    run_benchmark_with(plan, (&train, &test), log, progress)
+}
+
+/// [`run_benchmark`] with the ground truth given per shape as template correspondences
+/// (`templates = (train, test)`, one entry per shape of [`Plan::train`] and [`Plan::test`];
+/// see [`crate::learning::data::Templates`]): training references and evaluation samples are
+/// template points, and each test pair's queries are A's vertices at the template points
+/// ([`PairTruth::between`]). All-`None` entries are [`run_benchmark`], bit for bit.
+///
+/// # Errors
+/// As [`run_benchmark`]; [`ExperimentError::Config`] for a test pair without ground truth.
+pub fn run_benchmark_with(
+    plan: &Plan<'_>,
+    templates: (&Templates, &Templates),
+    log: &mut dyn FnMut(&str),
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Benchmark, ExperimentError> {
     let Plan {
         train,
         test,
@@ -75,8 +93,24 @@ pub fn run_benchmark(
                 .into(),
         ));
     }
+    if templates.1.len() != test.len() {
+        return Err(ExperimentError::Config(format!(
+            "{} template correspondences for {} test shapes",
+            templates.1.len(),
+            test.len()
+        )));
+    }
+    let truths: Vec<PairTruth> = pairs
+        .iter()
+        .map(|&(i, j)| {
+            PairTruth::between(
+                (&test[i], templates.1[i].as_deref()),
+                (&test[j], templates.1[j].as_deref()),
+            )
+        })
+        .collect::<Result<_, _>>()?;
     let t = Instant::now();
-    let data = training_data(train, cfg)?;
+    let data = training_data_with(train, templates.0, cfg)?;
     log(&format!(
         "training data: {} vertices, {} references, mean diameter {:.3} ({:.1} s)",
         data.features.ncols(),
@@ -85,7 +119,7 @@ pub fn run_benchmark(
         t.elapsed().as_secs_f64()
     ));
     crate::geometry::interrupt::check()?;
-    let geo = eval_geodesics(test, samples)?;
+    let geo = eval_geodesics_with(test, templates.1, samples)?;
     crate::geometry::interrupt::check()?;
     let mut results = Vec::new();
     let mut fitted_all = Vec::new();
@@ -114,7 +148,7 @@ pub fn run_benchmark(
                 let fit_seconds = t.elapsed().as_secs_f64();
                 let start = results.len();
                 let descs = describe_all(&fitted, test)?;
-                for &(i, j) in pairs {
+                for (&(i, j), truth) in pairs.iter().zip(&truths) {
                     crate::geometry::interrupt::check()?;
                     let mut r = evaluate_pair(
                         method,
@@ -122,6 +156,7 @@ pub fn run_benchmark(
                         (&test[i], &descs[i]),
                         (&test[j], &descs[j]),
                         &geo[j],
+                        truth,
                     )?;
                     r.seed = seed;
                     results.push(r);

@@ -1,7 +1,9 @@
 //! Training data: everything the fits share, computed once per training set: the spline table
 //! fitted on the training eigenvalues, every training vertex's input vector, geodesic balls of
 //! `radius_fraction ×` the mean diameter around geodesic farthest-point references per class
-//! ([`super::pairs::Balls`]), and optional hard-negative pools.
+//! ([`super::pairs::Balls`]), and optional hard-negative pools. The ground truth is "same vertex
+//! id within a class" ([`training_data`]) or a per-shape correspondence to a class-wide template
+//! ([`training_data_with`], [`Templates`]).
 
 use super::pairs::Balls;
 use super::recipe::{ossd_bases, TrainConfig};
@@ -76,16 +78,94 @@ pub fn class_indices(shapes: &[PreparedShape]) -> Vec<usize> {
         .collect()
 }
 
-/// Builds the training data: spline fit, geometry vectors, reference points per class
-/// (`cfg.references` geodesic farthest points on the class's first shape), balls of
-/// `radius_fraction × mean diameter` on every shape.
+/// Ground truth as a correspondence to a template, per shape: `templates[s]` is `None` for the
+/// "same vertex id" ground truth (template point `t` is vertex `t`), or `Some(points)` with
+/// `points[t]` the 0-based vertex of shape `s` at template point `t` (every shape of a class has
+/// the same number of template points; see `docs/collections.md`).
+pub type Templates = [Option<Vec<u32>>];
+
+/// Builds the training data with the "same vertex id" ground truth: [`training_data_with`]
+/// with no template correspondences.
 ///
 /// # Errors
-/// [`TrainingDataError::Config`] for fewer than one shape or too few eigenpairs; geodesic errors.
+/// As [`training_data_with`].
 pub fn training_data(
     shapes: &[PreparedShape],
     cfg: &TrainConfig,
 ) -> Result<TrainingData, TrainingDataError> {
+    training_data_with(shapes, &vec![None; shapes.len()], cfg)
+}
+
+/// Geodesic farthest point sampling restricted to `candidates` (vertices of the solver's mesh):
+/// starts at `candidates[0]`, then repeatedly adds the candidate farthest from all picked ones
+/// (ties: the lowest candidate index). Returns `count.min(candidates.len())` indices into
+/// `candidates`, in the order picked. Candidates at one vertex are picked at most once.
+///
+/// # Errors
+/// Geodesic errors (a candidate out of range).
+pub fn farthest_candidates(
+    solver: &HeatGeodesics,
+    candidates: &[u32],
+    count: usize,
+) -> Result<Vec<usize>, crate::geometry::geodesic::GeodesicError> {
+    let count = count.min(candidates.len());
+    let mut picked = Vec::with_capacity(count);
+    let mut nearest = vec![f64::INFINITY; candidates.len()];
+    let mut next = 0;
+    while picked.len() < count {
+        picked.push(next);
+        let d = solver.distance_from(candidates[next] as usize)?;
+        let mut best = (f64::NEG_INFINITY, usize::MAX);
+        for (i, (m, &c)) in nearest.iter_mut().zip(candidates).enumerate() {
+            *m = m.min(d[c as usize]);
+            if *m > best.0 && *m > 0.0 {
+                best = (*m, i);
+            }
+        }
+        if best.1 == usize::MAX {
+            break; // every candidate sits on a picked vertex
+        }
+        next = best.1;
+    }
+    Ok(picked)
+}
+
+/// Builds the training data: spline fit, geometry vectors, reference points per class
+/// (`cfg.references` geodesic farthest points on the class's first shape: among all its
+/// vertices for the same-vertex-id ground truth, among its template points when
+/// `templates[s]` is set, [`farthest_candidates`]), balls of `radius_fraction × mean diameter`
+/// around each reference's vertex on every shape ([`Balls::anchor`]).
+///
+/// # Errors
+/// [`TrainingDataError::Config`] for fewer than one shape, too few eigenpairs, `templates` of
+/// the wrong length, a class mixing template and same-id shapes, different template sizes in
+/// one class or a template vertex out of range; geodesic errors.
+pub fn training_data_with(
+    shapes: &[PreparedShape],
+    templates: &Templates,
+    cfg: &TrainConfig,
+) -> Result<TrainingData, TrainingDataError> {
+    if templates.len() != shapes.len() {
+        return Err(TrainingDataError::Config(format!(
+            "{} template correspondences for {} training shapes",
+            templates.len(),
+            shapes.len()
+        )));
+    }
+    if let Some((p, t)) = shapes.iter().zip(templates).find(|(p, t)| {
+        t.as_ref()
+            .is_some_and(|t| t.iter().any(|&v| v as usize >= p.mesh.vertices.len()))
+    }) {
+        let bad = t
+            .as_ref()
+            .and_then(|t| t.iter().find(|&&v| v as usize >= p.mesh.vertices.len()));
+        return Err(TrainingDataError::Config(format!(
+            "{}: template vertex {} out of range ({} vertices)",
+            p.name,
+            bad.copied().unwrap_or(0),
+            p.mesh.vertices.len()
+        )));
+    }
     if shapes.is_empty() {
         return Err(TrainingDataError::Config("no training shapes".into()));
     }
@@ -149,7 +229,26 @@ pub fn training_data(
     let mean_diameter = diameters.iter().sum::<f64>() / diameters.len() as f64;
     let class_of = class_indices(shapes);
     let classes = class_of.iter().max().map_or(0, |c| c + 1);
-    // References per class: geodesic FPS on the class's first training shape.
+    for (s, &c) in class_of.iter().enumerate() {
+        let first = class_of
+            .iter()
+            .position(|&x| x == c)
+            .expect("class has a shape");
+        let size = |i: usize| templates[i].as_ref().map(Vec::len);
+        if size(s).is_some() != size(first).is_some()
+            || (size(s).is_some() && size(s) != size(first))
+        {
+            return Err(TrainingDataError::Config(format!(
+                "{} and {} are of one class but their ground truth differs ({} and {})",
+                shapes[first].name,
+                shapes[s].name,
+                size(first).map_or("same vertex id".into(), |n| format!("{n} template points")),
+                size(s).map_or("same vertex id".into(), |n| format!("{n} template points")),
+            )));
+        }
+    }
+    // References per class: geodesic FPS on the class's first training shape (among its
+    // template points when it has a template correspondence).
     let refs: Vec<Vec<usize>> = (0..classes)
         .into_par_iter()
         .map(|c| {
@@ -157,13 +256,29 @@ pub fn training_data(
                 .iter()
                 .position(|&x| x == c)
                 .expect("class has a shape");
-            let count = cfg.references.min(shapes[s].mesh.vertices.len());
-            solvers[s]
-                .farthest_point_sampling(count, 0)
-                .map(|(r, _)| r)
-                .map_err(geo_err(&shapes[s].name))
+            match &templates[s] {
+                Some(points) => farthest_candidates(&solvers[s], points, cfg.references)
+                    .map_err(geo_err(&shapes[s].name)),
+                None => {
+                    let count = cfg.references.min(shapes[s].mesh.vertices.len());
+                    solvers[s]
+                        .farthest_point_sampling(count, 0)
+                        .map(|(r, _)| r)
+                        .map_err(geo_err(&shapes[s].name))
+                }
+            }
         })
         .collect::<Result<_, _>>()?;
+    // Each shape's vertex at each reference of its class.
+    let anchors: Vec<Vec<usize>> = (0..shapes.len())
+        .map(|s| match &templates[s] {
+            Some(points) => refs[class_of[s]]
+                .iter()
+                .map(|&t| points[t] as usize)
+                .collect(),
+            None => refs[class_of[s]].clone(),
+        })
+        .collect();
     let radius = cfg.radius_fraction * mean_diameter;
     let near_radius = radius * cfg.near_factor.max(1.0);
     type Within = (Vec<Vec<u32>>, Vec<Vec<u32>>);
@@ -171,8 +286,9 @@ pub fn training_data(
         .par_iter()
         .zip(&solvers)
         .zip(&class_of)
-        .map(|((p, g), &c)| {
-            let d = g.distances(&refs[c]).map_err(geo_err(&p.name))?;
+        .enumerate()
+        .map(|(s, ((p, g), &c))| {
+            let d = g.distances(&anchors[s]).map_err(geo_err(&p.name))?;
             // Back to mesh units.
             let (limit, near_limit) = (radius / p.area_scale, near_radius / p.area_scale);
             Ok((0..refs[c].len())
@@ -193,8 +309,7 @@ pub fn training_data(
             &features,
             &offsets,
             &vertices,
-            &class_of,
-            &refs,
+            &anchors,
             &near,
             cfg.hard_pool,
         )
@@ -206,6 +321,12 @@ pub fn training_data(
         spec,
         features,
         balls: Balls {
+            anchors: templates.iter().any(Option::is_some).then(|| {
+                anchors
+                    .iter()
+                    .map(|r| r.iter().map(|&v| v as u32).collect())
+                    .collect()
+            }),
             refs: refs
                 .iter()
                 .map(|r| r.iter().map(|&v| v as u32).collect())
@@ -225,13 +346,13 @@ pub fn training_data(
 }
 
 /// Every shape's hard-negative pools ([`Balls::hard`]): inputs z-scored with the statistics of
-/// all of `features`, then per reference the `k` vertices outside its near set closest to it.
+/// all of `features`, then per reference the `k` vertices outside its near set closest to it
+/// (`anchors[s]`: shape `s`'s vertex at each reference of its class).
 fn hard_pools(
     features: &DMatrix<f32>,
     offsets: &[usize],
     vertices: &[usize],
-    class_of: &[usize],
-    refs: &[Vec<usize>],
+    anchors: &[Vec<usize>],
     near: &[Vec<Vec<u32>>],
     k: usize,
 ) -> Vec<Vec<Vec<u32>>> {
@@ -244,7 +365,7 @@ fn hard_pools(
                 row.apply(|x| *x = (*x - mean[i]) * inv[i]);
             }
             let norms: Vec<f32> = z.column_iter().map(|c| c.norm_squared()).collect();
-            let r = &refs[class_of[s]];
+            let r = &anchors[s];
             let q = DMatrix::from_fn(z.nrows(), r.len(), |i, j| z[(i, r[j])]);
             // gram[(j, v)] = q_j · z_v
             let gram = q.tr_mul(&z);
@@ -290,12 +411,11 @@ mod tests {
         });
         let offsets = [0, n[0]];
         let refs = vec![vec![3, 17], vec![0, 9, 20]];
-        let class_of = [0, 1];
         let near = vec![
             vec![vec![2, 3, 4], vec![17]],
             vec![vec![0, 1], vec![8, 9, 10, 11], vec![20]],
         ];
-        let pools = hard_pools(&features, &offsets, &n, &class_of, &refs, &near, 4);
+        let pools = hard_pools(&features, &offsets, &n, &refs, &near, 4);
         let (mean, inv) = zscore_stats(&features);
         let z = |c: usize, i: usize| (features[(i, c)] - mean[i]) * inv[i];
         for s in 0..2 {

@@ -2,8 +2,11 @@
 //! sampling, positives inside the geodesic ball `B_r(x)` on the same shape and `B_r(η(x))` on the
 //! other shape, negatives outside them.
 //!
-//! Ground truth `η` is "the same vertex id" (all shapes of a class share vertex ids), so a
-//! reference vertex `x` has one ball per training shape of its class. Shapes of different
+//! Ground truth `η` comes from a class-wide template: a reference is a template point, and each
+//! training shape of its class has its own vertex for it ([`Balls::anchors`]). With the "same
+//! vertex id" ground truth (SCAPE, TOSCA: all shapes of a class share vertex ids) the template
+//! point is the vertex id itself, so a reference vertex `x` has one ball per training shape of
+//! its class. Shapes of different
 //! classes (TOSCA's cat, dog, …) never form a pair: each class has its own references. Balls are stored as sorted vertex lists
 //! (a 2% ball holds a few dozen vertices), not as distance fields.
 
@@ -13,12 +16,17 @@ use lbssd_core::SplitMix64 as SplitMix;
 /// Geodesic balls around the reference vertices on every training shape.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Balls {
-    /// `refs[c]`: the reference vertex ids of class `c` (shared by all its shapes).
+    /// `refs[c]`: the reference template points of class `c` (with the same-vertex-id ground
+    /// truth, the reference vertex ids, shared by all its shapes).
     pub refs: Vec<Vec<u32>>,
+    /// `anchors[shape][r]`: the vertex of `shape` at reference `refs[class_of[shape]][r]`, when
+    /// the ground truth is a template correspondence; `None` for the same-vertex-id ground truth
+    /// (the anchor is the reference itself). See [`Balls::anchor`].
+    pub anchors: Option<Vec<Vec<u32>>>,
     /// The class of each shape (an index into `refs`).
     pub class_of: Vec<usize>,
     /// `members[shape][r]`: the sorted vertices of `shape` within the radius of
-    /// `refs[class_of[shape]][r]`.
+    /// the anchor of reference `r` on `shape` ([`Balls::anchor`]).
     pub members: Vec<Vec<Vec<u32>>>,
     /// `near[shape][r]`: the sorted vertices within the outer radius of the "near negative"
     /// annulus around the same reference (a superset of `members[shape][r]`; equal to it when
@@ -64,11 +72,21 @@ impl Balls {
         Balls {
             class_of: vec![0; vertices.len()],
             refs: vec![refs],
+            anchors: None,
             members,
             near,
             hard: Vec::new(),
             vertices,
             offsets,
+        }
+    }
+
+    /// The vertex of `shape` at its class's reference `r` (`refs[class_of[shape]][r]` itself
+    /// unless [`Balls::anchors`] is set).
+    pub fn anchor(&self, shape: usize, r: usize) -> u32 {
+        match &self.anchors {
+            Some(a) => a[shape][r],
+            None => self.refs[self.class_of[shape]][r],
         }
     }
 
@@ -191,7 +209,7 @@ pub fn sample_pairs(balls: &Balls, count: usize, mix: PairMix, seed: u64) -> Vec
         };
         let refs = &balls.refs[balls.class_of[a]];
         let r = rng.below(refs.len());
-        let anchor = (balls.offsets[a] + refs[r] as usize) as u32;
+        let anchor = (balls.offsets[a] + balls.anchor(a, r) as usize) as u32;
         for (shape, n_pos, n_neg) in [
             (a, mix.positive_same, mix.negative_same),
             (b, mix.positive_cross, mix.negative_cross),
