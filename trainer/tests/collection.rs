@@ -455,7 +455,9 @@ fn train_and_eval_run_on_the_exported_collection() {
     let manifest = dir.join("manifest.json");
     assert!(String::from_utf8_lossy(&out.stdout).contains("12 meshes"));
     let model = d.join("worms.lbssd");
-    let cache = d.join("cache");
+    // `eval` caches spectra under <out>/cache: train fills it, so eval reuses them.
+    let eval_out = d.join("eval");
+    let cache = eval_out.join("cache");
     let out = lbssd(&[
         "train",
         "--manifest",
@@ -476,7 +478,6 @@ fn train_and_eval_run_on_the_exported_collection() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(model.is_file());
-    let eval_out = d.join("eval");
     let out = lbssd(&[
         "eval",
         "--manifest",
