@@ -7,7 +7,7 @@ mod common;
 
 use common::{lbssd, s, scratch};
 use lbssd_trainer::evaluation::collection::{
-    export_worms, read_vts, Collection, CollectionError, GroundTruth,
+    export_worms, read_vts, shuffle_vertices, Collection, CollectionError, GroundTruth,
 };
 use lbssd_trainer::evaluation::geodesics::eval_geodesics_with;
 use lbssd_trainer::evaluation::methods::{Descriptors, MethodKind};
@@ -15,7 +15,6 @@ use lbssd_trainer::evaluation::pair::{evaluate_pair, PairTruth};
 use lbssd_trainer::evaluation::prepare::prepare;
 use lbssd_trainer::formats::atomic::Transaction;
 use lbssd_trainer::formats::mesh::write_off;
-use lbssd_trainer::geometry::mesh::Mesh;
 use lbssd_trainer::geometry::shapes::worm::{worm, WormParams};
 use lbssd_trainer::geometry::shapes::{icosphere, torus};
 use lbssd_trainer::learning::data::training_data_with;
@@ -311,37 +310,13 @@ fn the_exported_worm_collection_carries_its_true_correspondence() {
     );
 }
 
-/// A mesh with its vertices in another order (`order[j]`: the original vertex written j-th) and
-/// its template correspondence (`template[t]`: where original vertex t went).
-fn shuffled(m: &Mesh, seed: u64) -> (Mesh, Vec<u32>) {
-    let n = m.vertices.len();
-    let mut order: Vec<u32> = (0..n as u32).collect();
-    let mut rng = lbssd_core::SplitMix64(seed);
-    for i in (1..n).rev() {
-        order.swap(i, rng.below(i + 1));
-    }
-    let mut template = vec![0u32; n];
-    for (j, &v) in order.iter().enumerate() {
-        template[v as usize] = j as u32;
-    }
-    let mesh = Mesh {
-        vertices: order.iter().map(|&v| m.vertices[v as usize]).collect(),
-        faces: m
-            .faces
-            .iter()
-            .map(|f| f.map(|v| template[v as usize]))
-            .collect(),
-    };
-    (mesh, template)
-}
-
 /// Evaluation with template truth: B is A with its vertices shuffled and B's descriptors are
 /// A's, shuffled the same way, so every query's true match is its nearest neighbour — under
 /// the template truth the CMC top-1 and Fig5 are perfect; under the (wrong) same-id truth not.
 #[test]
 fn template_truth_gives_each_pair_its_own_queries_and_truths() {
     let a_mesh = icosphere(2, 1.0);
-    let (b_mesh, tb) = shuffled(&a_mesh, 3);
+    let (b_mesh, tb) = shuffle_vertices(&a_mesh, 3);
     let a = prepare("a", "ball", a_mesh, 12, None, 1).unwrap();
     let b = prepare("b", "ball", b_mesh, 12, None, 1).unwrap();
     let n = 162;
@@ -396,7 +371,7 @@ fn template_truth_gives_each_pair_its_own_queries_and_truths() {
 #[test]
 fn template_truth_gives_each_training_shape_its_own_anchors() {
     let a_mesh = worm(&small_worm(), 0, 1);
-    let (b_mesh, tb) = shuffled(&a_mesh, 9);
+    let (b_mesh, tb) = shuffle_vertices(&a_mesh, 9);
     let n = a_mesh.vertices.len() as u32;
     let a = prepare("a", "worm", a_mesh, 40, None, 1).unwrap();
     let b = prepare("b", "worm", b_mesh, 40, None, 1).unwrap();

@@ -593,6 +593,32 @@ impl Collection {
     }
 }
 
+/// `mesh` with its vertices in a random order (Fisher–Yates with the core's SplitMix64 from
+/// `seed`) and its faces renumbered to match, with the template correspondence
+/// `template[t]`: the new (0-based) id of original vertex `t`.
+pub fn shuffle_vertices(mesh: &Mesh, seed: u64) -> (Mesh, Vec<u32>) {
+    let n = mesh.vertices.len();
+    // order[j]: the original vertex written j-th.
+    let mut order: Vec<u32> = (0..n as u32).collect();
+    let mut rng = lbssd_core::SplitMix64(seed);
+    for i in (1..n).rev() {
+        order.swap(i, rng.below(i + 1));
+    }
+    let mut template = vec![0u32; n];
+    for (j, &v) in order.iter().enumerate() {
+        template[v as usize] = j as u32;
+    }
+    let shuffled = Mesh {
+        vertices: order.iter().map(|&v| mesh.vertices[v as usize]).collect(),
+        faces: mesh
+            .faces
+            .iter()
+            .map(|f| f.map(|v| template[v as usize]))
+            .collect(),
+    };
+    (shuffled, template)
+}
+
 /// What [`export_worms`] writes.
 #[derive(Clone, Debug)]
 pub struct ExportedCollection {
@@ -625,25 +651,8 @@ pub fn export_worms(
     let mut shapes_json = Vec::new();
     for &p in &poses {
         let m = worm(worm_params, p, seed);
-        let n = m.vertices.len();
-        // order[j]: the generated vertex written j-th (Fisher–Yates with the core's SplitMix64).
-        let mut order: Vec<u32> = (0..n as u32).collect();
-        let mut rng = lbssd_core::SplitMix64(seed ^ (0x9e37_79b9_7f4a_7c15 ^ u64::from(p)));
-        for i in (1..n).rev() {
-            order.swap(i, rng.below(i + 1));
-        }
-        let mut new_id = vec![0u32; n];
-        for (j, &v) in order.iter().enumerate() {
-            new_id[v as usize] = j as u32;
-        }
-        let shuffled = Mesh {
-            vertices: order.iter().map(|&v| m.vertices[v as usize]).collect(),
-            faces: m
-                .faces
-                .iter()
-                .map(|f| f.map(|v| new_id[v as usize]))
-                .collect(),
-        };
+        let (shuffled, new_id) =
+            shuffle_vertices(&m, seed ^ (0x9e37_79b9_7f4a_7c15 ^ u64::from(p)));
         let name = format!("worm{p}");
         tx.write(&meshes_dir.join(format!("{name}.off")), |w| {
             mesh::write_off_to(w, &shuffled)
