@@ -86,24 +86,24 @@ impl MapScores {
 }
 
 /// Scores `map` (`A → B`, one vertex of B per vertex of A) on B's evaluation geodesics: sample
-/// `j` (vertex `geo_b.samples[j]` of A, whose true image on B is `truth[j]`) has the error
-/// `geo_b.fields[(map[sample], j)]`, the distance on B from the true image to the found one.
-/// `geo_b.fields` must hold the distances from `truth[j]`.
+/// `j` is vertex `queries[j]` of A, whose true image on B is `geo_b.samples[j]`; its error is
+/// `geo_b.fields[(map[queries[j]], j)]`, the distance on B from the true image to the found one.
+/// With the same-vertex-id ground truth `queries` is `geo_b.samples`; with template ground truth
+/// it is A's vertex at each sample's template point ([`queries_of`]).
 ///
 /// # Panics
-/// When a sample or an image is out of range, or `truth` is not one entry per sample.
-pub fn score_map(map: &[u32], geo_b: &EvalGeodesics, truth: &[u32]) -> MapScores {
+/// When a query or an image is out of range, or `queries` is not one entry per sample.
+pub fn score_map(map: &[u32], geo_b: &EvalGeodesics, queries: &[u32]) -> MapScores {
     assert_eq!(
-        truth.len(),
+        queries.len(),
         geo_b.samples.len(),
-        "one true image per sample"
+        "one query vertex per sample"
     );
     let diam = geo_b.diameter;
-    let errors: Vec<f64> = geo_b
-        .samples
+    let errors: Vec<f64> = queries
         .iter()
         .enumerate()
-        .map(|(j, &s)| f64::from(geo_b.fields[(map[s as usize] as usize, j)]))
+        .map(|(j, &q)| f64::from(geo_b.fields[(map[q as usize] as usize, j)]))
         .collect();
     let n = errors.len().max(1) as f64;
     let mean = errors.iter().sum::<f64>() / n;
@@ -114,6 +114,16 @@ pub fn score_map(map: &[u32], geo_b: &EvalGeodesics, truth: &[u32]) -> MapScores
         within_5: share(0.05),
         within_10: share(0.10),
         fig5: errors.iter().take(100).filter(|e| **e / diam < 0.1).count() as f64,
+    }
+}
+
+/// A's query vertex for each evaluation sample of B: `geo_b.samples` itself under the
+/// same-vertex-id truth, else A's vertex at each sample's template point
+/// ([`EvalGeodesics::points`] indexes [`super::pair::PairTruth::queries`]).
+pub fn queries_of(geo_b: &EvalGeodesics, truth: &super::pair::PairTruth) -> Vec<u32> {
+    match &truth.queries {
+        None => geo_b.samples.clone(),
+        Some(q) => geo_b.points.iter().map(|&p| q[p as usize]).collect(),
     }
 }
 
@@ -227,6 +237,7 @@ mod tests {
         let fields = DMatrix::from_column_slice(3, 2, &[0.0, 1.0, 2.0, 2.0, 1.0, 0.0]);
         let geo = EvalGeodesics {
             samples: vec![0, 2],
+            points: vec![0, 2],
             fields,
             diameter: 2.0,
         };
@@ -246,5 +257,29 @@ mod tests {
             map_label(MapKind::LbssdOriented, 64),
             "lbssd-64 + zoomout + orientation"
         );
+    }
+
+    #[test]
+    fn template_truth_scores_a_shuffled_copy_through_the_queries() {
+        // B is A with its vertices in reverse order (A's v is B's 2 − v); template points 0 and 1
+        // land on A's vertices 2 and 0, so on B's 0 and 2 (the samples, distances from them).
+        let fields = DMatrix::from_column_slice(3, 2, &[0.0, 1.0, 2.0, 2.0, 1.0, 0.0]);
+        let geo = EvalGeodesics {
+            samples: vec![0, 2],
+            points: vec![0, 1],
+            fields,
+            diameter: 2.0,
+        };
+        let truth = crate::evaluation::pair::PairTruth {
+            queries: Some(vec![2, 0]),
+            truth: vec![0, 2],
+        };
+        let q = queries_of(&geo, &truth);
+        assert_eq!(q, vec![2, 0]);
+        let reverse = score_map(&[2, 1, 0], &geo, &q);
+        assert_eq!(reverse.mean_error, 0.0);
+        // The identity map is wrong by the whole diameter on both samples.
+        let identity = score_map(&[0, 1, 2], &geo, &q);
+        assert_eq!(identity.mean_error, 1.0);
     }
 }

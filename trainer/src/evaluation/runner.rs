@@ -1,17 +1,17 @@
 //! The experiment runner behind `lbssd eval` and `lbssd demo`: fit every method on a protocol's
 //! training shapes, describe the test shapes once per fit, and evaluate every test pair
-//! ([`run_benchmark`] with a [`Plan`]).
+//! ([`run_benchmark`] with a [`Plan`]; [`run_benchmark_with`] for template ground truth).
 
 use super::error::ExperimentError;
-use super::geodesics::eval_geodesics;
-use super::map_eval::{score_map, MapKind, MapResult};
+use super::geodesics::eval_geodesics_with;
+use super::map_eval::{queries_of, score_map, MapKind, MapResult};
 use super::mapping::{correspond, CorrespondParams, MapShape, OrientationCue, Start};
 use super::methods::Descriptors;
 use super::methods::{describe_all, fit_method, Fitted, MethodKind};
-use super::pair::{evaluate_pair, PairResult};
+use super::pair::{evaluate_pair, PairResult, PairTruth};
 use crate::geometry::refine::ZoomOutParams;
 use crate::geometry::spectrum::PreparedShape;
-use crate::learning::data::training_data;
+use crate::learning::data::{training_data_with, Templates};
 use crate::learning::recipe::TrainConfig;
 use crate::learning::train::Progress;
 use std::time::Instant;
@@ -101,6 +101,7 @@ fn evaluate_maps(
     (test, shapes): (&[PreparedShape], &[MapShape<'_>]),
     descs: &[Descriptors],
     pairs: &[(usize, usize)],
+    truths: &[PairTruth],
     geo: &[super::geodesics::EvalGeodesics],
 ) -> Result<Vec<MapResult>, ExperimentError> {
     let kinds = map_kinds(method, plan);
@@ -122,7 +123,8 @@ fn evaluate_maps(
         _ => unreachable!("real descriptors were converted"),
     };
     let mut out = Vec::new();
-    for &(i, j) in pairs {
+    for (&(i, j), truth) in pairs.iter().zip(truths) {
+        let queries = queries_of(&geo[j], truth);
         for &(kind, params) in &kinds {
             crate::geometry::interrupt::check()?;
             let t = Instant::now();
@@ -135,7 +137,7 @@ fn evaluate_maps(
                 bits: if kind.is_lbssd() { bits } else { 0 },
                 pair: (test[i].name.clone(), test[j].name.clone()),
                 seed,
-                scores: score_map(&c.map, &geo[j], &geo[j].samples),
+                scores: score_map(&c.map, &geo[j], &queries),
                 mirrored: c.orientation.is_mirrored(),
                 seconds: t.elapsed().as_secs_f64(),
             });
@@ -166,6 +168,24 @@ pub fn run_benchmark(
     log: &mut dyn FnMut(&str),
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<Benchmark, ExperimentError> {
+    let (train, test) = (vec![None; plan.train.len()], vec![None; plan.test.len()]);
+    run_benchmark_with(plan, (&train, &test), log, progress)
+}
+
+/// [`run_benchmark`] with the ground truth given per shape as template correspondences
+/// (`templates = (train, test)`, one entry per shape of [`Plan::train`] and [`Plan::test`];
+/// see [`crate::learning::data::Templates`]): training references and evaluation samples are
+/// template points, and each test pair's queries are A's vertices at the template points
+/// ([`PairTruth::between`]). All-`None` entries are [`run_benchmark`], bit for bit.
+///
+/// # Errors
+/// As [`run_benchmark`]; [`ExperimentError::Config`] for a test pair without ground truth.
+pub fn run_benchmark_with(
+    plan: &Plan<'_>,
+    templates: (&Templates, &Templates),
+    log: &mut dyn FnMut(&str),
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<Benchmark, ExperimentError> {
     let Plan {
         train,
         test,
@@ -186,8 +206,24 @@ pub fn run_benchmark(
                 .into(),
         ));
     }
+    if templates.1.len() != test.len() {
+        return Err(ExperimentError::Config(format!(
+            "{} template correspondences for {} test shapes",
+            templates.1.len(),
+            test.len()
+        )));
+    }
+    let truths: Vec<PairTruth> = pairs
+        .iter()
+        .map(|&(i, j)| {
+            PairTruth::between(
+                (&test[i], templates.1[i].as_deref()),
+                (&test[j], templates.1[j].as_deref()),
+            )
+        })
+        .collect::<Result<_, _>>()?;
     let t = Instant::now();
-    let data = training_data(train, cfg)?;
+    let data = training_data_with(train, templates.0, cfg)?;
     log(&format!(
         "training data: {} vertices, {} references, mean diameter {:.3} ({:.1} s)",
         data.features.ncols(),
@@ -196,7 +232,7 @@ pub fn run_benchmark(
         t.elapsed().as_secs_f64()
     ));
     crate::geometry::interrupt::check()?;
-    let geo = eval_geodesics(test, samples)?;
+    let geo = eval_geodesics_with(test, templates.1, samples)?;
     crate::geometry::interrupt::check()?;
     let map_shapes: Vec<MapShape<'_>> = match maps {
         Some(_) => test
@@ -236,7 +272,7 @@ pub fn run_benchmark(
                 let fit_seconds = t.elapsed().as_secs_f64();
                 let start = results.len();
                 let descs = describe_all(&fitted, test)?;
-                for &(i, j) in pairs {
+                for (&(i, j), truth) in pairs.iter().zip(&truths) {
                     crate::geometry::interrupt::check()?;
                     let mut r = evaluate_pair(
                         method,
@@ -244,6 +280,7 @@ pub fn run_benchmark(
                         (&test[i], &descs[i]),
                         (&test[j], &descs[j]),
                         &geo[j],
+                        truth,
                     )?;
                     r.seed = seed;
                     results.push(r);
@@ -258,6 +295,7 @@ pub fn run_benchmark(
                         (test, &map_shapes),
                         &descs,
                         pairs,
+                        &truths,
                         &geo,
                     )?);
                     for kind in MapKind::ALL {
