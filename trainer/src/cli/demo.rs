@@ -81,7 +81,7 @@ pub fn demo(
 
 /// `lbssd demo --export-collection DIR`: stages the generated worm collection (the demo's worm
 /// family: 8 training and 4 test poses, vertices shuffled per pose, `.vts` correspondences to the
-/// template, `manifest.json`; [`crate::evaluation::collection::export_worms`]) in `outputs`.
+/// template, `manifest.json`; [`crate::evaluation::manifest::export_worms`]) in `outputs`.
 /// Returns the manifest path and the number of meshes.
 ///
 /// # Errors
@@ -91,7 +91,7 @@ pub fn export_collection(
     outputs: &mut Transaction,
 ) -> Result<(std::path::PathBuf, usize), JobError> {
     let cfg = DemoConfig::standard();
-    let e = crate::evaluation::collection::export_worms(
+    let e = crate::evaluation::manifest::export_worms(
         dir,
         &cfg.worm,
         (cfg.train, cfg.test),

@@ -47,7 +47,7 @@ pub enum JobError {
     Dataset(#[from] DatasetError),
     /// A user's collection (`--manifest`) is unusable.
     #[error(transparent)]
-    Collection(#[from] crate::evaluation::collection::CollectionError),
+    Manifest(#[from] crate::evaluation::manifest::ManifestError),
     /// A model could not be written or read.
     #[error(transparent)]
     Export(#[from] ExportError),

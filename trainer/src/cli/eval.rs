@@ -5,8 +5,8 @@
 use super::error::{io, JobError, UsageError};
 use super::outputs::{save_outputs, DemoOutputs, RunOutputs};
 use super::train::DataSource;
-use crate::evaluation::collection::Collection;
 use crate::evaluation::dataset::Dataset;
+use crate::evaluation::manifest::UserCollection;
 use crate::evaluation::methods::MethodKind;
 use crate::evaluation::runner::{run_benchmark_with, Plan};
 use crate::formats::atomic::Transaction;
@@ -97,7 +97,7 @@ pub fn eval(
         check_bits(b)?;
     }
     let collection = match &opts.source {
-        DataSource::Collection { manifest } => Some(Collection::load(manifest)?),
+        DataSource::UserCollection { manifest } => Some(UserCollection::load(manifest)?),
         DataSource::Protocol { .. } => None,
     };
     outputs.create_dir_all(&opts.out).map_err(io(&opts.out))?;
@@ -122,12 +122,12 @@ pub fn eval(
                 dataset.stem().to_string(),
             )
         }
-        (DataSource::Collection { .. }, Some(c)) => {
+        (DataSource::UserCollection { .. }, Some(c)) => {
             log(&format!(
                 "preparing spectra of {} (cached under <out>/cache)",
                 c.describe()
             ));
-            let cfg = Collection::recipe(opts.recipe, 32);
+            let cfg = UserCollection::recipe(opts.recipe, 32);
             let s = c.split(cfg.eigenpairs, Some(&cache))?;
             let title = format!("Collection {}", c.name);
             (
@@ -139,7 +139,7 @@ pub fn eval(
                 c.name,
             )
         }
-        (DataSource::Collection { .. }, None) => unreachable!("loaded above"),
+        (DataSource::UserCollection { .. }, None) => unreachable!("loaded above"),
     };
     if let Some(p) = opts.pairs {
         cfg.pairs = p;

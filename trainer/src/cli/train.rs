@@ -4,8 +4,8 @@
 
 use super::error::{JobError, UsageError};
 use super::eval::check_bits;
-use crate::evaluation::collection::Collection;
 use crate::evaluation::dataset::Dataset;
+use crate::evaluation::manifest::UserCollection;
 use crate::evaluation::protocol::Protocol;
 use crate::formats::atomic::Transaction;
 use crate::learning::data::training_data_with;
@@ -26,7 +26,7 @@ pub enum DataSource {
     },
     /// A user's collection (`--manifest FILE`, [`Collection`]): trains with
     /// [`crate::learning::recipe::TrainConfig::transfer_recipe`] by default.
-    Collection {
+    UserCollection {
         /// The manifest.
         manifest: PathBuf,
     },
@@ -43,7 +43,7 @@ impl DataSource {
         manifest: Option<PathBuf>,
     ) -> Result<DataSource, UsageError> {
         match (manifest, data) {
-            (Some(manifest), _) => Ok(DataSource::Collection { manifest }),
+            (Some(manifest), _) => Ok(DataSource::UserCollection { manifest }),
             (None, Some(data)) => Ok(DataSource::Protocol { data, dataset }),
             (None, None) => Err(UsageError(
                 "give --data DIR (with --dataset) or --manifest FILE".into(),
@@ -97,11 +97,11 @@ pub fn train(
                 dataset.recipe(opts.recipe, opts.bits),
             )
         }
-        DataSource::Collection { manifest } => {
-            let collection = Collection::load(manifest)?;
-            let cfg = Collection::recipe(opts.recipe, opts.bits);
+        DataSource::UserCollection { manifest } => {
+            let collection = UserCollection::load(manifest)?;
+            let cfg = UserCollection::recipe(opts.recipe, opts.bits);
             log(&format!("preparing spectra of {}", collection.describe()));
-            let c = Collection {
+            let c = UserCollection {
                 test_pairs: Vec::new(),
                 ..collection
             };

@@ -15,12 +15,12 @@
 //! May import: `crate::geometry`, `crate::encoding`, `crate::learning`, `crate::formats`; never
 //! `crate::cli`.
 
-pub mod collection;
 pub mod correspond;
 pub mod dataset;
 pub mod demo;
 pub mod error;
 pub mod geodesics;
+pub mod manifest;
 pub mod map_eval;
 pub mod map_report;
 pub mod mapping;

@@ -1,4 +1,4 @@
-//! A user's own collection (`evaluation::collection`): every manifest and correspondence-file
+//! A user's own collection (`evaluation::manifest`): every manifest and correspondence-file
 //! error names the file, the entry or line, and what is wrong; the generated worm collection's
 //! `.vts` files are its true correspondence; template ground truth reaches training (per-shape
 //! anchors) and evaluation (per-pair queries and truths); `lbssd train|eval --manifest` end to end.
@@ -6,10 +6,10 @@
 mod common;
 
 use common::{lbssd, s, scratch};
-use lbssd_trainer::evaluation::collection::{
-    export_worms, read_vts, shuffle_vertices, Collection, CollectionError, GroundTruth,
-};
 use lbssd_trainer::evaluation::geodesics::eval_geodesics_with;
+use lbssd_trainer::evaluation::manifest::{
+    export_worms, read_vts, shuffle_vertices, GroundTruth, ManifestError, UserCollection,
+};
 use lbssd_trainer::evaluation::methods::{Descriptors, MethodKind};
 use lbssd_trainer::evaluation::pair::{evaluate_pair, PairTruth};
 use lbssd_trainer::evaluation::prepare::prepare;
@@ -55,7 +55,7 @@ const ABC: &str = r#"{"name": "a", "class": "ball", "mesh": "a.off"},
     {"name": "t", "class": "ball", "mesh": "a.off"}"#;
 
 fn load_err(p: &Path) -> String {
-    match Collection::load(p) {
+    match UserCollection::load(p) {
         Ok(_) => panic!("{} loaded", p.display()),
         Err(e) => e.to_string(),
     }
@@ -65,7 +65,7 @@ fn load_err(p: &Path) -> String {
 fn a_valid_manifest_loads_with_its_templates() {
     let d = folder("coll-ok");
     let m = manifest(&d, "template", ABC, r#""t""#, r#"["a", "b"], ["b", "a"]"#);
-    let c = Collection::load(&m).unwrap();
+    let c = UserCollection::load(&m).unwrap();
     assert_eq!(c.name, "manifest");
     assert_eq!(c.ground_truth, GroundTruth::Template);
     assert_eq!(
@@ -84,7 +84,7 @@ fn a_valid_manifest_loads_with_its_templates() {
         "c has no .vts and is never used"
     );
     let same = manifest(&d, "same-vertex-id", ABC, r#""t""#, r#"["a", "b"]"#);
-    let c = Collection::load(&same).unwrap();
+    let c = UserCollection::load(&same).unwrap();
     assert!(c.shapes.iter().all(|s| s.template.is_none()));
 }
 
@@ -259,8 +259,8 @@ fn malformed_manifests_and_protocol_breaches_are_refused() {
     let m = manifest(&d, "same-vertex-id", shapes, r#""a""#, "");
     assert!(load_err(&m).contains("a correspondence file with"));
     assert!(matches!(
-        Collection::load(&d.join("none.json")),
-        Err(CollectionError::Io { .. })
+        UserCollection::load(&d.join("none.json")),
+        Err(ManifestError::Io { .. })
     ));
 }
 
@@ -282,7 +282,7 @@ fn the_exported_worm_collection_carries_its_true_correspondence() {
     let e = export_worms(&d, &small_worm(), (3, 2), 7, &mut tx).unwrap();
     tx.commit().unwrap();
     assert_eq!(e.meshes, 5);
-    let c = Collection::load(&e.manifest).unwrap();
+    let c = UserCollection::load(&e.manifest).unwrap();
     assert_eq!(
         (c.name.as_str(), c.train.len(), c.test_pairs.len()),
         ("worms", 3, 2)

@@ -2,8 +2,8 @@
 //! shapes, the training shapes and the test pairs, with the ground truth either "same vertex id
 //! within a class" or per-mesh correspondence files to a class-wide template (`.vts`). This
 //! module owns the manifest format, its validation (every error names the file, the entry or
-//! line, and what is wrong: [`CollectionError`]), reading `.vts` files ([`read_vts`]), turning
-//! a collection into a prepared split with its template correspondences ([`Collection::split`])
+//! line, and what is wrong: [`ManifestError`]), reading `.vts` files ([`read_vts`]), turning
+//! a collection into a prepared split with its template correspondences ([`UserCollection::split`])
 //! and exporting the generated worm collection of `lbssd demo --export-collection`
 //! ([`export_worms`]). The format and a walk-through are in `docs/collections.md`.
 //!
@@ -64,7 +64,7 @@ struct ShapeEntry {
 /// Why a collection cannot be used. Every variant names the manifest (or the file) and the
 /// entry concerned.
 #[derive(Debug, thiserror::Error)]
-pub enum CollectionError {
+pub enum ManifestError {
     /// The manifest or a correspondence file could not be read.
     #[error("{path}: {source}")]
     Io {
@@ -166,9 +166,9 @@ pub struct CollectionShape {
     pub template: Option<Vec<u32>>,
 }
 
-/// A validated collection ([`Collection::load`]).
+/// A validated collection ([`UserCollection::load`]).
 #[derive(Clone, Debug)]
-pub struct Collection {
+pub struct UserCollection {
     /// The manifest file.
     pub manifest: PathBuf,
     /// The collection's name (the output file stem of `lbssd eval`): the manifest's `name`, or
@@ -210,15 +210,15 @@ fn valid_name(name: &str) -> bool {
 /// 0-based.
 ///
 /// # Errors
-/// [`CollectionError::Io`]; [`CollectionError::Correspondence`] naming the line of an entry that
+/// [`ManifestError::Io`]; [`ManifestError::Correspondence`] naming the line of an entry that
 /// is not an integer, is 0 (ids are 1-based) or exceeds `vertices`, or of a blank line; an empty
 /// file.
-pub fn read_vts(path: &Path, vertices: usize) -> Result<Vec<u32>, CollectionError> {
-    let text = std::fs::read_to_string(path).map_err(|source| CollectionError::Io {
+pub fn read_vts(path: &Path, vertices: usize) -> Result<Vec<u32>, ManifestError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ManifestError::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    let bad = |line: usize, what: String| CollectionError::Correspondence {
+    let bad = |line: usize, what: String| ManifestError::Correspondence {
         path: path.to_path_buf(),
         line,
         what,
@@ -256,33 +256,32 @@ pub fn read_vts(path: &Path, vertices: usize) -> Result<Vec<u32>, CollectionErro
     Ok(out)
 }
 
-impl Collection {
+impl UserCollection {
     /// Reads and validates a manifest, every mesh it names and (for `"template"` ground truth)
     /// every correspondence file. Relative paths are resolved against the manifest's folder; a
     /// shape without a `correspondence` entry uses `<mesh without extension>.vts` when it
     /// exists.
     ///
     /// # Errors
-    /// [`CollectionError`]: unreadable or malformed JSON (line and column), an invalid or
+    /// [`ManifestError`]: unreadable or malformed JSON (line and column), an invalid or
     /// duplicate name, an unknown class or shape, a shape both trained on and tested, no
     /// training shape or test pair, a missing or unreadable mesh, a correspondence file with a
     /// bad line or the wrong number of lines, a correspondence file with the same-vertex-id
     /// ground truth, a test pair across classes, of one shape with itself, or whose shapes
     /// lack ground truth (no correspondence file, different vertex counts under same-vertex-id).
-    pub fn load(manifest: &Path) -> Result<Collection, CollectionError> {
+    pub fn load(manifest: &Path) -> Result<UserCollection, ManifestError> {
         let path = manifest.to_path_buf();
-        let text = std::fs::read_to_string(manifest).map_err(|source| CollectionError::Io {
+        let text = std::fs::read_to_string(manifest).map_err(|source| ManifestError::Io {
             path: path.clone(),
             source,
         })?;
-        let file: ManifestFile =
-            serde_json::from_str(&text).map_err(|e| CollectionError::Json {
-                path: path.clone(),
-                line: e.line(),
-                column: e.column(),
-                message: e.to_string(),
-            })?;
-        let entry = |entry: String, what: String| CollectionError::Entry {
+        let file: ManifestFile = serde_json::from_str(&text).map_err(|e| ManifestError::Json {
+            path: path.clone(),
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string(),
+        })?;
+        let entry = |entry: String, what: String| ManifestError::Entry {
             path: path.clone(),
             entry,
             what,
@@ -342,7 +341,7 @@ impl Collection {
             }
             let mesh_path = base.join(&s.mesh);
             if !mesh_path.is_file() {
-                return Err(CollectionError::MissingMesh {
+                return Err(ManifestError::MissingMesh {
                     path: path.clone(),
                     index: i,
                     name: s.name.clone(),
@@ -363,7 +362,7 @@ impl Collection {
                     }
                     if let Some(first) = shapes.iter().find(|p| p.class == s.class) {
                         if first.mesh.vertices.len() != n {
-                            return Err(CollectionError::NoGroundTruth {
+                            return Err(ManifestError::NoGroundTruth {
                                 path: path.clone(),
                                 entry: here,
                                 why: format!(
@@ -390,7 +389,7 @@ impl Collection {
                             let t = read_vts(&vts, n)?;
                             match first_vts.iter().find(|f| f.0 == s.class) {
                                 Some((class, first, len)) if *len != t.len() => {
-                                    return Err(CollectionError::CorrespondenceLength {
+                                    return Err(ManifestError::CorrespondenceLength {
                                         path: vts,
                                         found: t.len(),
                                         class: class.clone(),
@@ -439,7 +438,7 @@ impl Collection {
                 return Err(entry(here, "listed twice".into()));
             }
             if lacks_truth(&shapes[s]) {
-                return Err(CollectionError::NoGroundTruth {
+                return Err(ManifestError::NoGroundTruth {
                     path: path.clone(),
                     entry: here,
                     why: no_vts_why(&shapes[s]),
@@ -471,7 +470,7 @@ impl Collection {
                     ));
                 }
                 if lacks_truth(&shapes[s]) {
-                    return Err(CollectionError::NoGroundTruth {
+                    return Err(ManifestError::NoGroundTruth {
                         path: path.clone(),
                         entry: here,
                         why: no_vts_why(&shapes[s]),
@@ -479,7 +478,7 @@ impl Collection {
                 }
             }
             if shapes[ia].class != shapes[ib].class {
-                return Err(CollectionError::NoGroundTruth {
+                return Err(ManifestError::NoGroundTruth {
                     path: path.clone(),
                     entry: here,
                     why: format!(
@@ -494,7 +493,7 @@ impl Collection {
         if test_pairs.is_empty() {
             return Err(entry("test_pairs".into(), "no test pairs".into()));
         }
-        Ok(Collection {
+        Ok(UserCollection {
             manifest: path,
             name,
             ground_truth: file.ground_truth,
