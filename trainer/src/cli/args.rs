@@ -223,6 +223,11 @@ pub enum Command {
     },
     /// Benchmarks next to their peers (FAISS, the core, scipy/numpy), printed as Markdown.
     Bench(BenchArgs),
+    /// Process a scan collection mesh by mesh: spectrum, then codes (and the `.spec` with
+    /// `--spec`), into OUT/<entry>.codes; meshes already done are skipped, a failed mesh is
+    /// recorded in OUT/<entry>.error and the run goes on (exit code 1 at the end if any failed).
+    /// `--shard i/n` takes every n-th mesh from the i-th (0-based), for Slurm array jobs.
+    Collection(CollectionArgs),
     /// Heat-method geodesic distances (mesh units) from the given source vertices, written as an
     /// `#V × #sources` float64 `.npy` (Fortran order), one column per source.
     Geodesics {
@@ -235,6 +240,32 @@ pub enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+}
+
+/// `lbssd collection`'s arguments (see `lbssd_trainer::evaluation::collection`).
+#[derive(Args, Clone, Debug)]
+pub struct CollectionArgs {
+    /// A folder (every .off/.obj/.ply under it, sorted) or a manifest (one mesh path per line,
+    /// relative to the manifest's folder; `#` comments).
+    pub input: PathBuf,
+    /// Model file.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Output folder.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// This job's share `i/n`: the meshes at positions j with j mod n = i (0-based).
+    #[arg(long, default_value = "0/1")]
+    pub shard: String,
+    /// Also write each mesh's spectrum (`.spec`, f32 eigenvectors).
+    #[arg(long)]
+    pub spec: bool,
+    /// Eigenpairs per mesh (default: the model's).
+    #[arg(short)]
+    pub k: Option<usize>,
+    /// Threads of each mesh's eigensolver and encoder.
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
 }
 
 /// Progress display options shared by the training commands.

@@ -92,6 +92,9 @@ pub enum JobError {
         /// Why.
         source: std::io::Error,
     },
+    /// A collection could not be listed, or some of its meshes failed (`lbssd collection`).
+    #[error(transparent)]
+    Collection(super::collection::CollectionFailed),
     /// An argument is unusable (exit code 2).
     #[error("{0}")]
     Usage(#[from] UsageError),

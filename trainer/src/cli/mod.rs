@@ -6,6 +6,7 @@
 
 pub mod args;
 pub mod bench;
+pub mod collection;
 pub mod demo;
 pub mod encode;
 pub mod error;
@@ -155,6 +156,9 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Inspect { model } => inspect::run(&model)?,
         Command::Quantize { model, output } => quantize::run(&model, &output)?,
         Command::Bench(args) => bench::run(args)?,
+        Command::Collection(args) => {
+            collection::run(&args)?;
+        }
         Command::Geodesics {
             mesh,
             sources,

@@ -7,11 +7,13 @@
 //! - [`geodesics`]: geodesic ground truth of test shapes; [`pair`]: one method on one test pair;
 //!   [`runner`]: every method on every test pair ([`runner::run_benchmark`]);
 //! - [`report`]: CSV, markdown and SVG plots; [`correspond`]: colours for a correspondence;
-//! - [`demo`]: `lbssd demo` on procedural worms; [`web_demo`]: the browser demo's pack.
+//! - [`demo`]: `lbssd demo` on procedural worms; [`web_demo`]: the browser demo's pack;
+//! - [`collection`]: a user's scan collection mesh by mesh (shards, resumable atomic outputs).
 //!
 //! May import: `crate::geometry`, `crate::encoding`, `crate::learning`, `crate::formats`; never
 //! `crate::cli`.
 
+pub mod collection;
 pub mod correspond;
 pub mod dataset;
 pub mod demo;
