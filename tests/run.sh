@@ -54,6 +54,11 @@ step "cargo test --workspace"
 cargo build --workspace --bins
 cargo test --workspace
 
+step "Python package (python/run-tests.sh: venv, pip install ./python, pytest with 2-worker Dask clusters)"
+# Builds the PyO3 extension in release (its own workspace, python/Cargo.toml) and runs
+# python/tests: API, bad input, SciPy/FAISS/pyFM interoperation, lbssd.batch on local clusters.
+./python/run-tests.sh
+
 step "fuzz regression run (lbssd-fuzz check: corpus replay + fixed-seed mutations, about 20 s)"
 cargo run -q -p lbssd-fuzz -- check
 
