@@ -108,19 +108,29 @@ def _process(root: str, entry: str, out: str, model: str, spec: bool, k, threads
     return entry, status, vertices, spectrum_s, seconds, message
 
 
-def _write_atomic(path: str, text: str) -> None:
+def _replace_atomic(path: str, write) -> None:
+    """``write(tmp)`` fills a hidden temporary file next to ``path``, which is synced and then
+    renamed over ``path``; on any error the temporary file is removed and ``path`` untouched."""
     d = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp", dir=d)
+    os.close(fd)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-            f.flush()
+        write(tmp)
+        with open(tmp, "rb") as f:
             os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def _write_atomic(path: str, text: str) -> None:
+    def write(tmp):
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(text)
+
+    _replace_atomic(path, write)
 
 
 def local_cluster(workers: int = 2, threads: int = 1, **kwargs):
@@ -320,18 +330,7 @@ def build_index(
         rows.append(f"{e}\t{first}\t{n}\n")
         first += n
     path = os.path.join(out, INDEX_NAME)
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix="." + INDEX_NAME + ".", suffix=".tmp", dir=d)
-    os.close(fd)
-    try:
-        faiss.write_index_binary(idx, tmp)
-        with open(tmp, "rb") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    _replace_atomic(path, lambda tmp: faiss.write_index_binary(idx, tmp))
     _write_atomic(os.path.join(out, MESHES_NAME), "".join(rows))
     return path, kind, total
 

@@ -188,6 +188,20 @@ fn check_count(count: usize, evals: &[f64]) -> Result<(), Error> {
     Ok(())
 }
 
+/// A spectral descriptor of every vertex, `(n, count)` float32.
+fn descriptor<'py>(
+    py: Python<'py>,
+    evals: &Bound<'py, PyAny>,
+    evecs: &Bound<'py, PyAny>,
+    count: usize,
+    f: fn(&[f64], faer::MatRef<'_, f64>, usize) -> nalgebra::DMatrix<f32>,
+) -> PyResult<Py2<'py, f32>> {
+    let (values, vectors) = arrays::spectrum(evals, evecs)?;
+    check_count(count, &values)?;
+    let m = py.detach(|| f(&values, vectors.as_ref(), count));
+    Ok(per_vertex(py, m))
+}
+
 /// Scaled HKS `(n, count)` float32 (pyFM's `auto_HKS` conventions).
 #[pyfunction]
 #[pyo3(signature = (evals, evecs, count = 100))]
@@ -197,11 +211,13 @@ fn hks<'py>(
     evecs: &Bound<'py, PyAny>,
     count: usize,
 ) -> PyResult<Py2<'py, f32>> {
-    let (values, vectors) = arrays::spectrum(evals, evecs)?;
-    check_count(count, &values)?;
-    let m =
-        py.detach(|| lbssd_trainer::encoding::descriptors::hks(&values, vectors.as_ref(), count));
-    Ok(per_vertex(py, m))
+    descriptor(
+        py,
+        evals,
+        evecs,
+        count,
+        lbssd_trainer::encoding::descriptors::hks,
+    )
 }
 
 /// Scaled WKS `(n, count)` float32 (pyFM's `auto_WKS` conventions).
@@ -213,11 +229,13 @@ fn wks<'py>(
     evecs: &Bound<'py, PyAny>,
     count: usize,
 ) -> PyResult<Py2<'py, f32>> {
-    let (values, vectors) = arrays::spectrum(evals, evecs)?;
-    check_count(count, &values)?;
-    let m =
-        py.detach(|| lbssd_trainer::encoding::descriptors::wks(&values, vectors.as_ref(), count));
-    Ok(per_vertex(py, m))
+    descriptor(
+        py,
+        evals,
+        evecs,
+        count,
+        lbssd_trainer::encoding::descriptors::wks,
+    )
 }
 
 /// A descriptor model (`.lbssd`): see `lbssd.Model` in Python.

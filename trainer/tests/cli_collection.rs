@@ -27,6 +27,13 @@ fn write_model(path: &Path) {
     m.save(path).unwrap();
 }
 
+/// `lbssd collection INPUT --model MODEL -o OUT EXTRA…`.
+fn collection(input: &Path, model: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec!["collection", s(input), "--model", s(model), "-o", s(out)];
+    args.extend_from_slice(extra);
+    lbssd(&args)
+}
+
 fn write_mesh(path: &Path, subdivisions: u32) {
     std::fs::create_dir_all(path.parent().unwrap()).unwrap();
     let mut bytes = Vec::new();
@@ -51,16 +58,12 @@ fn shards_cover_a_manifest_once_and_a_rerun_skips_everything() {
     let mut seen = 0;
     for i in 0..3 {
         let shard = format!("{i}/3");
-        let o = lbssd(&[
-            "collection",
-            s(&d.join("in/list.txt")),
-            "--model",
-            s(&d.join("m.lbssd")),
-            "-o",
-            s(&out),
-            "--shard",
-            &shard,
-        ]);
+        let o = collection(
+            &d.join("in/list.txt"),
+            &d.join("m.lbssd"),
+            &out,
+            &["--shard", &shard],
+        );
         let stdout = String::from_utf8_lossy(&o.stdout);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         seen += stdout.lines().filter(|l| l.starts_with("done ")).count();
@@ -70,14 +73,7 @@ fn shards_cover_a_manifest_once_and_a_rerun_skips_everything() {
         let c = Codes::load(&out.join(format!("{n}.codes"))).unwrap();
         assert_eq!(c.bits(), 32);
     }
-    let o = lbssd(&[
-        "collection",
-        s(&d.join("in/list.txt")),
-        "--model",
-        s(&d.join("m.lbssd")),
-        "-o",
-        s(&out),
-    ]);
+    let o = collection(&d.join("in/list.txt"), &d.join("m.lbssd"), &out, &[]);
     assert!(o.status.success());
     assert!(
         String::from_utf8_lossy(&o.stdout).contains("0 done, 5 skipped (done before), 0 failed")
@@ -95,15 +91,7 @@ fn a_failed_mesh_is_recorded_and_the_others_are_done() {
     )
     .unwrap();
     let out = d.join("out");
-    let o = lbssd(&[
-        "collection",
-        s(&d.join("in")),
-        "--model",
-        s(&d.join("m.lbssd")),
-        "-o",
-        s(&out),
-        "--spec",
-    ]);
+    let o = collection(&d.join("in"), &d.join("m.lbssd"), &out, &["--spec"]);
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{stderr}");
     assert!(
@@ -124,38 +112,15 @@ fn usage_errors() {
     write_model(&d.join("m.lbssd"));
     write_mesh(&d.join("in/a.off"), 1);
     let (input, model, out) = (d.join("in"), d.join("m.lbssd"), d.join("out"));
-    let o = lbssd(&[
-        "collection",
-        s(&input),
-        "--model",
-        s(&model),
-        "-o",
-        s(&out),
-        "--shard",
-        "3/3",
-    ]);
+    let o = collection(&input, &model, &out, &["--shard", "3/3"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("expected i/n with 0 <= i < n"));
     std::fs::write(d.join("bad.lbssd"), b"nope").unwrap();
-    let o = lbssd(&[
-        "collection",
-        s(&d.join("in")),
-        "--model",
-        s(&d.join("bad.lbssd")),
-        "-o",
-        s(&d.join("out")),
-    ]);
+    let o = collection(&d.join("in"), &d.join("bad.lbssd"), &d.join("out"), &[]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("bad.lbssd"));
     std::fs::write(d.join("list.txt"), "a.off\n../x.off\n").unwrap();
-    let o = lbssd(&[
-        "collection",
-        s(&d.join("list.txt")),
-        "--model",
-        s(&d.join("m.lbssd")),
-        "-o",
-        s(&d.join("out")),
-    ]);
+    let o = collection(&d.join("list.txt"), &d.join("m.lbssd"), &d.join("out"), &[]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr)
         .contains("list.txt: line 2: ../x.off: '..' is not allowed"));
