@@ -90,8 +90,8 @@ fn contents<T: Element + Copy>(
         .map_err(|e| array_error(format!("{name}: {e}")))
 }
 
-/// A float64 array of the given shape, its values in C order, all finite.
-pub(crate) fn f64_array(
+/// A float64 array of the given shape, its values in C order (not checked for NaN).
+fn f64_contents(
     name: &str,
     obj: &Bound<'_, PyAny>,
     shape: &[Option<usize>],
@@ -99,24 +99,33 @@ pub(crate) fn f64_array(
 ) -> Result<(Vec<f64>, Vec<usize>)> {
     let a = untyped(name, obj)?;
     let dims = check_layout(name, a, shape, what)?;
-    let v = contents::<f64>(name, a, "float64")?;
+    Ok((contents::<f64>(name, a, "float64")?, dims))
+}
+
+/// A float64 array of the given shape, its values in C order, all finite.
+pub(crate) fn f64_array(
+    name: &str,
+    obj: &Bound<'_, PyAny>,
+    shape: &[Option<usize>],
+    what: &str,
+) -> Result<(Vec<f64>, Vec<usize>)> {
+    let (v, dims) = f64_contents(name, obj, shape, what)?;
     if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        let idx = unravel(i, &dims);
+        // Row-major position of entry i.
+        let mut idx = vec![0; dims.len()];
+        let mut rest = i;
+        for (o, d) in idx.iter_mut().zip(&dims).rev() {
+            *o = rest % d;
+            rest /= d;
+        }
+        let idx: Vec<String> = idx.iter().map(usize::to_string).collect();
         return Err(array_error(format!(
-            "{name}{idx:?} is {} (values must be finite)",
+            "{name}[{}] is {} (values must be finite)",
+            idx.join(", "),
             v[i]
         )));
     }
     Ok((v, dims))
-}
-
-fn unravel(mut i: usize, dims: &[usize]) -> Vec<usize> {
-    let mut out = vec![0; dims.len()];
-    for (o, d) in out.iter_mut().zip(dims).rev() {
-        *o = i % d.max(&1);
-        i /= d.max(&1);
-    }
-    out
 }
 
 /// An integer array (any of int32, int64, uint32, uint64, int16, uint16) as `i64`s.
@@ -177,26 +186,14 @@ pub(crate) fn codes_array(name: &str, obj: &Bound<'_, PyAny>) -> Result<(Vec<u8>
 /// `V` (`(n, 3)` float64) and `F` (`(m, 3)` integers) as a [`Mesh`], with the checks (and the
 /// messages) of the operator builder: finite coordinates, indices in range, a face at least.
 pub(crate) fn mesh(v: &Bound<'_, PyAny>, f: &Bound<'_, PyAny>) -> Result<Mesh> {
-    let (pos, vdims) = f64_array("V", v, &[None, Some(3)], "(n, 3)").map_err(|e| match e {
+    let (pos, vdims) = f64_contents("V", v, &[None, Some(3)], "(n, 3)")?;
+    if let Some(i) = pos.iter().position(|x| !x.is_finite()) {
         // A NaN is a mesh problem, stated as the CLI states it.
-        Error::Lbssd {
-            kind: Kind::Array,
-            message,
-            ..
-        } if message.contains("must be finite") => {
-            let vertex = message
-                .trim_start_matches("V[")
-                .split(',')
-                .next()
-                .unwrap_or("?")
-                .to_string();
-            Error::new(
-                Kind::Mesh,
-                format!("vertex {vertex} has a non-finite coordinate"),
-            )
-        }
-        e => e,
-    })?;
+        return Err(Error::new(
+            Kind::Mesh,
+            format!("vertex {} has a non-finite coordinate", i / 3),
+        ));
+    }
     let (idx, fdims) = index_array("F", f, &[None, Some(3)], "(m, 3)")?;
     let n = vdims[0];
     if n == 0 || fdims[0] == 0 {

@@ -420,7 +420,6 @@ fn run_one(
         .encode(&c.record.values, c.record.vectors.as_ref())
         .map_err(|e| format!("{}: {e}", mesh.display()))?;
     crate::geometry::interrupt::check().map_err(|e| e.to_string())?;
-    let write_err = |e: &dyn std::fmt::Display| e.to_string();
     let mut tx = Transaction::new();
     if let Some(dir) = out.codes.parent() {
         tx.create_dir_all(dir)
@@ -430,9 +429,9 @@ fn run_one(
         .map_err(|e| format!("{}: {e}", out.codes.display()))?;
     if opts.spec {
         crate::formats::spec::stage(&mut tx, &c.record, &out.spec, opts.precision)
-            .map_err(|e| write_err(&e))?;
+            .map_err(|e| e.to_string())?;
     }
-    tx.commit().map_err(|e| write_err(&e))?;
+    tx.commit().map_err(|e| e.to_string())?;
     Ok((loaded.mesh.vertices.len(), spectrum_seconds))
 }
 
