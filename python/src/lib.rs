@@ -573,7 +573,7 @@ fn random_model(
 ) -> PyResult<Model> {
     use lbssd_trainer::learning::model::TrainedModel;
     use lbssd_trainer::learning::nn::{Act, Mlp};
-    if bases < 4 || !(lambda_max > 0.0) {
+    if bases < 4 || lambda_max.is_nan() || lambda_max <= 0.0 {
         return Err(Error::new(
             Kind::Model,
             "random_model needs bases >= 4 and lambda_max > 0",

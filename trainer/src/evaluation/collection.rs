@@ -571,21 +571,9 @@ mod tests {
         std::fs::remove_dir_all(&d).unwrap();
     }
 
-    /// A small untrained model (the bits are arbitrary but deterministic) on 20 eigenpairs.
+    /// The learning fixtures' untrained 16-bit model on 20 eigenpairs, as the batched encoder.
     fn encoder() -> BatchEncoder {
-        use crate::learning::model::TrainedModel;
-        use crate::learning::nn::{Act, Mlp};
-        let m = TrainedModel {
-            eigenpairs: 20,
-            spline: lbssd_core::SplineTable {
-                bases: 12,
-                origin: -30.0,
-                spacing: 10.0,
-            },
-            wks_energies: None,
-            zscore: None,
-            mlp: Mlp::new(&[12, 10, 16], Act::Tanh, 3),
-        };
+        let (m, _, _) = crate::learning::model::fixtures::setup(16);
         BatchEncoder::from_bytes(&m.to_bytes().unwrap()).unwrap()
     }
 
