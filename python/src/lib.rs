@@ -350,13 +350,16 @@ impl Model {
     ) -> PyResult<Py2<'py, u8>> {
         let (values, vectors) = arrays::spectrum(evals, evecs)?;
         let threads = run::thread_count(threads)?;
-        let codes = run::detached(py, threads, || {
-            if exact {
+        // The exact encoder is about 20× slower: stoppable with Ctrl-C.
+        let codes = if exact {
+            run::detached(py, threads, || {
                 Codes::encode_exact(&self.bytes, &values, vectors.as_ref())
-            } else {
+            })?
+        } else {
+            run::detached_short(py, threads, || {
                 self.encoder.encode(&values, vectors.as_ref())
-            }
-        })?
+            })?
+        }
         .map_err(Error::from)?;
         Ok(codes_to_numpy(py, &codes))
     }
@@ -440,7 +443,7 @@ fn match_codes<'py>(
         return Err(Error::new(Kind::Codes, "codes_b is empty: nothing to match against").into());
     }
     let threads = run::thread_count(threads)?;
-    let (m, k) = run::detached(py, threads, || match wa {
+    let (m, k) = run::detached_short(py, threads, || match wa {
         2 => match_typed(
             &words::<2, _>(&qa, u16::from_le_bytes),
             &words::<2, _>(&qb, u16::from_le_bytes),

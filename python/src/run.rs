@@ -102,3 +102,20 @@ pub(crate) fn detached<T: Send>(
         }
     })
 }
+
+/// [`detached`] for calls of milliseconds (matching, encoding): the job runs on the pool with
+/// the GIL released, but without the helper thread and the signal polling, whose thread
+/// switches would be a visible share of such a call on a busy machine. Ctrl-C is seen when it
+/// returns.
+///
+/// # Errors
+/// A `RuntimeError` if the job panicked (a bug).
+pub(crate) fn detached_short<T: Send>(
+    py: Python<'_>,
+    threads: usize,
+    job: impl FnOnce() -> T + Send,
+) -> PyResult<T> {
+    let pool = pool(threads)?;
+    py.detach(|| std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| pool.install(job))))
+        .map_err(|_| PyRuntimeError::new_err("internal error in lbssd (a bug, please report it)"))
+}
