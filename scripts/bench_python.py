@@ -106,6 +106,8 @@ def bench_match(repeats):
 
 
 def bench_collection(meshes, repeats, tmp):
+    from distributed import Client
+
     src = os.path.join(tmp, "coll")
     for i in range(meshes):
         V, F = torus(125, 100, wobble=0.02 * i)  # 12,500 vertices
@@ -116,17 +118,21 @@ def bench_collection(meshes, repeats, tmp):
     for r in range(repeats):
         for w in (1, 2):
             out = os.path.join(tmp, f"out-{w}-{r}")
-            with batch.local_cluster(w) as cluster:
-                rep = batch.run(src, model, out, address=cluster.scheduler_address, index=True)
+            with batch.local_cluster(w) as cluster, Client(cluster) as client:
+                # CPU seconds of the worker processes (all their threads) over the run: the
+                # per-mesh cost whatever else the machine is doing.
+                cpu0 = sum(client.run(time.process_time).values())
+                rep = batch.run(src, model, out, address=client, index=True)
+                cpu = sum(client.run(time.process_time).values()) - cpu0
             assert len(rep.done) == meshes and not rep.failed, rep.failed
-            runs[w].append((rep.meshes_per_minute, rep.mesh_seconds / meshes, rep.spectrum_seconds / meshes, rep.wall_seconds, load()))
+            runs[w].append((rep.meshes_per_minute, rep.mesh_seconds / meshes, rep.spectrum_seconds / meshes, rep.wall_seconds, load(), cpu / meshes))
     print(f"\n### Collection throughput: {meshes} meshes of 12,500 vertices, spectrum (300 pairs, 1 thread per mesh) + 64-bit codes, FAISS index\n")
-    print("| workers | meshes/min, median [range] | worker s/mesh | of it spectrum | wall (s) | load |")
-    print("|---|---|---|---|---|---|")
+    print("| workers | meshes/min, median [range] | worker wall s/mesh | of it spectrum | worker CPU s/mesh | wall (s) | load |")
+    print("|---|---|---|---|---|---|---|")
     for w in (1, 2):
         xs = runs[w]
         mpm = [x[0] for x in xs]
-        print(f"| {w} | {med(mpm):.1f} [{min(mpm):.1f}–{max(mpm):.1f}] | {med([x[1] for x in xs]):.2f} | {med([x[2] for x in xs]):.2f} | {med([x[3] for x in xs]):.1f} | {max(x[4] for x in xs):.1f} |")
+        print(f"| {w} | {med(mpm):.1f} [{min(mpm):.1f}–{max(mpm):.1f}] | {med([x[1] for x in xs]):.2f} | {med([x[2] for x in xs]):.2f} | {med([x[5] for x in xs]):.2f} | {med([x[3] for x in xs]):.1f} | {max(x[4] for x in xs):.1f} |")
     s = med([x[0] for x in runs[2]]) / med([x[0] for x in runs[1]])
     print(f"\nScaling 1 → 2 workers: **{s:.2f}×**")
     return runs
