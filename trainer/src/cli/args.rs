@@ -224,8 +224,8 @@ pub enum Command {
     /// Benchmarks next to their peers (FAISS, the core, scipy/numpy), printed as Markdown.
     Bench(BenchArgs),
     /// Process a scan collection mesh by mesh: spectrum, then codes (and the `.spec` with
-    /// `--spec`), into OUT/<entry>.codes; meshes already done are skipped, a failed mesh is
-    /// recorded in OUT/<entry>.error and the run goes on (exit code 1 at the end if any failed).
+    /// `--spec`), into `OUT/<entry>.codes`; meshes already done are skipped, a failed mesh is
+    /// recorded in `OUT/<entry>.error` and the run goes on (exit code 1 at the end if any failed).
     /// `--shard i/n` takes every n-th mesh from the i-th (0-based), for Slurm array jobs.
     Collection(CollectionArgs),
     /// Heat-method geodesic distances (mesh units) from the given source vertices, written as an
