@@ -55,6 +55,7 @@ __all__ = [
     "wks",
     "Model",
     "match",
+    "correspond",
     "train",
     "LbssdError",
     "ArrayError",
@@ -254,6 +255,49 @@ def match(
     if k == 1:
         return index[:, 0], distance[:, 0]
     return index, distance
+
+
+def correspond(
+    V_a: np.ndarray,
+    F_a: np.ndarray,
+    V_b: np.ndarray,
+    F_b: np.ndarray,
+    model: Model,
+    *,
+    spectrum_a: Optional[Tuple[np.ndarray, np.ndarray]] = None,
+    spectrum_b: Optional[Tuple[np.ndarray, np.ndarray]] = None,
+    refine: bool = True,
+    orientation: bool = True,
+    k_start: int = 20,
+    k_end: int = 120,
+    step: int = 5,
+    samples: int = 2000,
+    threads: Optional[int] = None,
+    return_info: bool = False,
+):
+    """The dense map A → B of ``lbssd correspond``: ``map`` ``(n_a,)`` int64, the 0-based vertex
+    of B that each vertex of A (in A's order) maps to.
+
+    The codes of ``model`` (batched encoder, as :meth:`Model.encode`) give the initial Hamming
+    map; ZoomOut refinement (``refine``) then grows the spectral basis from ``k_start`` to
+    ``k_end`` eigenfunctions by ``step``, iterating on ``samples`` farthest points of A (0: every
+    vertex). The orientation cue (``orientation``, reflection-odd descriptors) keeps the map
+    from flipping left and right; it needs both meshes' faces consistently oriented, else
+    :class:`MeshError` names the mesh (pass ``orientation=False`` for such meshes).
+
+    ``spectrum_a``/``spectrum_b``: ``(evals, evecs)`` of :func:`spectrum` to reuse (unit-area,
+    M-orthonormal, at least ``max(k_end, model.eigenpairs)`` columns), else they are computed.
+    With ``return_info``, returns ``(map, initial_map, mirrored)``: the raw Hamming map and
+    whether the final map turns most of A's area over (a mirror map). Runs without the GIL on
+    ``threads`` cores; Ctrl-C stops it. See ``docs/correspondence.md``.
+    """
+    m, initial, mirrored = _native.correspond(
+        V_a, F_a, V_b, F_b, model._m, spectrum_a, spectrum_b,
+        refine, orientation, k_start, k_end, step, samples, threads,
+    )
+    if return_info:
+        return m, initial, mirrored
+    return m
 
 
 def train(

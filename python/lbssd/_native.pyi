@@ -31,6 +31,22 @@ def wks(evals: np.ndarray, evecs: np.ndarray, count: int = 100) -> npt.NDArray[n
 def match_codes(
     a: np.ndarray, b: np.ndarray, k: int = 1, threads: Optional[int] = None
 ) -> Tuple[npt.NDArray[np.int64], npt.NDArray[np.int32]]: ...
+def correspond(
+    v_a: np.ndarray,
+    f_a: np.ndarray,
+    v_b: np.ndarray,
+    f_b: np.ndarray,
+    model: Model,
+    spectrum_a: Optional[Tuple[np.ndarray, np.ndarray]] = None,
+    spectrum_b: Optional[Tuple[np.ndarray, np.ndarray]] = None,
+    refine: bool = True,
+    orientation: bool = True,
+    k_start: int = 20,
+    k_end: int = 120,
+    step: int = 5,
+    samples: int = 2000,
+    threads: Optional[int] = None,
+) -> Tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], bool]: ...
 def check_code_width(bytes: int) -> None: ...
 def train_protocol(
     data: str,

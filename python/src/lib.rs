@@ -477,6 +477,143 @@ fn match_codes<'py>(
     ))
 }
 
+/// A shape for [`correspond`], its faces' orientation checked when the cue is on.
+fn map_shape<'s>(
+    mesh: &'s lbssd_geometry::mesh::Mesh,
+    values: &'s [f64],
+    vectors: &'s faer::Mat<f64>,
+    name: &str,
+    orientation: bool,
+) -> Result<lbssd_trainer::evaluation::mapping::MapShape<'s>, Error> {
+    let s = lbssd_trainer::evaluation::mapping::MapShape::new(mesh, values, vectors.as_ref())
+        .map_err(|e| Error::new(Kind::Mesh, format!("mesh {name}: {e}")))?;
+    if orientation {
+        s.orientation.require_consistent().map_err(|e| {
+            Error::new(
+                Kind::Mesh,
+                format!("mesh {name}: {e} (pass orientation=False for such meshes)"),
+            )
+        })?;
+    }
+    Ok(s)
+}
+
+/// `(map (n_a,) int64, initial map (n_a,) int64, mirrored)`: the dense map A → B of
+/// `lbssd correspond` (codes of the batched encoder → initial Hamming map → ZoomOut refinement
+/// with the orientation cue); see `lbssd.correspond`.
+#[pyfunction]
+#[pyo3(signature = (
+    v_a, f_a, v_b, f_b, model, spectrum_a = None, spectrum_b = None, refine = true,
+    orientation = true, k_start = 20, k_end = 120, step = 5, samples = 2000, threads = None
+))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn correspond<'py>(
+    py: Python<'py>,
+    v_a: &Bound<'py, PyAny>,
+    f_a: &Bound<'py, PyAny>,
+    v_b: &Bound<'py, PyAny>,
+    f_b: &Bound<'py, PyAny>,
+    model: &Model,
+    spectrum_a: Option<(Bound<'py, PyAny>, Bound<'py, PyAny>)>,
+    spectrum_b: Option<(Bound<'py, PyAny>, Bound<'py, PyAny>)>,
+    refine: bool,
+    orientation: bool,
+    k_start: usize,
+    k_end: usize,
+    step: usize,
+    samples: usize,
+    threads: Option<usize>,
+) -> PyResult<(Py1<'py, i64>, Py1<'py, i64>, bool)> {
+    use lbssd_trainer::evaluation::mapping::{self, CorrespondParams, OrientationCue};
+    if refine && (k_start == 0 || step == 0 || k_end < k_start) {
+        return Err(Error::new(
+            Kind::Array,
+            format!(
+                "k_start={k_start}, k_end={k_end}, step={step}: need 1 <= k_start <= k_end and step >= 1"
+            ),
+        )
+        .into());
+    }
+    let params = CorrespondParams {
+        refine: refine.then(|| lbssd_geometry::refine::ZoomOutParams {
+            k_start,
+            k_end,
+            step,
+            samples,
+            ..Default::default()
+        }),
+        cue: orientation.then(OrientationCue::default),
+    };
+    let mesh_a = arrays::mesh(v_a, f_a)?;
+    let mesh_b = arrays::mesh(v_b, f_b)?;
+    let k = if refine {
+        k_end.max(model.encoder.eigenpairs())
+    } else {
+        model.encoder.eigenpairs()
+    };
+    let given = |s: &Option<(Bound<'py, PyAny>, Bound<'py, PyAny>)>, name: &str, n: usize| {
+        s.as_ref()
+            .map(|(e, v)| {
+                let (values, vectors) = arrays::spectrum(e, v)?;
+                if vectors.nrows() != n || vectors.ncols() < k {
+                    return Err(Error::new(
+                        Kind::Array,
+                        format!(
+                            "{name}: evecs is ({}, {}), the mesh has {n} vertices and the map needs {k} eigenpairs",
+                            vectors.nrows(),
+                            vectors.ncols()
+                        ),
+                    ));
+                }
+                Ok((values, vectors))
+            })
+            .transpose()
+    };
+    let sa = given(&spectrum_a, "spectrum_a", mesh_a.vertices.len())?;
+    let sb = given(&spectrum_b, "spectrum_b", mesh_b.vertices.len())?;
+    let threads = run::thread_count(threads)?;
+    let result = run::detached(py, threads, || -> Result<_, Error> {
+        let eigen = EigenParams {
+            k,
+            threads,
+            ..EigenParams::default()
+        };
+        let spectrum = |s: Option<(Vec<f64>, faer::Mat<f64>)>, mesh| match s {
+            Some(s) => Ok(s),
+            None => lbssd_geometry::spectrum::compute(mesh, &eigen)
+                .map(|c| (c.record.values, c.record.vectors))
+                .map_err(Error::from),
+        };
+        let (va, xa) = spectrum(sa, &mesh_a)?;
+        let (vb, xb) = spectrum(sb, &mesh_b)?;
+        let a = map_shape(&mesh_a, &va, &xa, "A", orientation)?;
+        let b = map_shape(&mesh_b, &vb, &xb, "B", orientation)?;
+        let ca = model
+            .encoder
+            .encode(&va, xa.as_ref())
+            .map_err(Error::from)?;
+        let cb = model
+            .encoder
+            .encode(&vb, xb.as_ref())
+            .map_err(Error::from)?;
+        let c = mapping::correspond(
+            &a,
+            &b,
+            mapping::Start::Codes(&ca),
+            mapping::Start::Codes(&cb),
+            &params,
+        );
+        lbssd_geometry::interrupt::check().map_err(Error::from)?;
+        c.map_err(|e| Error::new(Kind::Codes, e.to_string()))
+    })??;
+    let to_py = |m: &[u32]| Array1::from_iter(m.iter().map(|&i| i64::from(i))).into_pyarray(py);
+    Ok((
+        to_py(&result.map),
+        to_py(&result.initial),
+        result.orientation.is_mirrored(),
+    ))
+}
+
 /// Checks the code width before [`match_codes`] dispatches on it.
 #[pyfunction]
 fn check_code_width(bytes: usize) -> PyResult<()> {
@@ -694,6 +831,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(hks, m)?)?;
     m.add_function(wrap_pyfunction!(wks, m)?)?;
     m.add_function(wrap_pyfunction!(match_codes, m)?)?;
+    m.add_function(wrap_pyfunction!(correspond, m)?)?;
     m.add_function(wrap_pyfunction!(check_code_width, m)?)?;
     m.add_function(wrap_pyfunction!(train_protocol, m)?)?;
     m.add_function(wrap_pyfunction!(random_model, m)?)?;

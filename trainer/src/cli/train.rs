@@ -24,7 +24,7 @@ pub enum DataSource {
         /// The protocol.
         dataset: Protocol,
     },
-    /// A user's collection (`--manifest FILE`, [`Collection`]): trains with
+    /// A user's collection (`--manifest FILE`, [`UserCollection`]): trains with
     /// [`crate::learning::recipe::TrainConfig::transfer_recipe`] by default.
     UserCollection {
         /// The manifest.
