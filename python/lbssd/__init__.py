@@ -302,8 +302,9 @@ def correspond(
 
 def train(
     *,
-    data: PathLike,
+    data: Optional[PathLike] = None,
     dataset: str = "scape",
+    manifest: Optional[PathLike] = None,
     bits: int = 32,
     recipe: str = "default",
     pairs: Optional[int] = None,
@@ -312,23 +313,27 @@ def train(
     seed: Optional[int] = None,
     threads: Optional[int] = None,
 ) -> Model:
-    """Train a model as ``lbssd train`` does, on a protocol's training shapes.
+    """Train a model as ``lbssd train`` does: on a protocol's training shapes (``data=``) or on
+    a user's own collection (``manifest=``); exactly one of the two.
 
     ``data``: the folder holding ``scape/`` and ``tosca/``; ``dataset``: ``scape``, ``tosca``
-    or ``scape-humans``; ``recipe``: ``default`` or ``paper`` (``docs/training.md``);
-    ``pairs``/``epochs``/``seed`` override the recipe's; ``cache``: a folder for the shapes'
-    spectra (reused between runs). Arguments are keyword-only so that a user's own collection
-    (``manifest=``) can be added beside ``data=``. Raises :class:`DatasetError`.
+    or ``scape-humans``. ``manifest``: a collection's JSON manifest (``docs/collections.md``:
+    training shapes, classes, ground truth as same vertex id or ``.vts`` template files); it
+    trains with the transfer recipe unless ``recipe="paper"``. ``recipe``: ``default`` or
+    ``paper`` (``docs/training.md``); ``pairs``/``epochs``/``seed`` override the recipe's;
+    ``cache``: a folder for the shapes' spectra (reused between runs). Raises
+    :class:`DatasetError` (a bad data folder, protocol or manifest: the file, entry or line and
+    what is wrong) or :class:`FileError` (a manifest that cannot be read).
     """
-    native = _native.train_protocol(
-        os.fspath(data),
-        dataset,
-        bits,
-        recipe,
-        pairs,
-        epochs,
-        None if cache is None else os.fspath(cache),
-        seed,
-        threads,
-    )
+    if (data is None) == (manifest is None):
+        raise TypeError("train() needs exactly one of data= (with dataset=) and manifest=")
+    path = lambda p: None if p is None else os.fspath(p)
+    if manifest is not None:
+        native = _native.train_manifest(
+            os.fspath(manifest), bits, recipe, pairs, epochs, path(cache), seed, threads
+        )
+    else:
+        native = _native.train_protocol(
+            os.fspath(data), dataset, bits, recipe, pairs, epochs, path(cache), seed, threads
+        )
     return Model(native)

@@ -59,6 +59,16 @@ def train_protocol(
     seed: Optional[int],
     threads: Optional[int],
 ) -> Model: ...
+def train_manifest(
+    manifest: str,
+    bits: int,
+    recipe: str,
+    pairs: Optional[int],
+    epochs: Optional[int],
+    cache: Optional[str],
+    seed: Optional[int],
+    threads: Optional[int],
+) -> Model: ...
 def random_model(
     bits: int = 32, eigenpairs: int = 300, bases: int = 150, lambda_max: float = 3650.0, seed: int = 1
 ) -> Model: ...

@@ -648,26 +648,13 @@ fn train_protocol(
     threads: Option<usize>,
 ) -> PyResult<Model> {
     use lbssd_trainer::evaluation::protocol::Protocol;
-    use lbssd_trainer::learning::recipe::Recipe;
     let protocol: Protocol =
         dataset
             .parse()
             .map_err(|e: lbssd_trainer::evaluation::protocol::UnknownProtocol| {
                 Error::new(Kind::Dataset, format!("dataset {e}"))
             })?;
-    let recipe: Recipe =
-        recipe
-            .parse()
-            .map_err(|e: lbssd_trainer::learning::recipe::UnknownRecipe| {
-                Error::new(Kind::Dataset, format!("recipe {e}"))
-            })?;
-    if !u16::try_from(bits).is_ok_and(|b| lbssd_core::SUPPORTED_BITS.contains(&b)) {
-        return Err(Error::new(
-            Kind::Array,
-            format!("bits {bits}: must be 16, 32, 64, 128, 192 or 256"),
-        )
-        .into());
-    }
+    let recipe = recipe_and_bits(recipe, bits)?;
     let threads = run::thread_count(threads)?;
     let bytes = run::detached(py, threads, || -> Result<Vec<u8>, Error> {
         let dataset_error = |e: &dyn std::fmt::Display| Error::new(Kind::Dataset, e.to_string());
@@ -681,17 +668,98 @@ fn train_protocol(
             }
         })?;
         let mut cfg = protocol.recipe(recipe, bits);
-        if let Some(p) = pairs {
-            cfg.pairs = p;
-        }
-        if let Some(e) = epochs {
-            cfg.epochs = e;
-        }
-        if let Some(s) = seed {
-            cfg.seed = s;
-        }
+        overrides(&mut cfg, pairs, epochs, seed);
         let data = lbssd_trainer::learning::data::training_data(&split.train, &cfg)
             .map_err(|e| dataset_error(&e))?;
+        let (model, _) = lbssd_trainer::learning::fit::train_lbssd(&data, &cfg, &mut |_| {});
+        lbssd_geometry::interrupt::check()?;
+        Ok(model.to_bytes()?)
+    })??;
+    Ok(Model::from_bytes(bytes, None)?)
+}
+
+/// The recipe of `recipe`, and `bits` checked against the widths the core supports.
+fn recipe_and_bits(
+    recipe: &str,
+    bits: usize,
+) -> Result<lbssd_trainer::learning::recipe::Recipe, Error> {
+    let recipe = recipe
+        .parse()
+        .map_err(|e: lbssd_trainer::learning::recipe::UnknownRecipe| {
+            Error::new(Kind::Dataset, format!("recipe {e}"))
+        })?;
+    if !u16::try_from(bits).is_ok_and(|b| lbssd_core::SUPPORTED_BITS.contains(&b)) {
+        return Err(Error::new(
+            Kind::Array,
+            format!("bits {bits}: must be 16, 32, 64, 128, 192 or 256"),
+        ));
+    }
+    Ok(recipe)
+}
+
+/// `train(pairs=, epochs=, seed=)` over the recipe's values.
+fn overrides(
+    cfg: &mut lbssd_trainer::learning::recipe::TrainConfig,
+    pairs: Option<usize>,
+    epochs: Option<usize>,
+    seed: Option<u64>,
+) {
+    if let Some(p) = pairs {
+        cfg.pairs = p;
+    }
+    if let Some(e) = epochs {
+        cfg.epochs = e;
+    }
+    if let Some(s) = seed {
+        cfg.seed = s;
+    }
+}
+
+/// A model trained on the training shapes of a user's collection (`lbssd train --manifest`):
+/// the transfer recipe unless `recipe="paper"`, references drawn per shape from the ground
+/// truth (same vertex id, or `.vts` template points).
+#[pyfunction]
+#[pyo3(signature = (manifest, bits, recipe, pairs, epochs, cache, seed, threads))]
+#[allow(clippy::too_many_arguments)]
+fn train_manifest(
+    py: Python<'_>,
+    manifest: PathBuf,
+    bits: usize,
+    recipe: &str,
+    pairs: Option<usize>,
+    epochs: Option<usize>,
+    cache: Option<PathBuf>,
+    seed: Option<u64>,
+    threads: Option<usize>,
+) -> PyResult<Model> {
+    use lbssd_trainer::evaluation::manifest::{ManifestError, UserCollection};
+    let recipe = recipe_and_bits(recipe, bits)?;
+    let threads = run::thread_count(threads)?;
+    let bytes = run::detached(py, threads, || -> Result<Vec<u8>, Error> {
+        let c = UserCollection::load(&manifest).map_err(|e| match &e {
+            ManifestError::Io { path, source } => Error::file(e.to_string(), path, source),
+            _ => Error::new(Kind::Dataset, e.to_string()),
+        })?;
+        let mut cfg = UserCollection::recipe(recipe, bits);
+        overrides(&mut cfg, pairs, epochs, seed);
+        // Training needs the training shapes only (as `lbssd train`).
+        let c = UserCollection {
+            test_pairs: Vec::new(),
+            ..c
+        };
+        let split = c.split(cfg.eigenpairs, cache.as_deref()).map_err(|e| {
+            if lbssd_geometry::interrupt::requested() {
+                Error::Interrupted
+            } else {
+                Error::new(Kind::Dataset, e.to_string())
+            }
+        })?;
+        let data = lbssd_trainer::learning::data::training_data_with(
+            &split.split.train,
+            &split.train_templates,
+            &cfg,
+        )
+        .map_err(|e| Error::new(Kind::Dataset, e.to_string()))?;
         let (model, _) = lbssd_trainer::learning::fit::train_lbssd(&data, &cfg, &mut |_| {});
         lbssd_geometry::interrupt::check()?;
         Ok(model.to_bytes()?)
@@ -834,6 +902,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(correspond, m)?)?;
     m.add_function(wrap_pyfunction!(check_code_width, m)?)?;
     m.add_function(wrap_pyfunction!(train_protocol, m)?)?;
+    m.add_function(wrap_pyfunction!(train_manifest, m)?)?;
     m.add_function(wrap_pyfunction!(random_model, m)?)?;
     m.add_function(wrap_pyfunction!(collection_entries, m)?)?;
     m.add_function(wrap_pyfunction!(collection_outputs, m)?)?;
