@@ -65,8 +65,8 @@ def test_train_on_a_manifest_gives_the_cli_model(tmp_path):
     out = tmp_path / "cli.lbssd"
     p = subprocess.run(
         [exe, "train", "--manifest", str(m_path), "--bits", "16", "--pairs", "3000", "--epochs", "1",
-         "--quiet", "-o", str(out)],
-        capture_output=True, text=True,
+         "--quiet", "--cache", str(tmp_path / "cli-cache"), "-o", str(out)],
+        capture_output=True, text=True, cwd=tmp_path,
     )
     assert p.returncode == 0, p.stderr
     # Same data, recipe and seed: the very same model file.
