@@ -6,6 +6,11 @@ cd "$(dirname "$0")/.."
 
 step() { printf '\n==> %s\n' "$*"; }
 
+# What git sees in the source tree before any check runs; the last step checks that no test wrote
+# into it (outputs belong in target/, a temporary folder or an ignored path).
+tree_status() { git status --porcelain=v1 --untracked-files=all 2>/dev/null || true; }
+tree_before=$(tree_status)
+
 step "toolchain components and targets"
 need_targets=()
 for t in thumbv7em-none-eabihf wasm32-unknown-unknown; do
@@ -89,6 +94,14 @@ step "firmware under QEMU (firmware-sim/run.sh)"
 
 step "WASM module, JS API and the demo page in headless Chromium (web/run-tests.sh)"
 ./web/run-tests.sh
+
+step "the tests left the source tree as they found it (git status)"
+tree_after=$(tree_status)
+if [[ "$tree_after" != "$tree_before" ]]; then
+    echo "tests/run.sh: the checks changed the source tree (before vs after, git status --porcelain):" >&2
+    diff <(printf '%s\n' "$tree_before") <(printf '%s\n' "$tree_after") >&2 || true
+    exit 1
+fi
 
 echo
 echo "tests/run.sh: all checks passed"
