@@ -349,6 +349,14 @@ pub struct CollectionArgs {
     /// Threads of each mesh's eigensolver and encoder.
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
+    /// Also map the template (a mesh) onto every mesh, as `lbssd correspond TEMPLATE MESH`
+    /// does: `OUT/<entry>.map`, one line per template vertex, its image on the mesh.
+    #[arg(long)]
+    pub template: Option<PathBuf>,
+    /// With --template: refine without the orientation cue (for meshes whose faces are not
+    /// consistently oriented; a mirror map is then as likely as the right one).
+    #[arg(long, requires = "template")]
+    pub no_orientation: bool,
 }
 
 /// Progress display options shared by the training commands.

@@ -1,12 +1,15 @@
 //! `lbssd collection`: one shard of a scan collection, mesh by mesh, through
 //! [`crate::evaluation::collection`] (the same per-mesh job the Python package's Dask workers
-//! run). Prints one line per mesh and a summary; exit code 1 when any mesh failed.
+//! run), with `--template` the template's spectrum and codes computed once before the first
+//! mesh. Prints one line per mesh and a summary; exit code 1 when any mesh failed.
 
 use super::error::{JobError, UsageError};
 use crate::encoding::batch::BatchEncoder;
 use crate::evaluation::collection::{
-    remove_stale_temporaries, Collection, MeshStatus, OutputPaths, ProcessOptions, Shard,
+    remove_stale_temporaries, Collection, MeshStatus, OutputPaths, ProcessOptions, Shard, Template,
+    TemplateError,
 };
+use crate::evaluation::mapping::CorrespondParams;
 use crate::geometry::eigen::EigenParams;
 use crate::geometry::interrupt::Interrupted;
 use crate::learning::model::ExportError;
@@ -26,9 +29,9 @@ pub struct Summary {
 /// Runs `lbssd collection` (see [`super::args::CollectionArgs`]).
 ///
 /// # Errors
-/// [`JobError::Usage`] for a bad `--shard`; the model's and the collection's errors;
-/// [`JobError::Interrupted`]; a [`JobError::Usage`]-free failure summary (exit code 1) when any
-/// mesh failed.
+/// [`JobError::Usage`] for a bad `--shard`; the model's, the collection's and the template's
+/// errors (all before any mesh is processed); [`JobError::Interrupted`]; a
+/// [`JobError::Usage`]-free failure summary (exit code 1) when any mesh failed.
 pub fn run(args: &super::args::CollectionArgs) -> Result<Summary, JobError> {
     let shard: Shard = args
         .shard
@@ -49,6 +52,33 @@ pub fn run(args: &super::args::CollectionArgs) -> Result<Summary, JobError> {
         ..ProcessOptions::default()
     };
     let entries = collection.shard(shard);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads)
+        .build()
+        .map_err(|e| JobError::Io {
+            path: args.output.clone(),
+            source: std::io::Error::other(e),
+        })?;
+    let template = match &args.template {
+        Some(path) => {
+            let params = CorrespondParams {
+                cue: (!args.no_orientation)
+                    .then(crate::evaluation::mapping::OrientationCue::default),
+                ..CorrespondParams::default()
+            };
+            let t = pool
+                .install(|| Template::load(path, &encoder, params, args.k, &opts.eigen))
+                .map_err(CollectionFailed::Template)?;
+            println!(
+                "template: {} ({} vertices, {} eigenpairs)",
+                path.display(),
+                t.mesh.vertices.len(),
+                t.values.len()
+            );
+            Some(t)
+        }
+        None => None,
+    };
     println!(
         "collection: {} ({} meshes, shard {}/{}: {})",
         args.input.display(),
@@ -57,13 +87,6 @@ pub fn run(args: &super::args::CollectionArgs) -> Result<Summary, JobError> {
         shard.count,
         entries.len()
     );
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads)
-        .build()
-        .map_err(|e| JobError::Io {
-            path: args.output.clone(),
-            source: std::io::Error::other(e),
-        })?;
     let mut summary = Summary::default();
     for entry in entries {
         let out = OutputPaths::new(&args.output, entry);
@@ -73,6 +96,7 @@ pub fn run(args: &super::args::CollectionArgs) -> Result<Summary, JobError> {
                 &out,
                 &encoder,
                 &opts,
+                template.as_ref(),
             )
         });
         match status {
@@ -123,6 +147,9 @@ pub enum CollectionFailed {
     /// The collection could not be listed.
     #[error(transparent)]
     List(#[from] crate::evaluation::collection::CollectionError),
+    /// The template could not be prepared.
+    #[error(transparent)]
+    Template(#[from] TemplateError),
     /// Some meshes failed (their `.error` files say why).
     #[error("{0} mesh(es) failed; their .error files under the output folder say why")]
     Meshes(usize),

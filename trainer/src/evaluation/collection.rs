@@ -1,11 +1,13 @@
 //! A user's scan collection processed mesh by mesh: the list of meshes (a folder or a manifest),
 //! its shards (`i/n`, for Slurm array jobs and cluster workers), and the per-mesh job (spectrum →
-//! codes, optionally the `.spec`), written atomically and resumable. `lbssd collection` (the CLI)
-//! and the Python package's `lbssd.batch` (Dask workers) both run [`process`] on every mesh, so a
-//! collection half-done by one can be finished by the other.
+//! codes → optionally the dense map from a template, and the `.spec`), written atomically and
+//! resumable. `lbssd collection` (the CLI) and the Python package's `lbssd.batch` (Dask workers)
+//! both run [`process`] on every mesh, so a collection half-done by one can be finished by the
+//! other.
 //!
 //! Owns: [`Collection`] (listing and the manifest format), [`Shard`], [`OutputPaths`] (where a
-//! mesh's outputs go), [`process`] and [`MeshStatus`], [`remove_stale_temporaries`].
+//! mesh's outputs go), [`Template`] (the template's spectrum and codes, computed once per run),
+//! [`process`] and [`MeshStatus`], [`remove_stale_temporaries`].
 //!
 //! # Inputs
 //! - A **folder**: every `.off`, `.obj` and `.ply` file under it (recursively, any case),
@@ -20,21 +22,38 @@
 //!
 //! # Outputs
 //! For the entry `a/b.off` under the output folder `OUT`: `OUT/a/b.off.codes` (the `.codes`
-//! format, the batched encoder's bits), `OUT/a/b.off.spec` when asked, and on failure
-//! `OUT/a/b.off.error` (one line: the message `lbssd` would print). The full entry name is
-//! kept so that `x.off` and `x.ply` never share outputs. The codes and the spectrum are
-//! committed together (a [`Transaction`]): a mesh has both or neither, and a process killed
+//! format, the batched encoder's bits), `OUT/a/b.off.spec` when asked, `OUT/a/b.off.map` with a
+//! [`Template`], and on failure `OUT/a/b.off.error` (one line: the message `lbssd` would print).
+//! The full entry name is kept so that `x.off` and `x.ply` never share outputs. A mesh's outputs
+//! are committed together (a [`Transaction`]): a mesh has all or none, and a process killed
 //! mid-write leaves at most a hidden temporary file (`.b.off.codes.<pid>.<n>.tmp`), never a
 //! partial output; [`remove_stale_temporaries`] sweeps those once no worker is writing.
 //!
+//! # The template map
+//! `OUT/a/b.off.map` is the dense map **template → mesh** of `lbssd correspond TEMPLATE MESH`
+//! (the same function, [`crate::evaluation::mapping::correspond`], the same defaults): one line
+//! per vertex of the template, in the template's vertex order, holding the 0-based id of its
+//! image on the mesh. So `V_mesh[map]` is every scan in the template's vertex order and with its
+//! connectivity, the arrays a lab stacks into one `(scans, #V_template, 3)` tensor; the map
+//! `mesh → template` (one line per vertex of the scan, for carrying a scan's own data to the
+//! template) is `lbssd correspond MESH TEMPLATE`. Each mesh's spectrum then has
+//! `max(k, s, k_end)` eigenpairs ([`eigenpairs`]).
+//!
 //! # Resuming
 //! A mesh whose outputs all exist is [`MeshStatus::Skipped`] without being read. A failed mesh
-//! is retried by the next run (its `.error` file is removed when it succeeds).
+//! is retried by the next run (its `.error` file is removed when it succeeds). Whether a `.map`
+//! belongs to the current template is not recorded: a run with another template needs another
+//! output folder.
 
 use crate::encoding::batch::BatchEncoder;
+use crate::encoding::codes::{Codes, CodesError};
+use crate::evaluation::mapping::{correspond, CorrespondParams, MapError, MapShape, Start};
 use crate::formats::atomic::Transaction;
 use crate::geometry::eigen::EigenParams;
-use crate::geometry::spectrum::Precision;
+use crate::geometry::mesh::{Mesh, MeshError};
+use crate::geometry::refine::{check_orientation, OrientationError, OrientationReport};
+use crate::geometry::spectrum::{ComputeError, Precision};
+use faer::Mat;
 use std::path::{Component, Path, PathBuf};
 use std::time::Instant;
 
@@ -292,6 +311,8 @@ pub struct OutputPaths {
     pub spec: PathBuf,
     /// `OUT/<entry>.error`.
     pub error: PathBuf,
+    /// `OUT/<entry>.map`: the template → mesh map (see the module docs).
+    pub map: PathBuf,
 }
 
 impl OutputPaths {
@@ -307,12 +328,218 @@ impl OutputPaths {
             codes: with(".codes"),
             spec: with(".spec"),
             error: with(".error"),
+            map: with(".map"),
         }
     }
 
-    /// Whether every output of a successful run exists (`spec`: whether the `.spec` is one).
-    pub fn complete(&self, spec: bool) -> bool {
-        self.codes.is_file() && (!spec || self.spec.is_file())
+    /// Whether every output of a successful run exists (`spec`: whether the `.spec` is one;
+    /// `map`: whether the template map is).
+    pub fn complete(&self, spec: bool, map: bool) -> bool {
+        self.codes.is_file() && (!spec || self.spec.is_file()) && (!map || self.map.is_file())
+    }
+}
+
+/// The hint of an orientation failure, for a template and for a mesh.
+pub const NO_ORIENTATION_HINT: &str =
+    "`lbssd collection --no-orientation` (lbssd.batch: orientation=False) maps without the orientation cue";
+
+/// Why a collection's [`Template`] could not be prepared (the run stops before any mesh).
+#[derive(Debug, thiserror::Error)]
+pub enum TemplateError {
+    /// The template mesh could not be read (the message names the file).
+    #[error("template: {0}")]
+    Mesh(#[from] MeshError),
+    /// Its spectrum could not be computed.
+    #[error("template {path}: {source}")]
+    Compute {
+        /// The template mesh.
+        path: PathBuf,
+        /// Why.
+        source: ComputeError,
+    },
+    /// A given spectrum does not fit the template (rows, eigenpairs).
+    #[error("template {path}: {what}")]
+    Spectrum {
+        /// The template mesh.
+        path: PathBuf,
+        /// What is wrong.
+        what: String,
+    },
+    /// Its codes could not be computed (a spectrum the model cannot encode).
+    #[error("template {path}: {source}")]
+    Codes {
+        /// The template mesh.
+        path: PathBuf,
+        /// Why.
+        source: CodesError,
+    },
+    /// Its operators could not be built.
+    #[error("template {path}: {source}")]
+    Map {
+        /// The template mesh.
+        path: PathBuf,
+        /// Why.
+        source: MapError,
+    },
+    /// Its faces are not consistently oriented and the orientation cue is on.
+    #[error("template {path}: {source}; {NO_ORIENTATION_HINT}")]
+    Orientation {
+        /// The template mesh.
+        path: PathBuf,
+        /// What is wrong.
+        source: OrientationError,
+    },
+}
+
+/// Eigenpairs of each mesh's spectrum: the larger of `k` (`None`: 0), the model's `s` and, with
+/// a template (`map`: its refinement), the refinement's `k_end`.
+pub fn eigenpairs(
+    encoder: &BatchEncoder,
+    k: Option<usize>,
+    map: Option<&CorrespondParams>,
+) -> usize {
+    let k_end = map.and_then(|p| p.refine).map_or(0, |z| z.k_end);
+    k.unwrap_or(0).max(encoder.eigenpairs()).max(k_end)
+}
+
+/// The template of a collection: its mesh, spectrum, codes, mass and face orientation, prepared
+/// once per run (per worker process in `lbssd.batch`, from a spectrum computed once by the
+/// client) and reused for every mesh's map (see the module docs for the direction).
+#[derive(Clone, Debug)]
+pub struct Template {
+    /// The template's mesh file.
+    pub path: PathBuf,
+    /// Its mesh.
+    pub mesh: Mesh,
+    /// Its unit-area eigenvalues, ascending ([`eigenpairs`] of them).
+    pub values: Vec<f64>,
+    /// Its `#V × k` M-orthonormal eigenvectors.
+    pub vectors: Mat<f64>,
+    /// Its codes (the batched encoder's, as for every mesh).
+    pub codes: Codes,
+    mass: Vec<f64>,
+    orientation: OrientationReport,
+    /// How each map is made (`lbssd correspond`'s defaults unless changed).
+    pub params: CorrespondParams,
+}
+
+impl Template {
+    /// Reads the template at `path` and computes its spectrum (`eigen`, its `k` replaced by
+    /// [`eigenpairs`]`(encoder, k, Some(&params))`) and codes.
+    ///
+    /// # Errors
+    /// [`TemplateError`] naming the template: unreadable, a spectrum the solver cannot
+    /// compute, inconsistently oriented faces with the cue on.
+    pub fn load(
+        path: &Path,
+        encoder: &BatchEncoder,
+        params: CorrespondParams,
+        k: Option<usize>,
+        eigen: &EigenParams,
+    ) -> Result<Template, TemplateError> {
+        let mesh = crate::geometry::mesh::read(path)?.mesh;
+        let eigen = EigenParams {
+            k: eigenpairs(encoder, k, Some(&params)),
+            ..eigen.clone()
+        };
+        let c = crate::geometry::spectrum::compute(&mesh, &eigen).map_err(|source| {
+            TemplateError::Compute {
+                path: path.to_path_buf(),
+                source,
+            }
+        })?;
+        Template::with_spectrum(
+            path,
+            mesh,
+            c.record.values,
+            c.record.vectors,
+            encoder,
+            params,
+        )
+    }
+
+    /// The template `mesh` (read from `path`) with its precomputed spectrum, which must have a
+    /// row per vertex and at least the refinement's `k_end` eigenpairs (the one [`Self::load`]
+    /// computes, made elsewhere: `lbssd.batch` computes it once and sends it to every worker).
+    ///
+    /// # Errors
+    /// [`TemplateError`] as [`Self::load`], and [`TemplateError::Spectrum`] for a spectrum of
+    /// the wrong size.
+    pub fn with_spectrum(
+        path: &Path,
+        mesh: Mesh,
+        values: Vec<f64>,
+        vectors: Mat<f64>,
+        encoder: &BatchEncoder,
+        params: CorrespondParams,
+    ) -> Result<Template, TemplateError> {
+        let path = path.to_path_buf();
+        let need = eigenpairs(encoder, None, Some(&params));
+        if vectors.nrows() != mesh.vertices.len() || vectors.ncols() != values.len() {
+            return Err(TemplateError::Spectrum {
+                path,
+                what: format!(
+                    "a spectrum of {} eigenvalues and {}×{} eigenvectors for a mesh of {} vertices",
+                    values.len(),
+                    vectors.nrows(),
+                    vectors.ncols(),
+                    mesh.vertices.len()
+                ),
+            });
+        }
+        if values.len() < need {
+            return Err(TemplateError::Spectrum {
+                path,
+                what: format!(
+                    "{} eigenpairs; the model and the refinement need {need}",
+                    values.len()
+                ),
+            });
+        }
+        let codes = encoder
+            .encode(&values, vectors.as_ref())
+            .map_err(|source| TemplateError::Codes {
+                path: path.clone(),
+                source,
+            })?;
+        let (mass, orientation) = {
+            let shape = MapShape::new(&mesh, &values, vectors.as_ref()).map_err(|source| {
+                TemplateError::Map {
+                    path: path.clone(),
+                    source,
+                }
+            })?;
+            (shape.mass, shape.orientation)
+        };
+        if params.cue.is_some() {
+            orientation
+                .require_consistent()
+                .map_err(|source| TemplateError::Orientation {
+                    path: path.clone(),
+                    source,
+                })?;
+        }
+        Ok(Template {
+            path,
+            mesh,
+            values,
+            vectors,
+            codes,
+            mass,
+            orientation,
+            params,
+        })
+    }
+
+    /// The template as side A of [`correspond`].
+    fn shape(&self) -> MapShape<'_> {
+        MapShape {
+            mesh: &self.mesh,
+            values: &self.values,
+            vectors: self.vectors.as_ref(),
+            mass: self.mass.clone(),
+            orientation: self.orientation.clone(),
+        }
     }
 }
 
@@ -323,8 +550,9 @@ pub struct ProcessOptions {
     pub spec: bool,
     /// Precision of the `.spec` eigenvectors (default `f32`: half the size, what encoding uses).
     pub precision: Precision,
-    /// Eigenpairs to compute: `None` (the default) = the model's `s`; a larger value keeps more
-    /// in the `.spec` (a smaller one is raised to `s`).
+    /// Eigenpairs to compute: `None` (the default) = the model's `s` (with a template: and the
+    /// refinement's `k_end`); a larger value keeps more in the `.spec` (a smaller one is raised,
+    /// see [`eigenpairs`]).
     pub k: Option<usize>,
     /// Eigensolver parameters (shift, threads, …); its `k` is replaced by [`Self::k`]'s.
     pub eigen: EigenParams,
@@ -350,7 +578,10 @@ pub enum MeshStatus {
         vertices: usize,
         /// Wall time of the spectrum, seconds.
         spectrum_seconds: f64,
-        /// Wall time of read + spectrum + encode + write, seconds.
+        /// Wall time of the template map (odd descriptors, initial map, refinement), seconds; 0
+        /// without a template.
+        map_seconds: f64,
+        /// Wall time of read + spectrum + encode + map + write, seconds.
         seconds: f64,
     },
     /// Its outputs existed already; nothing was read.
@@ -361,26 +592,29 @@ pub enum MeshStatus {
     Interrupted,
 }
 
-/// Spectrum → codes (→ `.spec`) of the mesh at `mesh` into `out`, unless they exist. Never
-/// returns the mesh's own errors: they become [`MeshStatus::Failed`] and the `.error` file, so
-/// a collection run goes on. The outputs are committed together; the `.error` file of an
-/// earlier failure is removed once they are in place.
+/// Spectrum → codes (→ the map from `template` → `.spec`) of the mesh at `mesh` into `out`,
+/// unless they exist. Never returns the mesh's own errors (unreadable, no spectrum,
+/// inconsistently oriented faces with the cue, …): they become [`MeshStatus::Failed`] and the
+/// `.error` file, so a collection run goes on. The outputs are committed together; the `.error`
+/// file of an earlier failure is removed once they are in place.
 pub fn process(
     mesh: &Path,
     out: &OutputPaths,
     encoder: &BatchEncoder,
     opts: &ProcessOptions,
+    template: Option<&Template>,
 ) -> MeshStatus {
-    if out.complete(opts.spec) {
+    if out.complete(opts.spec, template.is_some()) {
         return MeshStatus::Skipped;
     }
     let t = Instant::now();
-    match run_one(mesh, out, encoder, opts) {
-        Ok((vertices, spectrum_seconds)) => {
+    match run_one(mesh, out, encoder, opts, template) {
+        Ok((vertices, spectrum_seconds, map_seconds)) => {
             let _ = std::fs::remove_file(&out.error);
             MeshStatus::Done {
                 vertices,
                 spectrum_seconds,
+                map_seconds,
                 seconds: t.elapsed().as_secs_f64(),
             }
         }
@@ -406,10 +640,11 @@ fn run_one(
     out: &OutputPaths,
     encoder: &BatchEncoder,
     opts: &ProcessOptions,
-) -> Result<(usize, f64), String> {
+    template: Option<&Template>,
+) -> Result<(usize, f64, f64), String> {
     let loaded = crate::geometry::mesh::read(mesh).map_err(|e| e.to_string())?;
     let params = EigenParams {
-        k: opts.k.unwrap_or(0).max(encoder.eigenpairs()),
+        k: eigenpairs(encoder, opts.k, template.map(|t| &t.params)),
         ..opts.eigen.clone()
     };
     let t = Instant::now();
@@ -419,6 +654,39 @@ fn run_one(
     let codes = encoder
         .encode(&c.record.values, c.record.vectors.as_ref())
         .map_err(|e| format!("{}: {e}", mesh.display()))?;
+    let t = Instant::now();
+    let map = match template {
+        Some(template) => {
+            let shape = MapShape {
+                mesh: &loaded.mesh,
+                values: &c.record.values,
+                vectors: c.record.vectors.as_ref(),
+                mass: c.operators.mass.clone(),
+                orientation: check_orientation(&loaded.mesh),
+            };
+            if template.params.cue.is_some() {
+                shape
+                    .orientation
+                    .require_consistent()
+                    .map_err(|e| format!("{}: {e}; {NO_ORIENTATION_HINT}", mesh.display()))?;
+            }
+            let r = correspond(
+                &template.shape(),
+                &shape,
+                Start::Codes(&template.codes),
+                Start::Codes(&codes),
+                &template.params,
+            )
+            .map_err(|e| format!("{}: map from the template: {e}", mesh.display()))?;
+            Some(r.map)
+        }
+        None => None,
+    };
+    let map_seconds = if map.is_some() {
+        t.elapsed().as_secs_f64()
+    } else {
+        0.0
+    };
     crate::geometry::interrupt::check().map_err(|e| e.to_string())?;
     let mut tx = Transaction::new();
     if let Some(dir) = out.codes.parent() {
@@ -427,12 +695,16 @@ fn run_one(
     }
     tx.write_bytes(&out.codes, &codes.to_bytes())
         .map_err(|e| format!("{}: {e}", out.codes.display()))?;
+    if let Some(map) = &map {
+        crate::formats::correspondence::stage_map(&mut tx, &out.map, map)
+            .map_err(|e| format!("{}: {e}", out.map.display()))?;
+    }
     if opts.spec {
         crate::formats::spec::stage(&mut tx, &c.record, &out.spec, opts.precision)
             .map_err(|e| e.to_string())?;
     }
     tx.commit().map_err(|e| e.to_string())?;
-    Ok((loaded.mesh.vertices.len(), spectrum_seconds))
+    Ok((loaded.mesh.vertices.len(), spectrum_seconds, map_seconds))
 }
 
 /// Removes the hidden temporary files (`.<name>.<pid>.<n>.tmp`) of writes that never finished
@@ -597,7 +869,7 @@ mod tests {
         let enc = encoder();
         // A broken mesh first: a failure record naming the file and line, no outputs.
         std::fs::write(&mesh, b"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n").unwrap();
-        let MeshStatus::Failed(msg) = process(&mesh, &out, &enc, &opts) else {
+        let MeshStatus::Failed(msg) = process(&mesh, &out, &enc, &opts, None) else {
             panic!("a bad mesh must fail");
         };
         assert!(
@@ -608,7 +880,7 @@ mod tests {
         assert!(!out.codes.exists() && !out.spec.exists());
         // Mended: the retry writes both outputs and removes the record.
         std::fs::write(&mesh, &bytes).unwrap();
-        let MeshStatus::Done { vertices, .. } = process(&mesh, &out, &enc, &opts) else {
+        let MeshStatus::Done { vertices, .. } = process(&mesh, &out, &enc, &opts, None) else {
             panic!("the mended mesh must be processed");
         };
         assert_eq!(vertices, 162);
@@ -619,11 +891,11 @@ mod tests {
         assert_eq!(rec.values.len(), 20);
         // Done once: skipped without reading the mesh (now unreadable).
         std::fs::write(&mesh, b"garbage").unwrap();
-        assert_eq!(process(&mesh, &out, &enc, &opts), MeshStatus::Skipped);
+        assert_eq!(process(&mesh, &out, &enc, &opts, None), MeshStatus::Skipped);
         // A missing mesh is a failure of that mesh, not of the run.
         let gone = OutputPaths::new(&d.join("out"), "gone.off");
         assert!(matches!(
-            process(&d.join("gone.off"), &gone, &enc, &opts),
+            process(&d.join("gone.off"), &gone, &enc, &opts, None),
             MeshStatus::Failed(m) if m.contains("gone.off")
         ));
         std::fs::remove_dir_all(&d).unwrap();
