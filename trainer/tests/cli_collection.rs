@@ -1,6 +1,7 @@
 //! `lbssd collection` through the real binary: shards that together cover a manifest exactly
 //! once, resuming, a failed mesh recorded without stopping the run (exit code 1 at the end),
-//! and usage errors.
+//! usage errors, and `--template` (maps byte for byte those of `lbssd correspond`; a mesh with
+//! inconsistent faces is a recorded failure; a bad template or model stops the run first).
 
 mod common;
 
@@ -13,8 +14,13 @@ use lbssd_trainer::learning::nn::{Act, Mlp};
 use std::path::Path;
 
 fn write_model(path: &Path) {
+    write_model_with(path, 20);
+}
+
+/// An untrained 32-bit model on `eigenpairs` eigenpairs.
+fn write_model_with(path: &Path, eigenpairs: usize) {
     let m = TrainedModel {
-        eigenpairs: 20,
+        eigenpairs,
         spline: lbssd_core::SplineTable {
             bases: 10,
             origin: -60.0,
@@ -35,10 +41,164 @@ fn collection(input: &Path, model: &Path, out: &Path, extra: &[&str]) -> std::pr
 }
 
 fn write_mesh(path: &Path, subdivisions: u32) {
+    write_shape(path, &shapes::icosphere(subdivisions, 1.0));
+}
+
+fn write_shape(path: &Path, mesh: &lbssd_trainer::geometry::mesh::Mesh) {
     std::fs::create_dir_all(path.parent().unwrap()).unwrap();
     let mut bytes = Vec::new();
-    write_off_to(&mut bytes, &shapes::icosphere(subdivisions, 1.0)).unwrap();
+    write_off_to(&mut bytes, mesh).unwrap();
     std::fs::write(path, bytes).unwrap();
+}
+
+/// An icosphere (642 vertices) stretched into an ellipsoid, with its first face turned over
+/// when `flip_one` (no longer consistently oriented).
+fn ellipsoid(flip_one: bool) -> lbssd_trainer::geometry::mesh::Mesh {
+    let mut m = shapes::icosphere(3, 1.0);
+    for v in &mut m.vertices {
+        v[0] *= 1.6;
+        v[2] *= 0.7;
+    }
+    if flip_one {
+        m.faces[0].swap(1, 2);
+    }
+    m
+}
+
+#[test]
+fn template_maps_are_those_of_lbssd_correspond_and_bad_meshes_are_recorded() {
+    let d = scratch("cli-collection-template");
+    let model = d.join("m.lbssd");
+    write_model(&model);
+    write_shape(&d.join("t.off"), &ellipsoid(false));
+    write_mesh(&d.join("in/a.off"), 3);
+    write_shape(&d.join("in/b/flipped.off"), &ellipsoid(true));
+    let out = d.join("out");
+    let t = d.join("t.off");
+    let o = collection(&d.join("in"), &model, &out, &["--template", s(&t)]);
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    // The flipped mesh failed (recorded, with the hint), the other one was done.
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stdout.contains("template: ") && stdout.contains("(642 vertices, 120 eigenpairs)"),
+        "{stdout}"
+    );
+    let err = std::fs::read_to_string(out.join("b/flipped.off.error")).unwrap();
+    assert!(
+        err.contains("flipped.off: ") && err.contains("--no-orientation"),
+        "{err}"
+    );
+    assert!(stderr.contains(err.trim()), "{stderr}");
+    assert!(!out.join("b/flipped.off.codes").exists() && !out.join("b/flipped.off.map").exists());
+    // The map is `lbssd correspond TEMPLATE MESH`'s file, byte for byte: a line per template
+    // vertex.
+    let map = std::fs::read(out.join("a.off.map")).unwrap();
+    assert_eq!(map.iter().filter(|&&b| b == b'\n').count(), 642);
+    let reference = d.join("ref.map");
+    let c = lbssd(&[
+        "correspond",
+        s(&t),
+        s(&d.join("in/a.off")),
+        "--model",
+        s(&model),
+        "-o",
+        s(&reference),
+    ]);
+    assert!(c.status.success(), "{}", String::from_utf8_lossy(&c.stderr));
+    assert_eq!(map, std::fs::read(&reference).unwrap());
+    // Resumed: a.off is skipped, the flipped mesh fails again.
+    let o = collection(&d.join("in"), &model, &out, &["--template", s(&t)]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("0 done, 1 skipped (done before), 1 failed")
+    );
+    // Without the cue the flipped mesh gets its map, and the earlier failure record goes.
+    let o = collection(
+        &d.join("in"),
+        &model,
+        &out,
+        &["--template", s(&t), "--no-orientation"],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("b/flipped.off.map").is_file() && !out.join("b/flipped.off.error").exists());
+    // Codes without a template, then a template: the mesh is redone to add its map.
+    let out2 = d.join("out2");
+    assert!(collection(&d.join("in/b"), &model, &out2, &[])
+        .status
+        .success());
+    assert!(!out2.join("flipped.off.map").exists());
+    let o = collection(
+        &d.join("in/b"),
+        &model,
+        &out2,
+        &["--template", s(&t), "--no-orientation"],
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains("1 done, 0 skipped"));
+    assert!(out2.join("flipped.off.map").is_file());
+}
+
+#[test]
+fn a_bad_template_or_model_stops_the_run_before_any_mesh() {
+    let d = scratch("cli-collection-template-errors");
+    let model = d.join("m.lbssd");
+    write_model(&model);
+    write_mesh(&d.join("in/a.off"), 2);
+    write_shape(&d.join("flipped.off"), &ellipsoid(true));
+    let nothing_written = |out: &Path| !out.join("a.off.codes").exists();
+    let run = |model: &Path, template: &Path, out: &Path| {
+        let o = collection(&d.join("in"), model, out, &["--template", s(template)]);
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    // Missing.
+    let out = d.join("out-missing");
+    let (code, err) = run(&model, &d.join("nope.off"), &out);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("template: ") && err.contains("nope.off"),
+        "{err}"
+    );
+    assert!(nothing_written(&out));
+    // Inconsistently oriented faces (the cue needs them consistent).
+    let out = d.join("out-flipped");
+    let (code, err) = run(&model, &d.join("flipped.off"), &out);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("template ") && err.contains("flipped.off"),
+        "{err}"
+    );
+    assert!(
+        err.contains("not consistently oriented") && err.contains("--no-orientation"),
+        "{err}"
+    );
+    assert!(nothing_written(&out));
+    // Not a model file.
+    let out = d.join("out-model");
+    std::fs::write(d.join("bad.lbssd"), b"not a model").unwrap();
+    let (code, err) = run(&d.join("bad.lbssd"), &d.join("in/a.off"), &out);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("bad.lbssd"), "{err}");
+    assert!(nothing_written(&out));
+    // A model needing more eigenpairs than the template (162 vertices) has.
+    let out = d.join("out-big-model");
+    write_model_with(&d.join("big.lbssd"), 400);
+    let (code, err) = run(&d.join("big.lbssd"), &d.join("in/a.off"), &out);
+    assert!(matches!(code, Some(1 | 3)), "{code:?} {err}");
+    assert!(err.contains("template ") && err.contains("a.off"), "{err}");
+    assert!(nothing_written(&out));
+    // --no-orientation needs --template.
+    let o = collection(
+        &d.join("in"),
+        &model,
+        &d.join("out-usage"),
+        &["--no-orientation"],
+    );
+    assert_eq!(o.status.code(), Some(2));
 }
 
 #[test]
