@@ -1,9 +1,14 @@
-"""A scan collection on a Dask cluster: spectrum → codes for every mesh, one FAISS binary index.
+"""A scan collection on a Dask cluster: spectrum → codes (→ the map from a template) for every
+mesh, one FAISS binary index.
 
 Each mesh is one Dask task running the same per-mesh job as ``lbssd collection``
 (``lbssd_trainer::evaluation::collection``): read, unit-area spectrum, codes from the batched
-encoder, outputs ``OUT/<entry>.codes`` (and ``OUT/<entry>.spec`` with ``spec=True``) committed
-atomically. So a run is
+encoder, with ``template=`` the dense map template → mesh of ``lbssd correspond TEMPLATE MESH``
+(``OUT/<entry>.map``: one line per template vertex, its image on the mesh, so ``V_mesh[map]`` is
+the scan in the template's vertex order), outputs ``OUT/<entry>.codes`` (and ``OUT/<entry>.spec``
+with ``spec=True``) committed atomically. The template's spectrum is computed once, by the
+client, before any task is sent (a bad template fails there); it is broadcast to the workers,
+which each build the template's codes from it once per process. So a run is
 
 - **resumable**: meshes whose outputs exist are skipped (checked before submitting, and again
   by the task); a collection half-done by Slurm array jobs (``lbssd collection --shard i/n``) is
@@ -36,6 +41,7 @@ import os
 import sys
 import tempfile
 import time
+import uuid
 from dataclasses import asdict, dataclass, field
 from typing import Any, Dict, List, Optional, Tuple
 
@@ -67,9 +73,15 @@ class Report:
     failed: List[Tuple[str, str]] = field(default_factory=list)
     #: Sum of the processed meshes' vertices.
     vertices: int = 0
-    #: Sum over processed meshes of their spectrum / whole-job seconds (worker time).
+    #: Sum over processed meshes of their spectrum / template map / whole-job seconds (worker
+    #: time).
     spectrum_seconds: float = 0.0
+    map_seconds: float = 0.0
     mesh_seconds: float = 0.0
+    #: The template mesh, its vertices and the client's seconds preparing it (spectrum, codes).
+    template: Optional[str] = None
+    template_vertices: int = 0
+    template_seconds: float = 0.0
     #: Wall time of the processing (submission to last result), seconds.
     wall_seconds: float = 0.0
     #: The scheduler's address.
@@ -100,12 +112,36 @@ def _model(path: str):
     return m
 
 
-def _process(root: str, entry: str, out: str, model: str, spec: bool, k, threads: int):
-    """One mesh, on a worker: ``(entry, status, vertices, spectrum_s, seconds, message)``."""
-    status, vertices, spectrum_s, seconds, message = _native.process_mesh(
-        os.path.join(root, entry), out, entry, _model(model), spec, k, threads
+_TEMPLATES: Dict[Tuple[str, str, bool, str], Any] = {}
+
+
+def _template(path: str, model: str, orientation: bool, token: str, spectrum):
+    """The worker's copy of the run's template (identified by ``token``), built once per process
+    from the spectrum the client computed; only the latest run's template is kept."""
+    key = (path, model, orientation, token)
+    t = _TEMPLATES.get(key)
+    if t is None:
+        _TEMPLATES.clear()
+        # Copies: Dask hands deserialised arrays over in place, possibly misaligned.
+        evals, evecs = (np.array(a, dtype=np.float64, order="K", copy=True) for a in spectrum)
+        t = _TEMPLATES[key] = _native.Template.with_spectrum(
+            path, _model(model), evals, evecs, orientation
+        )
+    return t
+
+
+def _process(root: str, entry: str, out: str, model: str, spec: bool, k, threads: int,
+             template=None):
+    """One mesh, on a worker: ``(entry, status, vertices, spectrum_s, map_s, seconds, message)``.
+    ``template``: ``None`` or ``(path, orientation, token, (evals, evecs))``."""
+    t = None
+    if template is not None:
+        path, orientation, token, spectrum = template
+        t = _template(path, model, orientation, token, spectrum)
+    status, vertices, spectrum_s, map_s, seconds, message = _native.process_mesh(
+        os.path.join(root, entry), out, entry, _model(model), spec, k, threads, t
     )
-    return entry, status, vertices, spectrum_s, seconds, message
+    return entry, status, vertices, spectrum_s, map_s, seconds, message
 
 
 def _replace_atomic(path: str, write) -> None:
@@ -160,9 +196,13 @@ def entries(source: str, shard: Optional[str] = None) -> Tuple[str, List[str]]:
     return os.fspath(root), names
 
 
-def _complete(out: str, entry: str, spec: bool) -> bool:
-    codes, spec_path, _ = _native.collection_outputs(out, entry)
-    return os.path.isfile(codes) and (not spec or os.path.isfile(spec_path))
+def _complete(out: str, entry: str, spec: bool, template: bool) -> bool:
+    codes, spec_path, _, map_path = _native.collection_outputs(out, entry)
+    return (
+        os.path.isfile(codes)
+        and (not spec or os.path.isfile(spec_path))
+        and (not template or os.path.isfile(map_path))
+    )
 
 
 def run(
@@ -177,6 +217,8 @@ def run(
     spec: bool = False,
     k: Optional[int] = None,
     threads: int = 1,
+    template=None,
+    orientation: bool = True,
     index: bool = True,
     flat_limit: int = FLAT_LIMIT,
     on_result=None,
@@ -191,6 +233,14 @@ def run(
     eigensolver and encoder (give each worker that many threads' worth of cores).
     ``on_result(entry, status)`` is called in the client as results arrive.
 
+    ``template``: a mesh file; every mesh also gets ``out/<entry>.map``, the map template → mesh
+    of ``lbssd correspond TEMPLATE MESH`` (byte for byte what ``lbssd collection --template``
+    writes). Its spectrum (``max(k, s, 120)`` eigenpairs, like every mesh's then) is computed
+    here, in the client, with ``threads`` threads; a template that cannot be read, solved or
+    (with ``orientation``) is not consistently oriented raises before any work is sent.
+    ``orientation=False``: maps without the orientation cue (meshes whose faces are not
+    consistently oriented; with the cue such a mesh is a recorded failure).
+
     Returns a :class:`Report`; writes ``out/collection.json`` (the report),
     ``out/failures.tsv`` (``entry<TAB>message``, empty when none failed) and, with ``index``,
     the FAISS index of all the collection's codes (:func:`build_index`).
@@ -198,14 +248,21 @@ def run(
     from distributed import Client, as_completed
 
     source, model, out = os.fspath(source), os.path.abspath(os.fspath(model)), os.path.abspath(os.fspath(out))
-    _native.Model.load(model)  # a bad model fails here, before any work is sent
+    model_obj = _native.Model.load(model)  # a bad model fails here, before any work is sent
     root, names = entries(source, shard)
     root = os.path.abspath(root)
-    os.makedirs(out, exist_ok=True)
     report = Report(meshes=len(names))
+    tmpl = None
+    if template is not None:
+        template = os.path.abspath(os.fspath(template))
+        t0 = time.perf_counter()
+        tmpl = _native.Template.load(template, model_obj, orientation, k, threads)
+        report.template_seconds = time.perf_counter() - t0
+        report.template, report.template_vertices = template, tmpl.vertices
+    os.makedirs(out, exist_ok=True)
     todo = []
     for e in names:
-        if _complete(out, e, spec):
+        if _complete(out, e, spec, tmpl is not None):
             report.skipped.append(e)
         else:
             todo.append(e)
@@ -222,23 +279,31 @@ def run(
         report.scheduler = client.scheduler.address
         report.workers = sorted(client.scheduler_info()["workers"])
         t0 = time.perf_counter()
+        tspec = None
+        if tmpl is not None and todo:
+            # Sent once to every worker (not once per task); a worker that joins later fetches
+            # it from another one.
+            spectrum = client.scatter(list(tmpl.spectrum()), broadcast=True, hash=False)
+            tspec = (template, orientation, uuid.uuid4().hex, spectrum)
         futures = [
             client.submit(
-                _process, root, e, out, model, spec, k, threads, key=f"lbssd-mesh-{e}", pure=False
+                _process, root, e, out, model, spec, k, threads, tspec,
+                key=f"lbssd-mesh-{e}", pure=False,
             )
             for e in todo
         ]
         for fut in as_completed(futures):
             try:
-                entry, status, vertices, spectrum_s, seconds, message = fut.result()
+                entry, status, vertices, spectrum_s, map_s, seconds, message = fut.result()
             except Exception as exc:  # the task itself failed (a worker died too often, …)
                 entry = str(fut.key)[len("lbssd-mesh-"):]
                 status, message = "failed", f"{entry}: {type(exc).__name__}: {exc}"
-                vertices = spectrum_s = seconds = 0
+                vertices = spectrum_s = map_s = seconds = 0
             if status == "done":
                 report.done.append(entry)
                 report.vertices += vertices
                 report.spectrum_seconds += spectrum_s
+                report.map_seconds += map_s
                 report.mesh_seconds += seconds
             elif status == "skipped":
                 report.skipped.append(entry)
@@ -371,6 +436,9 @@ def main(argv=None) -> int:
     p.add_argument("--spec", action="store_true", help="also write each mesh's .spec")
     p.add_argument("-k", type=int, help="eigenpairs per mesh (default: the model's)")
     p.add_argument("--threads", type=int, default=1, help="threads per mesh (default 1)")
+    p.add_argument("--template", help="also map this mesh onto every mesh (OUT/<entry>.map)")
+    p.add_argument("--no-orientation", action="store_true",
+                   help="with --template: maps without the orientation cue")
     p.add_argument("--no-index", action="store_true", help="do not build the FAISS index")
     p.add_argument("--index-only", action="store_true", help="only (re)build the index from existing codes")
     p.add_argument("--flat-limit", type=int, default=FLAT_LIMIT, help="codes above which the index is IVF")
@@ -392,6 +460,8 @@ def main(argv=None) -> int:
             spec=a.spec,
             k=a.k,
             threads=a.threads,
+            template=a.template,
+            orientation=not a.no_orientation,
             index=not a.no_index,
             flat_limit=a.flat_limit,
             on_result=lambda e, s: print(f"{s} {e}", flush=True),

@@ -186,3 +186,30 @@ impl From<lbssd_trainer::evaluation::collection::CollectionError> for Error {
         }
     }
 }
+
+impl From<lbssd_trainer::evaluation::collection::TemplateError> for Error {
+    /// The CLI's message (`template …: …`), in the class of the underlying problem.
+    fn from(e: lbssd_trainer::evaluation::collection::TemplateError) -> Error {
+        use lbssd_trainer::evaluation::collection::TemplateError as T;
+        let message = e.to_string();
+        match &e {
+            T::Mesh(m) => match &m.kind {
+                MeshErrorKind::Io(io) => Error::file(message, &m.path, io),
+                _ => Error::new(Kind::Mesh, message),
+            },
+            T::Compute {
+                source: ComputeError::Eigen(EigenError::Interrupted),
+                ..
+            } => Error::Interrupted,
+            T::Compute {
+                source: ComputeError::Eigen(_),
+                ..
+            } => Error::new(Kind::Eigen, message),
+            T::Spectrum { .. } => Error::new(Kind::Array, message),
+            T::Codes { .. } => Error::new(Kind::Codes, message),
+            T::Compute { .. } | T::Map { .. } | T::Orientation { .. } => {
+                Error::new(Kind::Mesh, message)
+            }
+        }
+    }
+}

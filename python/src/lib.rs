@@ -822,15 +822,118 @@ fn parse_shard(text: &str) -> PyResult<(usize, usize)> {
 
 /// The outputs `(codes, spec, error)` of `entry` under `out`.
 #[pyfunction]
-fn collection_outputs(out: PathBuf, entry: &str) -> (PathBuf, PathBuf, PathBuf) {
+fn collection_outputs(out: PathBuf, entry: &str) -> (PathBuf, PathBuf, PathBuf, PathBuf) {
     let o = coll::OutputPaths::new(&out, entry);
-    (o.codes, o.spec, o.error)
+    (o.codes, o.spec, o.error, o.map)
 }
 
-/// One mesh of a collection: `(status, vertices, spectrum_seconds, seconds, message)` with
-/// status `done`, `skipped` or `failed`.
+/// The map parameters of a collection's template: `lbssd correspond`'s defaults, with or
+/// without the orientation cue.
+fn template_params(orientation: bool) -> lbssd_trainer::evaluation::mapping::CorrespondParams {
+    use lbssd_trainer::evaluation::mapping::{CorrespondParams, OrientationCue};
+    CorrespondParams {
+        cue: orientation.then(OrientationCue::default),
+        ..CorrespondParams::default()
+    }
+}
+
+/// A collection's template: its mesh, spectrum and codes, prepared once
+/// (`lbssd_trainer::evaluation::collection::Template`).
+#[pyclass(module = "lbssd._native", frozen)]
+struct Template {
+    inner: coll::Template,
+}
+
+#[pymethods]
+impl Template {
+    /// Reads the template mesh at `path` and computes its spectrum (the larger of `k`, the
+    /// model's eigenpairs and the refinement's 120) and codes, as `lbssd collection --template`.
+    #[staticmethod]
+    #[pyo3(signature = (path, model, orientation = true, k = None, threads = 1))]
+    fn load(
+        py: Python<'_>,
+        path: PathBuf,
+        model: PyRef<'_, Model>,
+        orientation: bool,
+        k: Option<usize>,
+        threads: usize,
+    ) -> PyResult<Template> {
+        let threads = run::thread_count(Some(threads))?;
+        let eigen = EigenParams {
+            threads,
+            ..EigenParams::default()
+        };
+        let encoder: &BatchEncoder = &model.encoder;
+        let inner = run::detached(py, threads, || {
+            coll::Template::load(&path, encoder, template_params(orientation), k, &eigen)
+        })?
+        .map_err(Error::from)?;
+        Ok(Template { inner })
+    }
+
+    /// The template at `path` with the spectrum `(evals (k,), evecs (n, k))` of
+    /// [`Template::spectrum`] (computed once elsewhere, e.g. by a Dask client): the mesh is
+    /// read again, the codes recomputed (milliseconds), the eigensolver not run.
+    #[staticmethod]
+    #[pyo3(signature = (path, model, evals, evecs, orientation = true))]
+    fn with_spectrum(
+        py: Python<'_>,
+        path: PathBuf,
+        model: PyRef<'_, Model>,
+        evals: &Bound<'_, PyAny>,
+        evecs: &Bound<'_, PyAny>,
+        orientation: bool,
+    ) -> PyResult<Template> {
+        let (values, vectors) = arrays::spectrum(evals, evecs)?;
+        let encoder: &BatchEncoder = &model.encoder;
+        let inner = run::detached(py, 1, || -> Result<coll::Template, Error> {
+            let mesh = lbssd_geometry::mesh::read(&path)
+                .map_err(coll::TemplateError::from)?
+                .mesh;
+            Ok(coll::Template::with_spectrum(
+                &path,
+                mesh,
+                values,
+                vectors,
+                encoder,
+                template_params(orientation),
+            )?)
+        })??;
+        Ok(Template { inner })
+    }
+
+    /// `(evals (k,), evecs (n, k))` of the template, float64.
+    fn spectrum<'py>(&self, py: Python<'py>) -> (Py1<'py, f64>, Py2<'py, f64>) {
+        (
+            Array1::from(self.inner.values.clone()).into_pyarray(py),
+            mat_to_numpy(py, self.inner.vectors.as_ref()),
+        )
+    }
+
+    /// Vertices of the template (lines of every map file).
+    #[getter]
+    fn vertices(&self) -> usize {
+        self.inner.mesh.vertices.len()
+    }
+
+    /// Whether the maps use the orientation cue.
+    #[getter]
+    fn orientation(&self) -> bool {
+        self.inner.params.cue.is_some()
+    }
+
+    /// The template's mesh file.
+    #[getter]
+    fn path(&self) -> PathBuf {
+        self.inner.path.clone()
+    }
+}
+
+/// One mesh of a collection: `(status, vertices, spectrum_seconds, map_seconds, seconds,
+/// message)` with status `done`, `skipped` or `failed`; with `template`, the template → mesh
+/// map too.
 #[pyfunction]
-#[pyo3(signature = (mesh, out, entry, model, spec = false, k = None, threads = 1))]
+#[pyo3(signature = (mesh, out, entry, model, spec = false, k = None, threads = 1, template = None))]
 #[allow(clippy::too_many_arguments)]
 fn process_mesh(
     py: Python<'_>,
@@ -841,7 +944,8 @@ fn process_mesh(
     spec: bool,
     k: Option<usize>,
     threads: usize,
-) -> PyResult<(String, usize, f64, f64, String)> {
+    template: Option<PyRef<'_, Template>>,
+) -> PyResult<(String, usize, f64, f64, f64, String)> {
     let threads = run::thread_count(Some(threads))?;
     let outputs = coll::OutputPaths::new(&out, entry);
     let opts = coll::ProcessOptions {
@@ -854,23 +958,26 @@ fn process_mesh(
         ..coll::ProcessOptions::default()
     };
     let encoder: &BatchEncoder = &model.encoder;
+    let template = template.as_ref().map(|t| &t.inner);
     let status = run::detached(py, threads, || {
-        coll::process(&mesh, &outputs, encoder, &opts)
+        coll::process(&mesh, &outputs, encoder, &opts, template)
     })?;
     Ok(match status {
         MeshStatus::Done {
             vertices,
             spectrum_seconds,
+            map_seconds,
             seconds,
         } => (
             "done".into(),
             vertices,
             spectrum_seconds,
+            map_seconds,
             seconds,
             String::new(),
         ),
-        MeshStatus::Skipped => ("skipped".into(), 0, 0.0, 0.0, String::new()),
-        MeshStatus::Failed(m) => ("failed".into(), 0, 0.0, 0.0, m),
+        MeshStatus::Skipped => ("skipped".into(), 0, 0.0, 0.0, 0.0, String::new()),
+        MeshStatus::Failed(m) => ("failed".into(), 0, 0.0, 0.0, 0.0, m),
         MeshStatus::Interrupted => return Err(Error::Interrupted.into()),
     })
 }
@@ -911,6 +1018,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(remove_stale_temporaries, m)?)?;
     m.add_function(wrap_pyfunction!(read_codes, m)?)?;
     m.add_class::<Model>()?;
+    m.add_class::<Template>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
