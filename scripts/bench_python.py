@@ -4,6 +4,7 @@ import argparse
 import json
 import os
 import re
+import shutil
 import statistics
 import subprocess
 import sys
@@ -106,35 +107,45 @@ def bench_match(repeats):
 
 
 def bench_collection(meshes, repeats, tmp):
+    """Both modes of the per-mesh job, spectrum + codes and spectrum + codes + the template
+    map, on 1 and 2 workers; worker CPU seconds per mesh as the load-independent figure."""
     from distributed import Client
 
     src = os.path.join(tmp, "coll")
     for i in range(meshes):
         V, F = torus(125, 100, wobble=0.02 * i)  # 12,500 vertices
         write_off(os.path.join(src, f"scan{i:03d}.off"), V, F)
+    template = os.path.join(tmp, "template.off")
+    write_off(template, *torus(125, 100, wobble=0.05))
     model = os.path.join(tmp, "m.lbssd")
     lbssd.Model(lbssd._native.random_model(bits=64, eigenpairs=300, bases=150, lambda_max=3650.0)).save(model)
-    runs = {1: [], 2: []}
+    modes = (("codes", None), ("codes + template map", template))
+    runs = {(m, w): [] for m, _ in modes for w in (1, 2)}
     for r in range(repeats):
+        for mode, tmpl in modes:
+            for w in (1, 2):
+                out = os.path.join(tmp, f"out-{w}-{r}-{len(mode)}")
+                load0 = load()
+                with batch.local_cluster(w) as cluster, Client(cluster) as client:
+                    # CPU seconds of the worker processes (all their threads) over the run: the
+                    # per-mesh cost whatever else the machine is doing.
+                    cpu0 = sum(client.run(time.process_time).values())
+                    rep = batch.run(src, model, out, address=client, index=True, template=tmpl)
+                    cpu = sum(client.run(time.process_time).values()) - cpu0
+                assert len(rep.done) == meshes and not rep.failed, rep.failed
+                runs[(mode, w)].append((rep.meshes_per_minute, rep.mesh_seconds / meshes, rep.spectrum_seconds / meshes, rep.map_seconds / meshes, rep.wall_seconds, load0, load(), cpu / meshes, rep.template_seconds))
+                shutil.rmtree(out)
+    print(f"\n### Collection throughput: {meshes} meshes of 12,500 vertices, spectrum (300 pairs, 1 thread per mesh) + 64-bit codes (+ the map from a 12,500-vertex template), FAISS index\n")
+    print("| job | workers | meshes/min, median [range] | worker wall s/mesh | of it spectrum | of it map | worker CPU s/mesh | template (client) s | wall (s) | load before → after |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for mode, _ in modes:
         for w in (1, 2):
-            out = os.path.join(tmp, f"out-{w}-{r}")
-            with batch.local_cluster(w) as cluster, Client(cluster) as client:
-                # CPU seconds of the worker processes (all their threads) over the run: the
-                # per-mesh cost whatever else the machine is doing.
-                cpu0 = sum(client.run(time.process_time).values())
-                rep = batch.run(src, model, out, address=client, index=True)
-                cpu = sum(client.run(time.process_time).values()) - cpu0
-            assert len(rep.done) == meshes and not rep.failed, rep.failed
-            runs[w].append((rep.meshes_per_minute, rep.mesh_seconds / meshes, rep.spectrum_seconds / meshes, rep.wall_seconds, load(), cpu / meshes))
-    print(f"\n### Collection throughput: {meshes} meshes of 12,500 vertices, spectrum (300 pairs, 1 thread per mesh) + 64-bit codes, FAISS index\n")
-    print("| workers | meshes/min, median [range] | worker wall s/mesh | of it spectrum | worker CPU s/mesh | wall (s) | load |")
-    print("|---|---|---|---|---|---|---|")
-    for w in (1, 2):
-        xs = runs[w]
-        mpm = [x[0] for x in xs]
-        print(f"| {w} | {med(mpm):.1f} [{min(mpm):.1f}–{max(mpm):.1f}] | {med([x[1] for x in xs]):.2f} | {med([x[2] for x in xs]):.2f} | {med([x[5] for x in xs]):.2f} | {med([x[3] for x in xs]):.1f} | {max(x[4] for x in xs):.1f} |")
-    s = med([x[0] for x in runs[2]]) / med([x[0] for x in runs[1]])
-    print(f"\nScaling 1 → 2 workers: **{s:.2f}×**")
+            xs = runs[(mode, w)]
+            mpm = [x[0] for x in xs]
+            print(f"| {mode} | {w} | {med(mpm):.1f} [{min(mpm):.1f}–{max(mpm):.1f}] | {med([x[1] for x in xs]):.2f} | {med([x[2] for x in xs]):.2f} | {med([x[3] for x in xs]):.2f} | {med([x[7] for x in xs]):.2f} | {med([x[8] for x in xs]):.1f} | {med([x[4] for x in xs]):.1f} | {min(x[5] for x in xs):.1f} → {max(x[6] for x in xs):.1f} |")
+    for mode, _ in modes:
+        s = med([x[0] for x in runs[(mode, 2)]]) / med([x[0] for x in runs[(mode, 1)]])
+        print(f"\nScaling 1 → 2 workers ({mode}): **{s:.2f}×**")
     return runs
 
 

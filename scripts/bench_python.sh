@@ -5,7 +5,8 @@
 #      scipy.sparse.linalg.eigsh(L, 300, M, sigma=-0.01) on the very same L, M;
 #   2. lbssd.match vs faiss.IndexBinaryFlat, top-1 and top-10, one thread, same distances;
 #   3. lbssd.batch throughput (meshes/min, 12,500-vertex meshes, spectrum + codes of a
-#      300-eigenpair 64-bit model) on local Dask clusters of 1 and 2 workers.
+#      300-eigenpair 64-bit model, then also the map from a 12,500-vertex template) on local
+#      Dask clusters of 1 and 2 workers, with the workers' CPU seconds per mesh.
 # Every comparison alternates the two sides BENCH_REPEATS times (default 3) and reports medians.
 # Run it alone: `flock /tmp/lbssd-bench.lock scripts/bench_python.sh`.
 # Environment: LBSSD_DATA (SCAPE mesh018 is the spectrum mesh when present, else a generated
@@ -19,7 +20,11 @@ if [[ ! -x $venv/bin/python ]]; then python3 -m venv "$venv"; fi
 export PATH="$venv/bin:$PATH"  # maturin's build backend runs the `maturin` of PATH
 "$venv/bin/python" -m pip install -q --disable-pip-version-check \
     "maturin>=1.9,<2" numpy scipy faiss-cpu "dask[distributed]"
-cargo build --release -q -p lbssd-trainer --bin lbssd
+# The CLI binary is needed only by the spectrum comparison.
+case " $* " in
+    *" --only collection "* | *" --only match "* | *" --only=collection "* | *" --only=match "*) ;;
+    *) cargo build --release -q -p lbssd-trainer --bin lbssd ;;
+esac
 CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-$root/target} "$venv/bin/python" -m pip install -q \
     --disable-pip-version-check --no-build-isolation --force-reinstall --no-deps ./python
 exec "$venv/bin/python" scripts/bench_python.py --lbssd "$root/target/release/lbssd" "$@"
