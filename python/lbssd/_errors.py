@@ -24,7 +24,16 @@ class MeshError(LbssdError, ValueError):
 
 
 class FileError(LbssdError, OSError):
-    """A file could not be read or written (``errno`` and ``filename`` are set when known)."""
+    """A file could not be read or written (``errno`` and ``filename`` are set when known).
+
+    ``str()`` is the command line's message (it names the file and the OS's reason), not
+    ``OSError``'s ``[Errno N] strerror: filename`` form, which would print ``None`` here since the
+    message is the only constructor argument."""
+
+    def __str__(self) -> str:
+        if len(self.args) == 1 and isinstance(self.args[0], str):
+            return self.args[0]
+        return super().__str__()
 
 
 class ModelError(LbssdError, ValueError):

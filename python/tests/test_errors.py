@@ -55,6 +55,8 @@ def test_files(tmp_path):
         lbssd.read_mesh(tmp_path / "missing.off")
     assert isinstance(e.value, OSError) and e.value.errno == 2
     assert "missing.off" in str(e.value) and e.value.filename.endswith("missing.off")
+    # str() is the CLI's message, not OSError's "[Errno 2] None: ..." form.
+    assert str(e.value) == e.value.args[0] and "None" not in str(e.value)
     p = tmp_path / "bad.off"
     p.write_text("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n")
     # The CLI's message: file, line, problem.
