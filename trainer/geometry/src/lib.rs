@@ -19,6 +19,7 @@
 //! the eigensolver reports how far it is to [`progress`]'s reporter, when a host installs one.
 #![deny(missing_docs)]
 
+mod clock;
 pub mod eigen;
 pub mod geodesic;
 pub mod interrupt;

@@ -1,6 +1,7 @@
 //! Progress reports of the eigensolver: a process-wide reporter that a host installs (the
 //! browser's geometry module forwards each report to its Web Worker, which posts it to the page)
-//! and that [`crate::eigen::solve`] calls as its Lanczos runs grow their bases.
+//! and that [`crate::eigen::solve`] calls as its Lanczos runs grow their bases, and
+//! [`crate::refine::zoomout()`] after each refinement step.
 //!
 //! Reports are observations only: nothing the solver computes depends on whether a reporter is
 //! installed or what it does, so results are bit-identical with and without one (checked by
@@ -25,16 +26,21 @@ pub enum Stage {
     /// The wanted pairs converged: the final refinement and Rayleigh–Ritz step with `(L, M)`
     /// runs (`done = 0`, `total = 1`).
     Refine,
+    /// ZoomOut map refinement ([`crate::refine::zoomout()`]): `done` of `total` steps finished
+    /// (the schedule's basis sizes, plus the final map of every vertex when the iterations ran
+    /// on a sample); `converged` / `wanted`: the current / last basis size.
+    ZoomOut,
 }
 
 impl Stage {
     /// A stable small integer for hosts that pass reports across an FFI boundary: 0 factor,
-    /// 1 Lanczos, 2 refine.
+    /// 1 Lanczos, 2 refine, 3 ZoomOut.
     pub fn code(self) -> u32 {
         match self {
             Stage::Factor => 0,
             Stage::Lanczos => 1,
             Stage::Refine => 2,
+            Stage::ZoomOut => 3,
         }
     }
 }

@@ -87,10 +87,7 @@ pub fn run(job: &CorrespondJob<'_>) -> Result<Correspondence, JobError> {
         .into());
     }
     let m = TrainedModel::load(job.model)?;
-    let k = job
-        .params
-        .refine
-        .map_or(m.eigenpairs, |z| z.k_end.max(m.eigenpairs));
+    let k = job.params.eigenpairs(m.eigenpairs);
     let sa = load_spectrum(pa, job.spectra[0], k)?;
     let sb = load_spectrum(pb, job.spectra[1], k)?;
     let (ma, mb) = (mesh_of(&sa, pa)?, mesh_of(&sb, pb)?);

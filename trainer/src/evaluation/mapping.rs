@@ -1,81 +1,17 @@
-//! Dense correspondences a person can use: descriptors → initial map → spectral refinement,
-//! with or without the orientation cue ([`correspond`]). `lbssd correspond` and the map rows of
-//! `lbssd eval` both run this.
-//!
-//! The map direction is `A → B` throughout: one 0-based vertex of B per vertex of A.
-//!
-//! 1. **Initial map**: each vertex of A to its nearest descriptor on B: Hamming distance for
-//!    binary codes (through [`Codes::signs`], so ties go to the lowest index like `lbssd match`),
-//!    Euclidean for real-valued descriptors. With the orientation cue, the reflection-odd
-//!    descriptors of both shapes ([`crate::geometry::refine::odd_descriptors`]) are appended,
-//!    weighted by [`OrientationCue::init_weight`].
-//! 2. **Refinement**: ZoomOut ([`crate::geometry::refine::zoomout()`]); with the cue, the odd
-//!    descriptors are appended to every nearest-neighbour search too
-//!    ([`OrientationCue::refine_weight`]).
-//! 3. **Orientation check**: the share of A's triangles whose mapped triangles on B keep their
-//!    orientation ([`crate::geometry::refine::map_orientation`]); a map that turns most of them
-//!    over is a mirror map, reported in [`Correspondence::orientation`].
+//! Dense correspondences from the trainer's descriptors: [`Codes`] or real-valued rows in,
+//! [`crate::geometry::refine::mapping::correspond`] (initial map with the orientation cue,
+//! ZoomOut, mirror check) out. `lbssd correspond`, the map rows of `lbssd eval` and
+//! `lbssd.correspond` run this; the browser's geometry module calls the same geometry function
+//! with the core module's codes. This module owns only the conversion of codes to sign rows
+//! ([`Codes::signs`]); the pipeline, its parameters and its errors are lbssd-geometry's
+//! (re-exported here).
 
 use crate::encoding::codes::Codes;
-use crate::geometry::mesh::Mesh;
-use crate::geometry::refine::{
-    check_orientation, map_orientation, nearest_rows, odd_descriptors, zoomout, Cue,
-    MapOrientation, OddParams, OrientationError, OrientationReport, RefineError, SpectralShape,
-    ZoomOutParams,
+use crate::geometry::refine::mapping::{self, Start as GeoStart};
+pub use crate::geometry::refine::mapping::{
+    CorrespondParams, Correspondence, MapError, MapShape, OrientationCue,
 };
 use faer::{Mat, MatRef};
-use std::time::Instant;
-
-/// A shape ready for correspondence: its mesh, unit-area spectrum and lumped mass.
-#[derive(Clone, Debug)]
-pub struct MapShape<'a> {
-    /// The mesh (its own units; the faces' orientation is read for the cue).
-    pub mesh: &'a Mesh,
-    /// Unit-area eigenvalues, ascending.
-    pub values: &'a [f64],
-    /// `#V × k` M-orthonormal eigenvectors of the unit-area shape.
-    pub vectors: MatRef<'a, f64>,
-    /// Lumped barycentric mass of the unit-area shape, `#V`.
-    pub mass: Vec<f64>,
-    /// The mesh's face orientation.
-    pub orientation: OrientationReport,
-}
-
-impl<'a> MapShape<'a> {
-    /// Builds the mass (unit-area operators of `mesh`) and checks the orientation.
-    ///
-    /// # Errors
-    /// [`MapError::Operators`] for a mesh the operators reject; [`MapError::Length`] when the
-    /// spectrum's row count is not the vertex count.
-    pub fn new(
-        mesh: &'a Mesh,
-        values: &'a [f64],
-        vectors: MatRef<'a, f64>,
-    ) -> Result<MapShape<'a>, MapError> {
-        if vectors.nrows() != mesh.vertices.len() {
-            return Err(MapError::Length {
-                what: "eigenvector rows",
-                expected: mesh.vertices.len(),
-                found: vectors.nrows(),
-            });
-        }
-        let mass = crate::geometry::operators::build(mesh)?.mass;
-        Ok(MapShape {
-            mesh,
-            values,
-            vectors,
-            mass,
-            orientation: check_orientation(mesh),
-        })
-    }
-
-    fn spectral(&self) -> SpectralShape<'_> {
-        SpectralShape {
-            vectors: self.vectors,
-            mass: &self.mass,
-        }
-    }
-}
 
 /// A shape's descriptors for the initial map.
 #[derive(Clone, Copy, Debug)]
@@ -86,136 +22,13 @@ pub enum Start<'a> {
     Real(MatRef<'a, f64>),
 }
 
-impl Start<'_> {
-    /// The descriptor rows and the factor that makes their mean squared distance of order one
-    /// per dimension-free unit: codes as ±1 (factor `1/√r`), real rows divided by their RMS row
-    /// norm.
-    fn rows(&self) -> (Mat<f64>, f64) {
-        match self {
-            Start::Codes(c) => (c.signs(), 1.0 / (c.bits() as f64).sqrt()),
-            Start::Real(m) => {
-                let ms = (0..m.nrows())
-                    .map(|i| (0..m.ncols()).map(|k| m[(i, k)].powi(2)).sum::<f64>())
-                    .sum::<f64>()
-                    / m.nrows().max(1) as f64;
-                (m.to_owned(), 1.0 / ms.sqrt().max(1e-300))
-            }
-        }
-    }
-}
-
-/// The orientation cue: reflection-odd descriptors in the initial map and in the refinement.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct OrientationCue {
-    /// How the odd descriptors are made.
-    pub odd: OddParams,
-    /// Their weight in the initial map, against descriptor rows normalised to unit RMS norm
-    /// (0: not used there).
-    pub init_weight: f64,
-    /// Their weight in the refinement's searches, against spectral rows of squared norm about
-    /// `k` (0: not used there).
-    pub refine_weight: f64,
-}
-
-impl Default for OrientationCue {
-    fn default() -> Self {
-        OrientationCue {
-            odd: OddParams::default(),
-            init_weight: 1.0,
-            refine_weight: 2.0,
-        }
-    }
-}
-
-/// How [`correspond`] runs.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CorrespondParams {
-    /// The refinement's schedule; `None`: the raw initial map.
-    pub refine: Option<ZoomOutParams>,
-    /// The orientation cue; `None`: intrinsic only (a mirror map is then as good as the right
-    /// one).
-    pub cue: Option<OrientationCue>,
-}
-
-impl Default for CorrespondParams {
-    /// Refinement with [`ZoomOutParams::default`] and the orientation cue with
-    /// [`OrientationCue::default`].
-    fn default() -> Self {
-        CorrespondParams {
-            refine: Some(ZoomOutParams::default()),
-            cue: Some(OrientationCue::default()),
-        }
-    }
-}
-
-/// What [`correspond`] returns.
-#[derive(Clone, Debug)]
-pub struct Correspondence {
-    /// The map `A → B`: one vertex of B per vertex of A.
-    pub map: Vec<u32>,
-    /// The initial map (before refinement).
-    pub initial: Vec<u32>,
-    /// How the final map treats the meshes' orientation.
-    pub orientation: MapOrientation,
-    /// Seconds spent: initial map (odd descriptors included), refinement.
-    pub seconds: (f64, f64),
-}
-
-/// Why [`correspond`] failed.
-#[derive(Debug, thiserror::Error)]
-pub enum MapError {
-    /// A shape's operators could not be built.
-    #[error(transparent)]
-    Operators(#[from] crate::geometry::operators::OperatorError),
-    /// The refinement rejected its inputs.
-    #[error(transparent)]
-    Refine(#[from] RefineError),
-    /// The orientation cue needs consistently oriented faces.
-    #[error("shape {shape}: {source}")]
-    Orientation {
-        /// `A` or `B`.
-        shape: &'static str,
-        /// What is wrong.
-        source: OrientationError,
-    },
-    /// Inputs of different sizes.
-    #[error("{what}: expected {expected}, found {found}")]
-    Length {
-        /// Which input.
-        what: &'static str,
-        /// Expected.
-        expected: usize,
-        /// Found.
-        found: usize,
-    },
-    /// The two shapes' descriptors are of different kinds or widths.
-    #[error("descriptors differ: {0}")]
-    Descriptors(String),
-}
-
-/// Appends `weight · cols / √c` to `rows` (`n × d` → `n × (d + c)`).
-fn append(rows: &Mat<f64>, cols: Option<&Mat<f64>>, weight: f64) -> Mat<f64> {
-    let Some(cols) = cols else {
-        return rows.clone();
-    };
-    let (d, c) = (rows.ncols(), cols.ncols());
-    let w = weight / (c.max(1) as f64).sqrt();
-    Mat::from_fn(rows.nrows(), d + c, |i, k| {
-        if k < d {
-            rows[(i, k)]
-        } else {
-            w * cols[(i, k - d)]
-        }
-    })
-}
-
-/// The correspondence `A → B` from descriptors `start_a`, `start_b` (see the [module
-/// docs](self)).
+/// The correspondence `A → B` from descriptors `start_a`, `start_b`: codes become their sign
+/// rows ([`Codes::signs`]), then [`mapping::correspond`] runs (see its docs).
 ///
 /// # Errors
-/// [`MapError::Orientation`] when the cue is on and a mesh is not consistently oriented;
-/// [`MapError::Descriptors`] / [`MapError::Length`] for mismatched inputs; [`MapError::Refine`]
-/// (too few eigenpairs for the schedule, interrupted).
+/// As [`mapping::correspond`]: [`MapError::Orientation`] when the cue is on and a mesh is not
+/// consistently oriented; [`MapError::Descriptors`] / [`MapError::Length`] for mismatched
+/// inputs; [`MapError::Refine`] (too few eigenpairs for the schedule, interrupted).
 pub fn correspond(
     a: &MapShape<'_>,
     b: &MapShape<'_>,
@@ -223,93 +36,41 @@ pub fn correspond(
     start_b: Start<'_>,
     params: &CorrespondParams,
 ) -> Result<Correspondence, MapError> {
-    let t = Instant::now();
-    let (fa, scale) = start_a.rows();
-    let (fb, _) = start_b.rows();
-    match (start_a, start_b) {
-        (Start::Codes(x), Start::Codes(y)) if x.bits() != y.bits() => {
-            return Err(MapError::Descriptors(format!(
-                "{}-bit codes on A, {}-bit on B",
-                x.bits(),
-                y.bits()
-            )))
-        }
-        (Start::Codes(_), Start::Real(_)) | (Start::Real(_), Start::Codes(_)) => {
-            return Err(MapError::Descriptors(
-                "binary codes against real values".into(),
-            ))
-        }
-        _ => {}
+    /// A start's rows: codes as owned sign rows, real rows borrowed.
+    enum Rows<'r> {
+        Signs(Mat<f64>),
+        Real(MatRef<'r, f64>),
     }
-    if fa.ncols() != fb.ncols() {
-        return Err(MapError::Descriptors(format!(
-            "{} dimensions on A, {} on B",
-            fa.ncols(),
-            fb.ncols()
-        )));
-    }
-    for (shape, s, f) in [("A", a, &fa), ("B", b, &fb)] {
-        if f.nrows() != s.mesh.vertices.len() {
-            return Err(MapError::Length {
-                what: if shape == "A" {
-                    "descriptors of A"
-                } else {
-                    "descriptors of B"
-                },
-                expected: s.mesh.vertices.len(),
-                found: f.nrows(),
-            });
+    fn rows<'r>(s: Start<'r>) -> Rows<'r> {
+        match s {
+            Start::Codes(c) => Rows::Signs(c.signs()),
+            Start::Real(r) => Rows::Real(r),
         }
     }
-    let odd = match params.cue {
-        Some(cue) => {
-            for (shape, s) in [("A", a), ("B", b)] {
-                s.orientation
-                    .require_consistent()
-                    .map_err(|source| MapError::Orientation { shape, source })?;
-            }
-            let make = |s: &MapShape<'_>| {
-                odd_descriptors(s.mesh, s.values, s.spectral(), &s.orientation, &cue.odd)
-            };
-            let (oa, ob) = rayon::join(|| make(a), || make(b));
-            Some((oa, ob, cue))
+    fn geo<'r>(r: &'r Rows<'_>) -> GeoStart<'r> {
+        match r {
+            Rows::Signs(m) => GeoStart::Signs(m.as_ref()),
+            Rows::Real(m) => GeoStart::Real(*m),
         }
-        None => None,
-    };
-    let init_weight = odd.as_ref().map_or(0.0, |(_, _, c)| c.init_weight) / scale;
-    let use_init = odd.as_ref().is_some_and(|(_, _, c)| c.init_weight > 0.0);
-    let qa = append(
-        &fa,
-        odd.as_ref().filter(|_| use_init).map(|(oa, _, _)| oa),
-        init_weight,
-    );
-    let qb = append(
-        &fb,
-        odd.as_ref().filter(|_| use_init).map(|(_, ob, _)| ob),
-        init_weight,
-    );
-    let initial = nearest_rows(qa.as_ref(), qb.as_ref());
-    let init_seconds = t.elapsed().as_secs_f64();
-    let t = Instant::now();
-    let map = match params.refine {
-        Some(zo) => {
-            let cue = odd
-                .as_ref()
-                .filter(|(_, _, c)| c.refine_weight > 0.0)
-                .map(|(oa, ob, c)| Cue {
-                    a: oa.as_ref(),
-                    b: ob.as_ref(),
-                    weight: c.refine_weight / (oa.ncols().max(1) as f64).sqrt(),
-                });
-            zoomout(a.spectral(), b.spectral(), &initial, &zo, cue)?.map
-        }
-        None => initial.clone(),
-    };
-    let refine_seconds = t.elapsed().as_secs_f64();
-    Ok(Correspondence {
-        orientation: map_orientation(a.mesh, b.mesh, &map),
-        map,
-        initial,
-        seconds: (init_seconds, refine_seconds),
-    })
+    }
+    let (ra, rb) = (rows(start_a), rows(start_b));
+    mapping::correspond(a, b, geo(&ra), geo(&rb), params)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::encoding::codes::Codes;
+    use lbssd_core::SplitMix64;
+
+    #[test]
+    fn sign_rows_of_codes_are_the_ones_of_their_core_bytes() {
+        // What the browser passes (the core's serialised bytes) gives the rows the CLI uses.
+        let mut rng = SplitMix64(11);
+        let v: Vec<u32> = (0..37).map(|_| rng.next_u64() as u32).collect();
+        let codes = Codes::B32(v.clone());
+        let bytes: Vec<u8> = v.iter().flat_map(|c| c.to_le_bytes()).collect();
+        let from_bytes = mapping::signs_from_bytes(&bytes, 32, 37).unwrap();
+        assert_eq!(codes.signs(), from_bytes);
+    }
 }

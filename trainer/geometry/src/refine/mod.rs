@@ -9,16 +9,24 @@
 //! - [`orientation`]: consistent face orientation ([`check_orientation`]), reflection-odd
 //!   descriptors ([`odd_descriptors`]) and the orientation of a map's triangles
 //!   ([`map_orientation`]).
+//! - [`mapping`]: the whole pipeline from descriptors to a checked dense map ([`correspond`]:
+//!   initial map with the orientation cue, ZoomOut, mirror check), shared by `lbssd
+//!   correspond`, Python and the browser.
 //!
 //! Map direction everywhere: a map `A → B` is one 0-based index into B per vertex of A.
 //! Builds for `wasm32-unknown-unknown` without the `parallel` feature (the only parallel loop,
 //! over blocks of queries, goes through the crate's `par` module).
 
 pub mod knn;
+pub mod mapping;
 pub mod orientation;
 pub mod zoomout;
 
 pub use knn::{nearest_rows, PointSet};
+pub use mapping::{
+    correspond, signs_from_bytes, CorrespondParams, Correspondence, MapError, MapShape,
+    OrientationCue, Start,
+};
 pub use orientation::{
     check_orientation, map_orientation, odd_descriptors, MapOrientation, OddParams,
     OrientationError, OrientationReport,

@@ -153,24 +153,40 @@ pub fn zoomout(
     };
     let mut map_s: Vec<u32> = sample.iter().map(|&i| init[i]).collect();
     let schedule = params.schedule();
+    let steps = schedule.len() + usize::from(sample.len() != na);
+    let report = |done: usize, k: usize| {
+        crate::progress::report(crate::progress::Progress {
+            stage: crate::progress::Stage::ZoomOut,
+            done,
+            total: steps,
+            converged: k,
+            wanted: params.k_end,
+            restarts: 0,
+        })
+    };
+    report(0, 0);
     let mut fmap = Mat::zeros(0, 0);
-    for &k in &schedule {
+    for (step, &k) in schedule.iter().enumerate() {
         crate::interrupt::check().map_err(|_| RefineError::Interrupted)?;
         fmap = fit_fmap(a, b, &sample, &map_s, k)?;
         if params.orthogonal {
             fmap = nearest_orthogonal(&fmap)?;
         }
         map_s = recover(a, b, &sample, &fmap, k, cue);
+        report(step + 1, k);
     }
     let map = if sample.len() == na {
         map_s
     } else {
+        crate::interrupt::check().map_err(|_| RefineError::Interrupted)?;
         let k = params.k_end;
         fmap = fit_fmap(a, b, &sample, &map_s, k)?;
         if params.orthogonal {
             fmap = nearest_orthogonal(&fmap)?;
         }
-        recover(a, b, &(0..na).collect::<Vec<_>>(), &fmap, k, cue)
+        let map = recover(a, b, &(0..na).collect::<Vec<_>>(), &fmap, k, cue);
+        report(steps, k);
+        map
     };
     debug_assert!(map.iter().all(|&j| (j as usize) < nb));
     Ok(Refined {

@@ -10,6 +10,7 @@ pub mod file;
 
 pub use file::{Precision, SpectrumFileError, SpectrumRecord};
 
+use crate::clock::Stopwatch;
 use crate::mesh::Mesh;
 use faer::Mat;
 
@@ -87,28 +88,6 @@ pub fn compute(mesh: &Mesh, params: &crate::eigen::EigenParams) -> Result<Comput
         operator_seconds,
         eigen_seconds,
     })
-}
-
-/// Seconds since `start`, or 0 where the platform has no clock (`wasm32-unknown-unknown`, where
-/// `std::time::Instant::now` panics): timings are diagnostics, never inputs.
-struct Stopwatch(
-    #[cfg(not(all(target_arch = "wasm32", target_os = "unknown")))] std::time::Instant,
-);
-
-impl Stopwatch {
-    fn start() -> Self {
-        Stopwatch(
-            #[cfg(not(all(target_arch = "wasm32", target_os = "unknown")))]
-            std::time::Instant::now(),
-        )
-    }
-
-    fn seconds(&self) -> f64 {
-        #[cfg(not(all(target_arch = "wasm32", target_os = "unknown")))]
-        return self.0.elapsed().as_secs_f64();
-        #[cfg(all(target_arch = "wasm32", target_os = "unknown"))]
-        return 0.0;
-    }
 }
 
 /// A shape ready for training and evaluation: its mesh and its unit-area spectrum.

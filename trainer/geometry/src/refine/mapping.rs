@@ -1,0 +1,451 @@
+//! Dense correspondences end to end: descriptors → initial map → spectral refinement, with or
+//! without the orientation cue ([`correspond`]). The one implementation behind `lbssd
+//! correspond`, the map rows of `lbssd eval`, `lbssd.correspond` in Python and the browser's
+//! geometry module (`trainer/geometry/wasm`); the trainer's `evaluation::mapping` only turns its
+//! codes into [`Start::Signs`].
+//!
+//! The map direction is `A → B` throughout: one 0-based vertex of B per vertex of A.
+//!
+//! 1. **Initial map**: each vertex of A to its nearest descriptor on B: Hamming distance for
+//!    binary codes (as `±1` rows, [`signs_from_bytes`], so ties go to the lowest index like
+//!    `lbssd match`), Euclidean for real-valued descriptors. With the orientation cue, the
+//!    reflection-odd descriptors of both shapes ([`super::odd_descriptors`]) are appended,
+//!    weighted by [`OrientationCue::init_weight`].
+//! 2. **Refinement**: ZoomOut ([`super::zoomout()`]); with the cue, the odd descriptors are
+//!    appended to every nearest-neighbour search too ([`OrientationCue::refine_weight`]).
+//! 3. **Orientation check**: the share of A's triangles whose mapped triangles on B keep their
+//!    orientation ([`super::map_orientation`]); a map that turns most of them over is a mirror
+//!    map, reported in [`Correspondence::orientation`].
+
+use super::{
+    check_orientation, map_orientation, nearest_rows, odd_descriptors, zoomout, Cue,
+    MapOrientation, OddParams, OrientationError, OrientationReport, RefineError, SpectralShape,
+    ZoomOutParams,
+};
+use crate::clock::Stopwatch;
+use crate::mesh::Mesh;
+use faer::{Mat, MatRef};
+
+/// A shape ready for correspondence: its mesh, unit-area spectrum and lumped mass.
+#[derive(Clone, Debug)]
+pub struct MapShape<'a> {
+    /// The mesh (its own units; the faces' orientation is read for the cue).
+    pub mesh: &'a Mesh,
+    /// Unit-area eigenvalues, ascending.
+    pub values: &'a [f64],
+    /// `#V × k` M-orthonormal eigenvectors of the unit-area shape.
+    pub vectors: MatRef<'a, f64>,
+    /// Lumped barycentric mass of the unit-area shape, `#V`.
+    pub mass: Vec<f64>,
+    /// The mesh's face orientation.
+    pub orientation: OrientationReport,
+}
+
+impl<'a> MapShape<'a> {
+    /// Builds the mass (unit-area operators of `mesh`) and checks the orientation.
+    ///
+    /// # Errors
+    /// [`MapError::Operators`] for a mesh the operators reject; [`MapError::Length`] when the
+    /// spectrum's row count is not the vertex count.
+    pub fn new(
+        mesh: &'a Mesh,
+        values: &'a [f64],
+        vectors: MatRef<'a, f64>,
+    ) -> Result<MapShape<'a>, MapError> {
+        if vectors.nrows() != mesh.vertices.len() {
+            return Err(MapError::Length {
+                what: "eigenvector rows",
+                expected: mesh.vertices.len(),
+                found: vectors.nrows(),
+            });
+        }
+        let mass = crate::operators::build(mesh)?.mass;
+        Ok(MapShape {
+            mesh,
+            values,
+            vectors,
+            mass,
+            orientation: check_orientation(mesh),
+        })
+    }
+
+    fn spectral(&self) -> SpectralShape<'_> {
+        SpectralShape {
+            vectors: self.vectors,
+            mass: &self.mass,
+        }
+    }
+}
+
+/// A shape's descriptors for the initial map.
+#[derive(Clone, Copy, Debug)]
+pub enum Start<'a> {
+    /// Binary codes as a `#V × r` matrix of signs ([`signs_from_bytes`]: `+1` where bit `i` is
+    /// set, `−1` otherwise), so that `‖a − b‖² = 4 · Hamming distance` and Euclidean nearest
+    /// neighbours are Hamming nearest neighbours.
+    Signs(MatRef<'a, f64>),
+    /// Real-valued descriptors, `#V × d` (Euclidean nearest neighbours).
+    Real(MatRef<'a, f64>),
+}
+
+impl Start<'_> {
+    /// The descriptor rows and the factor that makes their mean squared distance of order one
+    /// per dimension-free unit: codes as ±1 (factor `1/√r`), real rows divided by their RMS row
+    /// norm.
+    fn rows(&self) -> (Mat<f64>, f64) {
+        match self {
+            Start::Signs(s) => (s.to_owned(), 1.0 / (s.ncols() as f64).sqrt()),
+            Start::Real(m) => {
+                let ms = (0..m.nrows())
+                    .map(|i| (0..m.ncols()).map(|k| m[(i, k)].powi(2)).sum::<f64>())
+                    .sum::<f64>()
+                    / m.nrows().max(1) as f64;
+                (m.to_owned(), 1.0 / ms.sqrt().max(1e-300))
+            }
+        }
+    }
+}
+
+/// Binary codes stored as `bytes_per_code = bits / 8` little-endian bytes per vertex (the core's
+/// serialised order: byte `k`, bit `j` is bit `8k + j`; what `.codes` files and the browser's
+/// core module hold) as the `count × bits` sign matrix of [`Start::Signs`].
+///
+/// # Errors
+/// [`MapError::Descriptors`] when `bits` is 0 or not a multiple of 8, or `bytes` is not `count ·
+/// bits / 8` long.
+///
+/// ```
+/// use lbssd_geometry::refine::mapping::signs_from_bytes;
+/// let s = signs_from_bytes(&[0b0000_0101, 0xff], 8, 2).unwrap();
+/// assert_eq!((s[(0, 0)], s[(0, 1)], s[(0, 2)], s[(1, 7)]), (1.0, -1.0, 1.0, 1.0));
+/// ```
+pub fn signs_from_bytes(bytes: &[u8], bits: usize, count: usize) -> Result<Mat<f64>, MapError> {
+    if bits == 0 || bits % 8 != 0 {
+        return Err(MapError::Descriptors(format!(
+            "{bits}-bit codes: the width must be a positive multiple of 8"
+        )));
+    }
+    let per = bits / 8;
+    if count.checked_mul(per) != Some(bytes.len()) {
+        return Err(MapError::Length {
+            what: "code bytes",
+            expected: count.saturating_mul(per),
+            found: bytes.len(),
+        });
+    }
+    Ok(Mat::from_fn(count, bits, |v, i| {
+        if (bytes[v * per + i / 8] >> (i % 8)) & 1 == 1 {
+            1.0
+        } else {
+            -1.0
+        }
+    }))
+}
+
+/// The orientation cue: reflection-odd descriptors in the initial map and in the refinement.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OrientationCue {
+    /// How the odd descriptors are made.
+    pub odd: OddParams,
+    /// Their weight in the initial map, against descriptor rows normalised to unit RMS norm
+    /// (0: not used there).
+    pub init_weight: f64,
+    /// Their weight in the refinement's searches, against spectral rows of squared norm about
+    /// `k` (0: not used there).
+    pub refine_weight: f64,
+}
+
+impl Default for OrientationCue {
+    fn default() -> Self {
+        OrientationCue {
+            odd: OddParams::default(),
+            init_weight: 1.0,
+            refine_weight: 2.0,
+        }
+    }
+}
+
+/// How [`correspond`] runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CorrespondParams {
+    /// The refinement's schedule; `None`: the raw initial map.
+    pub refine: Option<ZoomOutParams>,
+    /// The orientation cue; `None`: intrinsic only (a mirror map is then as good as the right
+    /// one).
+    pub cue: Option<OrientationCue>,
+}
+
+impl Default for CorrespondParams {
+    /// Refinement with [`ZoomOutParams::default`] and the orientation cue with
+    /// [`OrientationCue::default`] (what `lbssd correspond` runs without options).
+    fn default() -> Self {
+        CorrespondParams {
+            refine: Some(ZoomOutParams::default()),
+            cue: Some(OrientationCue::default()),
+        }
+    }
+}
+
+impl CorrespondParams {
+    /// The eigenpairs each shape's spectrum needs for these settings with a model of
+    /// `model_eigenpairs`: `max(k_end, model_eigenpairs)` with refinement (`lbssd correspond`
+    /// computes this many), `model_eigenpairs` without.
+    pub fn eigenpairs(&self, model_eigenpairs: usize) -> usize {
+        self.refine
+            .map_or(model_eigenpairs, |z| z.k_end.max(model_eigenpairs))
+    }
+}
+
+/// What [`correspond`] returns.
+#[derive(Clone, Debug)]
+pub struct Correspondence {
+    /// The map `A → B`: one vertex of B per vertex of A.
+    pub map: Vec<u32>,
+    /// The initial map (before refinement).
+    pub initial: Vec<u32>,
+    /// How the final map treats the meshes' orientation.
+    pub orientation: MapOrientation,
+    /// Seconds spent: initial map (odd descriptors included), refinement (both 0 on
+    /// `wasm32-unknown-unknown`, which has no clock).
+    pub seconds: (f64, f64),
+}
+
+/// Why [`correspond`] failed.
+#[derive(Debug, thiserror::Error)]
+pub enum MapError {
+    /// A shape's operators could not be built.
+    #[error(transparent)]
+    Operators(#[from] crate::operators::OperatorError),
+    /// The refinement rejected its inputs.
+    #[error(transparent)]
+    Refine(#[from] RefineError),
+    /// The orientation cue needs consistently oriented faces.
+    #[error("shape {shape}: {source}")]
+    Orientation {
+        /// `A` or `B`.
+        shape: &'static str,
+        /// What is wrong.
+        source: OrientationError,
+    },
+    /// Inputs of different sizes.
+    #[error("{what}: expected {expected}, found {found}")]
+    Length {
+        /// Which input.
+        what: &'static str,
+        /// Expected.
+        expected: usize,
+        /// Found.
+        found: usize,
+    },
+    /// The two shapes' descriptors are of different kinds or widths.
+    #[error("descriptors differ: {0}")]
+    Descriptors(String),
+}
+
+/// Appends `weight · cols / √c` to `rows` (`n × d` → `n × (d + c)`).
+fn append(rows: &Mat<f64>, cols: Option<&Mat<f64>>, weight: f64) -> Mat<f64> {
+    let Some(cols) = cols else {
+        return rows.clone();
+    };
+    let (d, c) = (rows.ncols(), cols.ncols());
+    let w = weight / (c.max(1) as f64).sqrt();
+    Mat::from_fn(rows.nrows(), d + c, |i, k| {
+        if k < d {
+            rows[(i, k)]
+        } else {
+            w * cols[(i, k - d)]
+        }
+    })
+}
+
+/// The correspondence `A → B` from descriptors `start_a`, `start_b` (see the [module
+/// docs](self)).
+///
+/// # Errors
+/// [`MapError::Orientation`] when the cue is on and a mesh is not consistently oriented;
+/// [`MapError::Descriptors`] / [`MapError::Length`] for mismatched inputs; [`MapError::Refine`]
+/// (too few eigenpairs for the schedule, interrupted).
+pub fn correspond(
+    a: &MapShape<'_>,
+    b: &MapShape<'_>,
+    start_a: Start<'_>,
+    start_b: Start<'_>,
+    params: &CorrespondParams,
+) -> Result<Correspondence, MapError> {
+    let t = Stopwatch::start();
+    let (fa, scale) = start_a.rows();
+    let (fb, _) = start_b.rows();
+    match (start_a, start_b) {
+        (Start::Signs(x), Start::Signs(y)) if x.ncols() != y.ncols() => {
+            return Err(MapError::Descriptors(format!(
+                "{}-bit codes on A, {}-bit on B",
+                x.ncols(),
+                y.ncols()
+            )))
+        }
+        (Start::Signs(_), Start::Real(_)) | (Start::Real(_), Start::Signs(_)) => {
+            return Err(MapError::Descriptors(
+                "binary codes against real values".into(),
+            ))
+        }
+        _ => {}
+    }
+    if fa.ncols() != fb.ncols() {
+        return Err(MapError::Descriptors(format!(
+            "{} dimensions on A, {} on B",
+            fa.ncols(),
+            fb.ncols()
+        )));
+    }
+    for (shape, s, f) in [("A", a, &fa), ("B", b, &fb)] {
+        if f.nrows() != s.mesh.vertices.len() {
+            return Err(MapError::Length {
+                what: if shape == "A" {
+                    "descriptors of A"
+                } else {
+                    "descriptors of B"
+                },
+                expected: s.mesh.vertices.len(),
+                found: f.nrows(),
+            });
+        }
+    }
+    let odd = match params.cue {
+        Some(cue) => {
+            for (shape, s) in [("A", a), ("B", b)] {
+                s.orientation
+                    .require_consistent()
+                    .map_err(|source| MapError::Orientation { shape, source })?;
+            }
+            let make = |s: &MapShape<'_>| {
+                odd_descriptors(s.mesh, s.values, s.spectral(), &s.orientation, &cue.odd)
+            };
+            let (oa, ob) = crate::par::join(|| make(a), || make(b));
+            Some((oa, ob, cue))
+        }
+        None => None,
+    };
+    let init_weight = odd.as_ref().map_or(0.0, |(_, _, c)| c.init_weight) / scale;
+    let use_init = odd.as_ref().is_some_and(|(_, _, c)| c.init_weight > 0.0);
+    let qa = append(
+        &fa,
+        odd.as_ref().filter(|_| use_init).map(|(oa, _, _)| oa),
+        init_weight,
+    );
+    let qb = append(
+        &fb,
+        odd.as_ref().filter(|_| use_init).map(|(_, ob, _)| ob),
+        init_weight,
+    );
+    let initial = nearest_rows(qa.as_ref(), qb.as_ref());
+    let init_seconds = t.seconds();
+    let t = Stopwatch::start();
+    let map = match params.refine {
+        Some(zo) => {
+            let cue = odd
+                .as_ref()
+                .filter(|(_, _, c)| c.refine_weight > 0.0)
+                .map(|(oa, ob, c)| Cue {
+                    a: oa.as_ref(),
+                    b: ob.as_ref(),
+                    weight: c.refine_weight / (oa.ncols().max(1) as f64).sqrt(),
+                });
+            zoomout(a.spectral(), b.spectral(), &initial, &zo, cue)?.map
+        }
+        None => initial.clone(),
+    };
+    let refine_seconds = t.seconds();
+    Ok(Correspondence {
+        orientation: map_orientation(a.mesh, b.mesh, &map),
+        map,
+        initial,
+        seconds: (init_seconds, refine_seconds),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eigen::EigenParams;
+    use crate::shapes::icosphere;
+    use crate::spectrum::compute;
+
+    #[test]
+    fn signs_follow_the_core_bit_order_and_reject_bad_lengths() {
+        // Vertex 0: bit 0 and bit 9 set; vertex 1: every bit.
+        let s = signs_from_bytes(&[0x01, 0x02, 0xff, 0xff], 16, 2).unwrap();
+        let set: Vec<usize> = (0..16).filter(|&i| s[(0, i)] > 0.0).collect();
+        assert_eq!(set, vec![0, 9]);
+        assert!((0..16).all(|i| s[(1, i)] == 1.0));
+        // Squared distance = 4 · Hamming distance (14 bits differ).
+        let d2: f64 = (0..16).map(|i| (s[(0, i)] - s[(1, i)]).powi(2)).sum();
+        assert_eq!(d2, 4.0 * 14.0);
+        assert!(matches!(
+            signs_from_bytes(&[0; 3], 16, 2),
+            Err(MapError::Length {
+                expected: 4,
+                found: 3,
+                ..
+            })
+        ));
+        assert!(matches!(
+            signs_from_bytes(&[0; 3], 12, 2),
+            Err(MapError::Descriptors(_))
+        ));
+    }
+
+    #[test]
+    fn a_shape_maps_to_itself_and_inconsistent_faces_are_refused_with_the_cue() {
+        let mesh = icosphere(3, 1.0);
+        let c = compute(
+            &mesh,
+            &EigenParams {
+                k: 40,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let shape = MapShape::new(&mesh, &c.record.values, c.record.vectors.as_ref()).unwrap();
+        // Descriptors: the first eigenfunctions themselves (real start), no cue.
+        let d = c.record.vectors.subcols(1, 8);
+        let params = CorrespondParams {
+            refine: Some(ZoomOutParams {
+                k_start: 5,
+                k_end: 30,
+                samples: 0,
+                ..Default::default()
+            }),
+            cue: None,
+        };
+        let r = correspond(&shape, &shape, Start::Real(d), Start::Real(d), &params).unwrap();
+        assert!(r.map.iter().enumerate().all(|(i, &j)| j as usize == i));
+        assert!(r.orientation.preserved > 0.999, "{:?}", r.orientation);
+        assert_eq!(params.eigenpairs(20), 30);
+        assert_eq!(CorrespondParams::default().eigenpairs(300), 300);
+        // One face turned over: the cue refuses, naming the shape.
+        let mut flipped = mesh.clone();
+        flipped.faces[7].swap(1, 2);
+        let fs = MapShape::new(&flipped, &c.record.values, c.record.vectors.as_ref()).unwrap();
+        let cued = CorrespondParams {
+            cue: Some(OrientationCue::default()),
+            ..params
+        };
+        let e = correspond(&shape, &fs, Start::Real(d), Start::Real(d), &cued).unwrap_err();
+        assert!(matches!(e, MapError::Orientation { shape: "B", .. }), "{e}");
+        // Codes of different widths are refused.
+        let s8 = signs_from_bytes(&vec![0; 642], 8, 642).unwrap();
+        let s16 = signs_from_bytes(&vec![0; 1284], 16, 642).unwrap();
+        let e = correspond(
+            &shape,
+            &shape,
+            Start::Signs(s8.as_ref()),
+            Start::Signs(s16.as_ref()),
+            &params,
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "descriptors differ: 8-bit codes on A, 16-bit on B"
+        );
+    }
+}
