@@ -5,7 +5,10 @@
 //! Web Worker. It parses a person's OBJ/OFF/PLY file ([`lbssd_geometry::mesh::parse_named`],
 //! the CLI's parser and error texts), builds the unit-area cotangent operators and computes the
 //! `k` smallest eigenpairs exactly as `lbssd spectrum` does on one thread (same code, same
-//! default [`EigenParams`]), reporting the eigensolver's progress through an imported function.
+//! default [`EigenParams`]), reporting the eigensolver's progress through an imported function,
+//! and refines a correspondence from the core module's codes exactly as `lbssd correspond` does
+//! ([`lbssd_geometry::refine::mapping::correspond`], the function the CLI calls, with its
+//! defaults: the orientation cue, ZoomOut 20 → 120 step 5 on 2,000 samples).
 //!
 //! ## Conventions of every export
 //! - **Numbers.** Addresses, lengths and counts are `i32`/`usize` (`usize` is 32 bits on
@@ -19,16 +22,20 @@
 //! - **Errors.** A fallible export returns `-1` (or `0` for an address); [`geo_error_ptr`] /
 //!   [`geo_error_len`] then hold the UTF-8 message until the next call, in the words of the
 //!   `lbssd` command line (`name: line 7: vertex index 9 is out of range …`).
-//! - **Shapes** are objects named by handles `≥ 1` and freed with [`geo_release`].
-//! - **Progress.** During [`geo_spectrum`] the module calls the import
+//! - **Shapes** and **maps** are objects named by handles `≥ 1` and freed with [`geo_release`].
+//! - **Progress.** During [`geo_spectrum`] and [`geo_correspond`] the module calls the import
 //!   `lbssd.progress(stage, done, total, converged, wanted, restarts)` (all `i32`, see
-//!   [`lbssd_geometry::progress`]). The import must not call back into the module.
+//!   [`lbssd_geometry::progress`]; stage 3 is ZoomOut). The import must not call back into the
+//!   module. Neither export polls for cancellation (the page has one thread per module):
+//!   the host cancels by terminating the worker, as `web/demo.mjs` does.
 //!
 //! ## Layouts
 //! Positions `f32` `n × 3` (the file's units, file order); faces `u32` `f × 3`; eigenvalues
 //! `f64` `k`, ascending, of the unit-area shape; rows `f32` `n × k` **row-major** (vertex `v`'s
 //! `k` entries at `v·k`): the M-orthonormal eigenvectors with the crate's sign rule, rounded to
-//! `f32` — the layout `lbssd_core` (and `web/lbssd.mjs`'s `loadSpectrum`) encodes.
+//! `f32` — the layout `lbssd_core` (and `web/lbssd.mjs`'s `loadSpectrum`) encodes. Codes:
+//! `bits / 8` bytes per vertex, the core's serialised order. Maps: `u32` per vertex of A, the
+//! 0-based index of its image on B (`lbssd correspond`'s `map.txt`).
 //!
 //! The only `unsafe` is the call of the imported progress function (wasm32 only).
 #![deny(missing_docs)]
@@ -36,7 +43,7 @@
 
 pub mod state;
 
-pub use state::{Stat, State, MAX_FILE_BYTES, MAX_VERTICES};
+pub use state::{MapStat, Stat, State, MAX_FILE_BYTES, MAX_VERTICES};
 
 use std::cell::RefCell;
 
@@ -89,7 +96,8 @@ fn forward_progress(p: &lbssd_geometry::progress::Progress) {
 // link time); this module is the only place with such symbols, and none dereferences a pointer.
 #[allow(unsafe_code)]
 mod exports {
-    use super::{forward_progress, with_state, Stat};
+    use super::{forward_progress, with_state, MapStat, Stat};
+    use lbssd_geometry::refine::mapping::CorrespondParams;
 
     fn count(v: usize) -> i32 {
         i32::try_from(v).unwrap_or(-1)
@@ -219,7 +227,72 @@ mod exports {
         })
     }
 
-    /// Releases a shape; 0, or -1 for a handle that is not live.
+    /// The eigenpairs each shape's spectrum needs for [`geo_correspond`] with a model of
+    /// `model_eigenpairs` (`lbssd correspond`'s: `max(120, model_eigenpairs)`), or -1.
+    #[no_mangle]
+    pub extern "C" fn geo_refine_eigenpairs(model_eigenpairs: usize) -> i32 {
+        count(CorrespondParams::default().eigenpairs(model_eigenpairs))
+    }
+
+    /// The correspondence `A → B` of shapes `a`, `b` (both with a spectrum of at least
+    /// [`geo_refine_eigenpairs`] pairs) from their codes (buffers `codes_a`, `codes_b` of
+    /// `codes_*_len` bytes: `bits / 8` per vertex, the core's order), as `lbssd correspond`
+    /// computes it; `cue` 1: with the orientation cue (the CLI's default), 0: without
+    /// (`--no-orientation`). Reports ZoomOut's progress through the import. Returns a map
+    /// handle, or -1 (the message names the file: inconsistently oriented faces in the CLI's
+    /// words, too few eigenpairs, codes of the wrong size).
+    // Eight plain numbers are the FFI's natural shape here (two handles, two buffers, width,
+    // flag); a struct would have to be written into module memory first.
+    #[allow(clippy::too_many_arguments)]
+    #[no_mangle]
+    pub extern "C" fn geo_correspond(
+        a: i32,
+        b: i32,
+        codes_a: usize,
+        codes_a_len: usize,
+        codes_b: usize,
+        codes_b_len: usize,
+        bits: usize,
+        cue: u32,
+    ) -> i32 {
+        lbssd_geometry::progress::set_reporter(Some(forward_progress));
+        let r = with_state(|s| {
+            s.correspond(
+                (a, b),
+                [(codes_a, codes_a_len), (codes_b, codes_b_len)],
+                bits,
+                cue != 0,
+            )
+            .unwrap_or(-1)
+        });
+        lbssd_geometry::progress::set_reporter(None);
+        r
+    }
+
+    /// Entries of a map (vertices of A), or -1.
+    #[no_mangle]
+    pub extern "C" fn geo_map_len(map: i32) -> i32 {
+        with_state(|s| s.map_len(map).map_or(-1, count))
+    }
+
+    /// Address of a map's `u32` entries: the refined map (`which` = 0) or the initial map of
+    /// the codes and the cue (1); 0 on error.
+    #[no_mangle]
+    pub extern "C" fn geo_map_entries(map: i32, which: u32) -> usize {
+        with_state(|s| s.map_entries(map, which).unwrap_or(0))
+    }
+
+    /// A map's orientation statistic ([`MapStat`] code `what`), or NaN.
+    #[no_mangle]
+    pub extern "C" fn geo_map_stat(map: i32, what: u32) -> f64 {
+        with_state(|s| {
+            MapStat::from_code(what)
+                .and_then(|w| s.map_stat(map, w))
+                .unwrap_or(f64::NAN)
+        })
+    }
+
+    /// Releases a shape or a map; 0, or -1 for a handle that is not live.
     #[no_mangle]
     pub extern "C" fn geo_release(shape: i32) -> i32 {
         with_state(|s| s.release(shape).map_or(-1, |()| 0))

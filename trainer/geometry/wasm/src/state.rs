@@ -3,6 +3,10 @@
 
 use lbssd_geometry::eigen::EigenParams;
 use lbssd_geometry::mesh::{parse_named, Mesh};
+use lbssd_geometry::refine::mapping::{
+    correspond, signs_from_bytes, CorrespondParams, MapShape, Start,
+};
+use lbssd_geometry::spectrum::SpectrumRecord;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -53,12 +57,51 @@ impl Stat {
     }
 }
 
-/// A computed spectrum, in the layouts the exports hand out.
+/// A computed spectrum, in the layouts the exports hand out, and in full (the refinement's
+/// `f64` eigenvectors).
 #[derive(Debug)]
 struct Spec {
-    values: Vec<f64>,
+    record: SpectrumRecord,
     rows: Vec<f32>,
     stats: [f64; 8],
+}
+
+/// A map's orientation statistic ([`State::map_stat`]), the shares of
+/// [`lbssd_geometry::refine::MapOrientation`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MapStat {
+    /// 0: share of A's area whose mapped triangles keep their orientation.
+    Preserved,
+    /// 1: share turned over.
+    Reversed,
+    /// 2: share whose mapped triangles are degenerate.
+    Degenerate,
+    /// 3: 1 when the map turns more of A over than it keeps (a mirror map), else 0.
+    Mirrored,
+}
+
+impl MapStat {
+    /// The statistic with export code `code`.
+    pub fn from_code(code: u32) -> Option<MapStat> {
+        Some(match code {
+            0 => MapStat::Preserved,
+            1 => MapStat::Reversed,
+            2 => MapStat::Degenerate,
+            3 => MapStat::Mirrored,
+            _ => return None,
+        })
+    }
+}
+
+/// A computed correspondence `A → B` ([`State::correspond`]).
+#[derive(Debug)]
+struct MapResult {
+    /// The refined map, one index into B per vertex of A.
+    map: Vec<u32>,
+    /// The initial map (codes and the orientation cue), before ZoomOut.
+    initial: Vec<u32>,
+    /// [`MapStat`] values in code order.
+    stats: [f64; 4],
 }
 
 /// A parsed mesh.
@@ -79,6 +122,7 @@ pub struct State {
     /// storage each so that every live buffer has its own address.
     buffers: BTreeMap<usize, (Vec<u8>, usize)>,
     shapes: BTreeMap<i32, Shape>,
+    maps: BTreeMap<i32, MapResult>,
     next_handle: i32,
     /// The last error's message, empty after a success.
     pub error: String,
@@ -133,9 +177,15 @@ impl State {
         self.ok(())
     }
 
-    /// Live buffers plus shapes.
+    /// Live buffers plus shapes plus maps.
     pub fn live(&self) -> usize {
-        self.buffers.len() + self.shapes.len()
+        self.buffers.len() + self.shapes.len() + self.maps.len()
+    }
+
+    /// A fresh handle (≥ 1) for a shape or a map.
+    fn handle(&mut self) -> i32 {
+        self.next_handle = self.next_handle.checked_add(1).unwrap_or(1);
+        self.next_handle
     }
 
     /// The first `len` bytes of the live buffer at `addr`.
@@ -194,8 +244,7 @@ impl State {
         })();
         match parsed {
             Ok(shape) => {
-                self.next_handle = self.next_handle.checked_add(1).unwrap_or(1);
-                let h = self.next_handle;
+                let h = self.handle();
                 self.shapes.insert(h, shape);
                 self.ok(h)
             }
@@ -271,7 +320,7 @@ impl State {
                     c.stats.shift,
                 ];
                 let spec = Spec {
-                    values: r.values.clone(),
+                    record: c.record,
                     rows,
                     stats,
                 };
@@ -296,7 +345,7 @@ impl State {
 
     /// Address of the eigenvalues.
     pub fn spectrum_values(&mut self, h: i32) -> Option<usize> {
-        Some(self.spec(h)?.values.as_ptr() as usize)
+        Some(self.spec(h)?.record.values.as_ptr() as usize)
     }
 
     /// Address of the rows.
@@ -309,10 +358,128 @@ impl State {
         Some(self.spec(h)?.stats[what as usize])
     }
 
-    /// Drops a shape.
+    /// The correspondence `A → B` of shapes `a` and `b` (both with a spectrum), exactly as
+    /// `lbssd correspond A B --model M` computes it from their codes: `codes_a` / `codes_b` are
+    /// buffers of `bits / 8` bytes per vertex in the core's serialised order (what
+    /// `web/lbssd.mjs`'s `encode` returns), `cue` the orientation cue (`lbssd correspond`'s
+    /// default; `false` is `--no-orientation`). The defaults otherwise
+    /// ([`CorrespondParams::default`]: ZoomOut 20 → 120 step 5 on 2,000 samples, orthogonal
+    /// projection), so both spectra need [`CorrespondParams::eigenpairs`] eigenpairs. With the
+    /// cue, a mesh whose faces are not consistently oriented is refused with the CLI's message
+    /// (`NAME: faces are not consistently oriented: …; \`lbssd correspond --no-orientation\` runs
+    /// without the cue`), A checked first. Returns a map handle.
+    pub fn correspond(
+        &mut self,
+        (a, b): (i32, i32),
+        codes: [(usize, usize); 2],
+        bits: usize,
+        cue: bool,
+    ) -> Option<i32> {
+        let computed = (|| -> Result<MapResult, String> {
+            let shape = |h: i32| -> Result<(&Shape, &Spec), String> {
+                let s = self
+                    .shapes
+                    .get(&h)
+                    .ok_or_else(|| format!("{h} is not a live shape handle"))?;
+                let spec = s
+                    .spectrum
+                    .as_ref()
+                    .ok_or_else(|| format!("shape {h} has no spectrum yet"))?;
+                Ok((s, spec))
+            };
+            let ((sa, pa), (sb, pb)) = (shape(a)?, shape(b)?);
+            fn map_shape<'s>(s: &'s Shape, p: &'s Spec) -> Result<MapShape<'s>, String> {
+                MapShape::new(&s.mesh, &p.record.values, p.record.vectors.as_ref())
+                    .map_err(|e| format!("{}: {}", s.name, chain_message(&e)))
+            }
+            let (ma, mb) = (map_shape(sa, pa)?, map_shape(sb, pb)?);
+            let params = CorrespondParams {
+                cue: if cue {
+                    CorrespondParams::default().cue
+                } else {
+                    None
+                },
+                ..CorrespondParams::default()
+            };
+            if params.cue.is_some() {
+                for (m, s) in [(&ma, sa), (&mb, sb)] {
+                    m.orientation.require_consistent().map_err(|e| {
+                        format!(
+                            "{}: {e}; `lbssd correspond --no-orientation` runs without the cue",
+                            s.name
+                        )
+                    })?;
+                }
+            }
+            let signs = |c: (usize, usize), s: &Shape| -> Result<_, String> {
+                let bytes = self.bytes(c)?;
+                signs_from_bytes(bytes, bits, s.mesh.vertices.len())
+                    .map_err(|e| format!("{}: codes: {}", s.name, chain_message(&e)))
+            };
+            let (ca, cb) = (signs(codes[0], sa)?, signs(codes[1], sb)?);
+            let r = correspond(
+                &ma,
+                &mb,
+                Start::Signs(ca.as_ref()),
+                Start::Signs(cb.as_ref()),
+                &params,
+            )
+            .map_err(|e| format!("{}: {}", sa.name, chain_message(&e)))?;
+            let o = r.orientation;
+            Ok(MapResult {
+                map: r.map,
+                initial: r.initial,
+                stats: [
+                    o.preserved,
+                    o.reversed,
+                    o.degenerate,
+                    f64::from(u8::from(o.is_mirrored())),
+                ],
+            })
+        })();
+        match computed {
+            Ok(m) => {
+                let h = self.handle();
+                self.maps.insert(h, m);
+                self.ok(h)
+            }
+            Err(e) => self.fail(e),
+        }
+    }
+
+    fn map(&mut self, h: i32) -> Option<&MapResult> {
+        if !self.maps.contains_key(&h) {
+            return self.fail(format!("{h} is not a live map handle"));
+        }
+        self.error.clear();
+        self.maps.get(&h)
+    }
+
+    /// A map's length (vertices of A).
+    pub fn map_len(&mut self, h: i32) -> Option<usize> {
+        Some(self.map(h)?.map.len())
+    }
+
+    /// Address of a map's `u32` entries: the refined map (`which` = 0) or the initial one (1).
+    pub fn map_entries(&mut self, h: i32, which: u32) -> Option<usize> {
+        let m = self.map(h)?;
+        let addr = match which {
+            0 => m.map.as_ptr() as usize,
+            1 => m.initial.as_ptr() as usize,
+            _ => return self.fail(format!("map entries {which} is not 0 or 1")),
+        };
+        Some(addr)
+    }
+
+    /// A map's orientation statistic.
+    pub fn map_stat(&mut self, h: i32, what: MapStat) -> Option<f64> {
+        Some(self.map(h)?.stats[what as usize])
+    }
+
+    /// Drops a shape or a map.
     pub fn release(&mut self, h: i32) -> Option<()> {
-        if self.shapes.remove(&h).is_none() {
-            return self.fail(format!("{h} is not a live shape handle"));
+        if self.shapes.remove(&h).is_none() && self.maps.remove(&h).is_none() {
+            return self.fail(format!("{h} is not a live handle"));
         }
         self.ok(())
     }
@@ -379,7 +546,7 @@ mod tests {
         )
         .unwrap();
         let spec = s.shapes[&h].spectrum.as_ref().unwrap();
-        assert_eq!(spec.values, expect.record.values);
+        assert_eq!(spec.record.values, expect.record.values);
         assert_eq!(spec.rows.len(), 162 * 20);
         assert_eq!(spec.rows[5 * 20 + 3], expect.record.vectors[(5, 3)] as f32);
         assert_eq!(
@@ -399,6 +566,83 @@ mod tests {
         );
         s.release(h).unwrap();
         assert_eq!(s.release(h), None);
+    }
+
+    #[test]
+    fn correspond_is_the_geometry_pipeline_and_refuses_like_the_cli() {
+        let mesh = lbssd_geometry::shapes::icosphere(2, 1.0);
+        let mut text = Vec::new();
+        lbssd_geometry::mesh::write_off_to(&mut text, &mesh).unwrap();
+        let mut s = State::default();
+        let data = put(&mut s, &text);
+        let name = put(&mut s, b"ico.off");
+        let h = s.mesh_parse(data, name).unwrap();
+        let k = CorrespondParams::default().eigenpairs(100);
+        assert_eq!(k, 120);
+        // Codes (16 bits) from a deterministic pattern; A and B the same shape.
+        let n = 162;
+        let bytes: Vec<u8> = (0..2 * n).map(|i| (i * 37 % 251) as u8).collect();
+        let codes = put(&mut s, &bytes);
+        // No spectrum yet.
+        assert_eq!(s.correspond((h, h), [codes, codes], 16, true), None);
+        assert_eq!(s.error, format!("shape {h} has no spectrum yet"));
+        s.spectrum(h, k).unwrap();
+        let m = s.correspond((h, h), [codes, codes], 16, true).unwrap();
+        // What the geometry crate computes from the same inputs.
+        let read = parse_named(&text, Path::new("ico.off")).unwrap().mesh;
+        let spec = &s.shapes[&h].spectrum.as_ref().unwrap().record;
+        let ms = MapShape::new(&read, &spec.values, spec.vectors.as_ref()).unwrap();
+        let signs = signs_from_bytes(&bytes, 16, n).unwrap();
+        let want = correspond(
+            &ms,
+            &ms,
+            Start::Signs(signs.as_ref()),
+            Start::Signs(signs.as_ref()),
+            &CorrespondParams::default(),
+        )
+        .unwrap();
+        assert_eq!(s.map_len(m), Some(n));
+        assert_eq!(s.maps[&m].map, want.map);
+        assert_eq!(s.maps[&m].initial, want.initial);
+        assert_eq!(
+            s.map_stat(m, MapStat::Preserved),
+            Some(want.orientation.preserved)
+        );
+        assert_eq!(s.map_stat(m, MapStat::Mirrored), Some(0.0));
+        assert_eq!(s.map_entries(m, 2), None);
+        // Codes of the wrong size name the file.
+        let short = (codes.0, codes.1 - 1);
+        assert_eq!(s.correspond((h, h), [short, codes], 16, true), None);
+        assert_eq!(
+            s.error,
+            "ico.off: codes: code bytes: expected 324, found 323"
+        );
+        // One face turned over: the CLI's message, naming the file.
+        let mut flipped = read.clone();
+        flipped.faces[3].swap(1, 2);
+        let mut ftext = Vec::new();
+        lbssd_geometry::mesh::write_off_to(&mut ftext, &flipped).unwrap();
+        let fdata = put(&mut s, &ftext);
+        let fname = put(&mut s, b"flip.off");
+        let f = s.mesh_parse(fdata, fname).unwrap();
+        s.spectrum(f, k).unwrap();
+        assert_eq!(s.correspond((h, f), [codes, codes], 16, true), None);
+        let e = lbssd_geometry::refine::check_orientation(&flipped)
+            .require_consistent()
+            .unwrap_err();
+        assert_eq!(
+            s.error,
+            format!("flip.off: {e}; `lbssd correspond --no-orientation` runs without the cue")
+        );
+        // Without the cue it runs.
+        let g = s.correspond((h, f), [codes, codes], 16, false).unwrap();
+        for x in [m, g, h, f] {
+            s.release(x).unwrap();
+        }
+        for a in [data.0, name.0, codes.0, fdata.0, fname.0] {
+            s.free(a).unwrap();
+        }
+        assert_eq!(s.live(), 0);
     }
 
     #[test]
