@@ -1,7 +1,7 @@
 // correspondence.mjs — what the page measures and saves about a correspondence, in plain JS (no
 // module needed): hit rates against a ground truth with the evaluation's conventions
 // (trainer/src/evaluation/metrics.rs), mutual pairs, the colours that show a match, and the
-// correspondence text file of `lbssd match`.
+// correspondence text file of `lbssd match` and the map file of `lbssd correspond`.
 
 const POPCOUNT = new Uint8Array(256).map((_, i) => {
   let c = 0;
@@ -79,10 +79,15 @@ export function positionColours(positions) {
   return c;
 }
 
-/** Colours of B: vertex j takes the colour of its match `ba.index[j]` in A. */
+/**
+ * Colours through a map: vertex j of the mapped shape takes the colour of its image
+ * `map.index[j]` (or `map[j]` for a plain array) in the coloured shape. B from A with `ba`, or,
+ * as `lbssd correspond --ply` does, A from B (coloured by position) with a map A → B.
+ */
 export function matchedColours(coloursA, ba) {
-  const c = new Float32Array(3 * ba.index.length);
-  for (let j = 0; j < ba.index.length; j++) c.set(coloursA.subarray(3 * ba.index[j], 3 * ba.index[j] + 3), 3 * j);
+  const index = ba.index ?? ba;
+  const c = new Float32Array(3 * index.length);
+  for (let j = 0; j < index.length; j++) c.set(coloursA.subarray(3 * index[j], 3 * index[j] + 3), 3 * j);
   return c;
 }
 
@@ -93,5 +98,16 @@ export function matchedColours(coloursA, ba) {
 export function correspondenceText(ab) {
   const lines = new Array(ab.index.length);
   for (let i = 0; i < ab.index.length; i++) lines[i] = `${ab.index[i]} ${ab.distance[i]}\n`;
+  return lines.join('');
+}
+
+/**
+ * The map file of `lbssd correspond` (docs/formats.md): one line per vertex of A, in A's vertex
+ * order, `"<0-based vertex of B>\n"`.
+ * @param {Uint32Array | number[]} map
+ */
+export function mapText(map) {
+  const lines = new Array(map.length);
+  for (let i = 0; i < map.length; i++) lines[i] = `${map[i]}\n`;
   return lines.join('');
 }

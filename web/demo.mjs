@@ -2,11 +2,11 @@
 // encoded and matched in the core module and measured against its ground truth, and the Web
 // Worker (web/worker.mjs: both modules) is started, so that nothing is fetched after the page
 // has loaded. Then a person may drop or pick two meshes of their own: the worker parses them,
-// computes their eigenpairs, encodes and matches; the page colours both shapes and offers the
-// correspondence as a text file. State for tests and the curious: `window.lbssdDemo`.
+// computes their eigenpairs, encodes, matches and refines the map as `lbssd correspond` does;
+// the page colours both shapes and offers the refined map and the raw matches as text files. State for tests and the curious: `window.lbssdDemo`.
 import { load } from './lbssd.mjs';
 import { readPack } from './pack.mjs';
-import { hitRate, top1Rate, mutualCount, positionColours, matchedColours, correspondenceText } from './correspondence.mjs';
+import { hitRate, top1Rate, mutualCount, positionColours, matchedColours, correspondenceText, mapText } from './correspondence.mjs';
 
 const $ = (id) => document.getElementById(id);
 const state = (window.lbssdDemo = { pack: null, own: null, progress: [] });
@@ -132,6 +132,7 @@ function showPackPair(lb, pack) {
   describePack(pack, summary);
   showNumbers(result, gt ? pack.meta.groundTruth : null);
   $('refinement').textContent = 'none (raw Hamming top-1 matches, as lbssd match)';
+  $('legend').textContent = 'Left: the query shape A, coloured by position. Right: the target B; each vertex takes the colour of its matched vertex of A, so matched vertices share a colour. Drag to rotate.';
   const colA = positionColours(a.positions);
   return show([a, b], [colA, matchedColours(colA, ba)], `${a.name} → ${b.name} (the pack's test pair)`);
 }
@@ -152,7 +153,9 @@ let worker = null;
 let workerReady = null;
 let modelBytes = null;
 const chosen = [null, null];
-let saved = null;
+let saved = { map: null, raw: null };
+/** What the own-mesh view shows: the refined map, or the raw matches (the toggle). */
+let ownView = null;
 
 function startWorker() {
   worker?.terminate();
@@ -187,8 +190,13 @@ function onWorkerMessage(ev) {
       $('progress-text').textContent = `${who}eigensolver: ${m.done} of at most ${m.total} Krylov vectors, ${m.converged} of ${m.wanted} eigenpairs converged${m.restarts ? `, ${m.restarts} restarts` : ''}`;
     } else {
       bar.removeAttribute('value');
-      const words = { parse: 'reading the file', operators: 'building the cotangent Laplacian', factor: 'factoring L − σM', refine: 'eigensolver: final refinement and checks', encode: 'encoding both shapes', match: 'matching', 'correspondence-refinement': 'refining the correspondence' };
-      $('progress-text').textContent = `${who}${words[m.stage] ?? m.stage}…`;
+      const words = { parse: 'reading the file', operators: 'building the cotangent Laplacian', factor: 'factoring L − σM', refine: 'eigensolver: final refinement and checks', encode: 'encoding both shapes', match: 'matching', 'correspondence-refinement': 'refining the correspondence (ZoomOut + orientation cue)' };
+      const steps = m.stage === 'correspondence-refinement' && m.total > 1 ? `: step ${m.done} of ${m.total}${m.converged ? `, ${m.converged} eigenfunctions` : ''}` : '';
+      if (steps) {
+        bar.max = m.total;
+        bar.value = m.done;
+      }
+      $('progress-text').textContent = `${who}${words[m.stage] ?? m.stage}${steps}…`;
     }
   } else if (m.type === 'error') {
     finishRun();
@@ -219,31 +227,56 @@ function showOwnResult(m) {
   const r = { names: [a.name, b.name], vertices: [a.vertices, b.vertices], codes, ab: m.ab, ba: m.ba, hit1: null, top1: null };
   r.mutual = mutualCount(m.ab, m.ba);
   r.timings = Object.fromEntries(
-    Object.entries({ parse: m.timings.parse, 'eigenpairs A': m.timings.eigen0, 'eigenpairs B': m.timings.eigen1, encode: m.timings.encode, match: m.timings.match }),
+    Object.entries({ parse: m.timings.parse, 'eigenpairs A': m.timings.eigen0, 'eigenpairs B': m.timings.eigen1, encode: m.timings.encode, match: m.timings.match, refinement: m.timings.refinement }),
   );
   r.eigenvalues = [a.eigenvalues, b.eigenvalues];
   r.maxResidual = [a.maxResidual, b.maxResidual];
   r.warnings = [a.warnings, b.warnings];
   r.checksums = [a.checksum, b.checksum];
+  r.refined = m.refined;
   state.own = r;
   showNumbers(r, null);
-  // With a refinement (worker.mjs, refineCorrespondence) the refined matches are shown and saved.
-  const final = m.refined ?? { ab: m.ab, ba: m.ba };
-  $('refinement').textContent = m.refined ? `${m.refined.method} (the colours and the saved file use the refined matches)` : 'not available in this build (raw Hamming top-1 matches, as lbssd match)';
-  const warn = [a, b].flatMap((s) => s.warnings.map((w) => `${s.name}: warning: ${w}`));
+  const f = m.refined;
+  const refinedOk = Boolean(f.map);
+  $('refinement').dataset.state = refinedOk ? (f.mirrored ? 'mirrored' : 'refined') : 'refused';
+  $('refinement').textContent = refinedOk
+    ? `${f.method} (lbssd correspond's defaults): mapped triangles: ${(100 * f.preserved).toFixed(1)}% of A's area keeps its orientation, ${(100 * f.reversed).toFixed(1)}% is turned over${f.mirrored ? ' — warning: the map turns most of A\'s triangles over: it is a mirror (left/right) map; check that both meshes\' faces point outward' : ''}`
+    : `not refined: ${f.error} — the raw Hamming matches are shown and saved`;
+  const warn = [a, b].flatMap((sh) => sh.warnings.map((w) => `${sh.name}: warning: ${w}`));
   $('progress-text').textContent = warn.join('\n');
   const stem = (n) => n.replace(/\.[^.]*$/, '');
-  saved = { name: `${stem(a.name)}_to_${stem(b.name)}.txt`, text: correspondenceText(final.ab) };
-  $('save').disabled = false;
-  const colA = positionColours(a.positions);
-  show([a, b], [colA, matchedColours(colA, final.ba)], `${a.name} → ${b.name} (your meshes)`).then(() =>
-    setStatus('result', `done: your ${a.vertices} + ${b.vertices} vertices matched in this page (eigenpairs in ${((m.timings.eigen0 + m.timings.eigen1) / 1000).toFixed(1)} s)`),
+  const base = `${stem(a.name)}_to_${stem(b.name)}`;
+  saved = {
+    map: refinedOk ? { name: `${base}.map.txt`, text: mapText(f.map) } : null,
+    raw: { name: `${base}.corr.txt`, text: correspondenceText(m.ab) },
+  };
+  $('save').disabled = !refinedOk;
+  $('save-raw').disabled = false;
+  $('show-raw').disabled = !refinedOk;
+  $('show-raw').checked = !refinedOk;
+  ownView = { a, b, map: refinedOk ? f.map : null, raw: m.ab.index };
+  showOwnView().then(() =>
+    setStatus('result', `done: your ${a.vertices} + ${b.vertices} vertices matched${refinedOk ? ' and refined' : ''} in this page (eigenpairs in ${((m.timings.eigen0 + m.timings.eigen1) / 1000).toFixed(1)} s)`),
   );
+}
+
+/**
+ * Draws the own meshes as `lbssd correspond --ply` colours them: B by position, each vertex of A
+ * with the colour of its image on B — through the refined map, or the raw matches (toggle).
+ */
+function showOwnView() {
+  const { a, b, map, raw } = ownView;
+  const useRaw = $('show-raw').checked || !map;
+  const colB = positionColours(b.positions);
+  $('legend').textContent = `Right: the target B, coloured by position. Left: the query A; each vertex takes the colour of its image on B under the ${useRaw ? 'raw Hamming matches (lbssd match)' : 'refined map (lbssd correspond)'}, so matched vertices share a colour. Drag to rotate.`;
+  document.body.dataset.view = useRaw ? 'raw' : 'refined';
+  return show([a, b], [matchedColours(colB, useRaw ? raw : map), colB], `${a.name} → ${b.name} (your meshes, ${useRaw ? 'raw matches' : 'refined map'})`);
 }
 
 async function runOwn() {
   $('error').hidden = true;
   $('save').disabled = true;
+  $('save-raw').disabled = true;
   $('run').disabled = true;
   $('cancel').hidden = false;
   $('progress').hidden = false;
@@ -299,16 +332,21 @@ function wireUploads() {
     startWorker().catch(() => {});
     setStatus('done', 'cancelled; the shapes on screen are unchanged');
   });
-  $('save').addEventListener('click', () => {
-    if (!saved) return;
-    const url = URL.createObjectURL(new Blob([saved.text], { type: 'text/plain' }));
+  const download = (file) => {
+    if (!file) return;
+    const url = URL.createObjectURL(new Blob([file.text], { type: 'text/plain' }));
     const a = document.createElement('a');
     a.href = url;
-    a.download = saved.name;
+    a.download = file.name;
     document.body.appendChild(a);
     a.click();
     a.remove();
     setTimeout(() => URL.revokeObjectURL(url), 10_000);
+  };
+  $('save').addEventListener('click', () => download(saved.map));
+  $('save-raw').addEventListener('click', () => download(saved.raw));
+  $('show-raw').addEventListener('change', () => {
+    if (ownView) showOwnView();
   });
 }
 

@@ -8,12 +8,12 @@ export declare class GeometryError extends Error {
   constructor(message: string);
 }
 
-/** Eigensolver stages of a progress report. */
-export declare const Stage: Readonly<{ 0: 'factor'; 1: 'lanczos'; 2: 'refine' }>;
+/** Stages of a progress report: the eigensolver's, and ZoomOut's. */
+export declare const Stage: Readonly<{ 0: 'factor'; 1: 'lanczos'; 2: 'refine'; 3: 'zoomout' }>;
 
-/** One progress report of the eigensolver. */
+/** One progress report of the eigensolver (or of ZoomOut: done / total steps, converged = basis size). */
 export interface Progress {
-  stage: 'factor' | 'lanczos' | 'refine' | string;
+  stage: 'factor' | 'lanczos' | 'refine' | 'zoomout' | string;
   /** Lanczos: basis vectors built since the start or the last restart. */
   done: number;
   /** Lanczos: the basis size at which the run restarts. */
@@ -44,6 +44,27 @@ export interface SpectrumResult {
   shift: number;
 }
 
+/** A dense map A → B from correspond(), as `lbssd correspond` computes it. */
+export interface MapResult {
+  /** One 0-based vertex of B per vertex of A (lbssd correspond's map.txt). */
+  map: Uint32Array;
+  /** The initial map (codes and the orientation cue), before ZoomOut. */
+  initial: Uint32Array;
+  /** Shares of A's area whose mapped triangles keep / turn over / collapse their orientation. */
+  preserved: number;
+  reversed: number;
+  degenerate: number;
+  /** reversed > preserved: a left/right mirror map. */
+  mirrored: boolean;
+}
+
+/** Codes as correspond() takes them (lbssd.mjs Descriptors fit). */
+export interface CodesLike {
+  bits: number;
+  /** bits/8 bytes per vertex, the core's serialised order. */
+  bytes: Uint8Array;
+}
+
 /** Instantiates the module (default: ./geometry.wasm next to geometry.mjs). */
 export declare function loadGeometry(source?: WasmSource): Promise<Geometry>;
 
@@ -56,6 +77,13 @@ export declare class Geometry {
   parseMesh(bytes: Uint8Array, name: string): MeshShape;
   /** Operators and the k smallest eigenpairs (lbssd spectrum -k K, one thread). @throws GeometryError */
   spectrum(shape: MeshShape, k: number, onProgress?: (p: Progress) => void): SpectrumResult;
+  /** Eigenpairs each spectrum needs for correspond() with a model of s eigenpairs: max(120, s). */
+  refineEigenpairs(modelEigenpairs: number): number;
+  /**
+   * The map A → B of `lbssd correspond` (codes → initial map with the orientation cue → ZoomOut →
+   * mirror check). @throws GeometryError (inconsistently oriented faces: the CLI's message)
+   */
+  correspond(a: MeshShape, b: MeshShape, codesA: CodesLike, codesB: CodesLike, options?: { cue?: boolean; onProgress?: (p: Progress) => void }): MapResult;
 }
 
 /** A parsed mesh (held by the module until release()). */

@@ -7,6 +7,7 @@
 //   const mesh = geo.parseMesh(bytes, 'pose.obj');          // throws GeometryError with the CLI's text
 //   const spec = geo.spectrum(mesh, 100, (p) => console.log(p.stage, p.done, p.total));
 //   // spec.eigenvalues: Float64Array k; spec.rows: Float32Array n·k, row-major (vertex-major)
+//   const map = geo.correspond(meshA, meshB, codesA, codesB);   // lbssd correspond's refined map
 //   mesh.release();
 //
 // It runs synchronously (seconds to minutes for large meshes): call it from a Web Worker
@@ -24,8 +25,8 @@ export class GeometryError extends Error {
   }
 }
 
-/** Eigensolver stages of a progress report (lbssd_geometry::progress::Stage). */
-export const Stage = Object.freeze({ 0: 'factor', 1: 'lanczos', 2: 'refine' });
+/** Stages of a progress report (lbssd_geometry::progress::Stage): the eigensolver's, and ZoomOut's. */
+export const Stage = Object.freeze({ 0: 'factor', 1: 'lanczos', 2: 'refine', 3: 'zoomout' });
 
 /**
  * Instantiates the geometry module. `source`: a URL or path (relative to this file), the module
@@ -160,6 +161,66 @@ export class Geometry {
       areaScale: stat(6),
       shift: stat(7),
     };
+  }
+
+  /**
+   * The eigenpairs each shape's spectrum needs for correspond() with a model of
+   * `modelEigenpairs` (lbssd correspond's: max(120, modelEigenpairs)).
+   * @param {number} modelEigenpairs
+   * @returns {number}
+   */
+  refineEigenpairs(modelEigenpairs) {
+    if (!(Number.isInteger(modelEigenpairs) && modelEigenpairs >= 1)) throw new RangeError(`modelEigenpairs must be a positive integer, got ${modelEigenpairs}`);
+    return this.#x.geo_refine_eigenpairs(modelEigenpairs);
+  }
+
+  /**
+   * The dense map A → B, exactly as `lbssd correspond A B --model M` computes it
+   * (lbssd_geometry::refine::mapping::correspond with its defaults: initial map from the codes
+   * with the orientation cue, ZoomOut 20 → 120 step 5 on 2,000 samples, orthogonal projection,
+   * then the mirror check). Both shapes need a spectrum() of at least refineEigenpairs(s) pairs.
+   * @param {MeshShape} a query shape A
+   * @param {MeshShape} b target shape B
+   * @param {{bits: number, bytes: Uint8Array}} codesA A's codes (lbssd.mjs Descriptors: bits/8 bytes per vertex)
+   * @param {{bits: number, bytes: Uint8Array}} codesB B's codes, same width
+   * @param {{cue?: boolean, onProgress?: (p: object) => void}} [options] cue: the orientation
+   *   cue (default true, the CLI's default; false is `--no-orientation`); onProgress: ZoomOut's
+   *   steps ({ stage: 'zoomout', done, total, converged: basis size, wanted: 120 })
+   * @returns {{map: Uint32Array, initial: Uint32Array, preserved: number, reversed: number, degenerate: number, mirrored: boolean}}
+   *   map: one vertex of B per vertex of A (lbssd correspond's map.txt); initial: the map of the
+   *   codes (and the cue) before ZoomOut; preserved / reversed / degenerate: shares of A's area
+   *   whose mapped triangles keep / turn over / collapse; mirrored: reversed > preserved
+   * @throws {GeometryError} the CLI's message (e.g. inconsistently oriented faces, naming the file)
+   */
+  correspond(a, b, codesA, codesB, options = {}) {
+    for (const s of [a, b]) if (!(s instanceof MeshShape)) throw new TypeError('correspond expects MeshShapes from parseMesh');
+    for (const c of [codesA, codesB]) if (!(c?.bytes instanceof Uint8Array) || !Number.isInteger(c.bits)) throw new TypeError('correspond expects codes { bits, bytes: Uint8Array }');
+    if (codesA.bits !== codesB.bits) throw new RangeError(`codes of ${codesA.bits} and ${codesB.bits} bits`);
+    const x = this.#x;
+    const pa = this.#copyIn(codesA.bytes);
+    let pb = 0;
+    let h = -1;
+    this.#onProgress = options.onProgress ?? null;
+    try {
+      pb = this.#copyIn(codesB.bytes);
+      h = x.geo_correspond(a.handle, b.handle, pa, codesA.bytes.length, pb, codesB.bytes.length, codesA.bits, options.cue === false ? 0 : 1);
+      if (h < 0) throw this.#error();
+      const n = x.geo_map_len(h);
+      const out = {
+        map: this.#view(Uint32Array, x.geo_map_entries(h, 0), n),
+        initial: this.#view(Uint32Array, x.geo_map_entries(h, 1), n),
+        preserved: x.geo_map_stat(h, 0),
+        reversed: x.geo_map_stat(h, 1),
+        degenerate: x.geo_map_stat(h, 2),
+        mirrored: x.geo_map_stat(h, 3) === 1,
+      };
+      return out;
+    } finally {
+      this.#onProgress = null;
+      if (h > 0) x.geo_release(h);
+      x.geo_free(pa);
+      if (pb) x.geo_free(pb);
+    }
   }
 
   /** @internal */

@@ -52,7 +52,9 @@ step "the meshes the browser uploads, and the native CLI on them (web/out/upload
 lbssd_bin="${CARGO_TARGET_DIR:-$(cd .. && pwd)/target}/debug/lbssd"
 rm -rf out/upload
 (cd .. && cargo run --quiet -p lbssd-trainer --example web_fixtures -- web/out/upload)
-k=$(node -e 'console.log(JSON.parse(require("fs").readFileSync("demo/expected.json","utf8")).eigenpairs)')
+s_model=$(node -e 'console.log(JSON.parse(require("fs").readFileSync("demo/expected.json","utf8")).eigenpairs)')
+# The page computes the eigenpairs `lbssd correspond` needs: max(its --k-end 120, the model's).
+k=$((s_model > 120 ? s_model : 120))
 (
     cd out/upload
     model=../../demo/model.lbssd
@@ -69,6 +71,14 @@ k=$(node -e 'console.log(JSON.parse(require("fs").readFileSync("demo/expected.js
         exit 1
     fi
     cat broken.stderr
+    # The refined map the page must reproduce (the CLI's defaults, spectra computed by it), and
+    # the CLI's refusal of a mesh with inconsistently oriented faces.
+    "$lbssd_bin" correspond worm_a.obj worm_b.ply --model "$model" -o map.txt | tee correspond.stdout
+    if "$lbssd_bin" correspond worm_flip.obj worm_b.ply --model "$model" -o flip.txt 2> flip.stderr; then
+        echo "error: lbssd correspond accepted worm_flip.obj" >&2
+        exit 1
+    fi
+    cat flip.stderr
 )
 
 step "node --test (JS API, pack, geometry module, npm package; the demo page in headless Chromium)"

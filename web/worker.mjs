@@ -11,8 +11,10 @@
 //   { type: 'error', file: 0|1|null, message }            the CLI's message; the run stops
 //   { type: 'result', shapes: [...], ab, ba, refined, timings }
 // Stages: 'parse', 'operators+factor' ('factor'), 'lanczos', 'refine' (the eigensolver's own
-// final step), 'encode', 'match', 'correspondence-refinement'.
-import { loadGeometry } from './geometry.mjs';
+// final step), 'encode', 'match', 'correspondence-refinement' (done / total: ZoomOut's steps).
+// Each spectrum has the eigenpairs `lbssd correspond` computes (max(120, the model's s):
+// geometry's refineEigenpairs); the codes use its first s, as the CLI's do.
+import { loadGeometry, GeometryError } from './geometry.mjs';
 import { load } from './lbssd.mjs';
 
 const ready = Promise.all([loadGeometry(), load()]).then(([geo, lb]) => {
@@ -32,19 +34,36 @@ class FileError extends Error {
 /** A trap of a WASM module (panic = abort, out of memory): its state is lost, restart it. */
 const isTrap = (e) => e instanceof WebAssembly.RuntimeError || e?.cause instanceof WebAssembly.RuntimeError;
 
+export const REFINEMENT_METHOD = 'ZoomOut + orientation cue';
+
 /**
- * The correspondence refinement step — the plug-in point for the correspondence issue's ZoomOut
- * (lbssd-geometry's refinement, not on this branch yet). It receives both spectra and the raw
- * Hamming matches (`ab`: A → B, `ba`: B → A, each `{ index, distance }`) and returns null when no
- * refinement is available (then the page shows and saves the raw matches, as `lbssd match`
- * does), or `{ method, ab, ba }` in the same shapes as the raw matches (`distance`: the Hamming
- * distance of the refined pair's codes, so the saved file keeps `lbssd match`'s format). The page
- * already uses them when present: it colours B by the refined `ba`, saves the refined `ab` and
- * names `method`. When the geometry module gains a refinement export, call it here through `geo`
- * (it runs in this worker, with its own progress stage 'correspondence-refinement').
+ * The correspondence refinement: `lbssd correspond`'s refined map A → B from both meshes, their
+ * spectra (held by the geometry module) and their codes, through geometry.wasm's correspond()
+ * (lbssd_geometry::refine::mapping::correspond, the function the CLI calls, with its defaults).
+ * Returns `{ method, map, initial, preserved, reversed, degenerate, mirrored }` (map: Uint32Array,
+ * one vertex of B per vertex of A), or `{ method: null, error }` when the geometry module refuses
+ * (a mesh whose faces are not consistently oriented: the CLI's message, which refuses too); the
+ * page then shows and saves the raw matches only. A trap (out of memory) is thrown on.
  */
-function refineCorrespondence(/* geo, spectra, raw */) {
-  return null;
+function refineCorrespondence(geo, meshes, codes) {
+  try {
+    const r = geo.correspond(meshes[0], meshes[1], codes[0], codes[1], {
+      onProgress: (p) => progress(null, 'correspondence-refinement', { done: p.done, total: p.total, converged: p.converged, wanted: p.wanted }),
+    });
+    return { method: REFINEMENT_METHOD, ...r };
+  } catch (e) {
+    if (isTrap(e) || !(e instanceof GeometryError)) throw e;
+    return { method: null, error: e.message };
+  }
+}
+
+/** Columns 0..s−1 of a row-major n × k Float32Array, as a row-major n × s one. */
+function firstColumns(rows, k, s) {
+  if (k === s) return rows;
+  const n = rows.length / k;
+  const out = new Float32Array(n * s);
+  for (let v = 0; v < n; v++) out.set(rows.subarray(v * k, v * k + s), v * s);
+  return out;
 }
 
 function progress(file, stage, p = {}) {
@@ -61,7 +80,8 @@ async function run({ files, model: modelBytes }) {
   try {
     const model = lb.loadModel(new Uint8Array(modelBytes));
     held.push(model);
-    const k = model.eigenpairs;
+    const s = model.eigenpairs;
+    const k = geo.refineEigenpairs(s);
     // Both files are parsed first, so that a bad second file is reported before minutes of work
     // on the first.
     files.forEach((f, i) => {
@@ -86,9 +106,10 @@ async function run({ files, model: modelBytes }) {
     });
     const t1 = performance.now();
     progress(null, 'encode');
-    const codes = spectra.map((s, i) => {
-      // The core encodes f32 eigenvalues and rows (what a .spec or pack holds, rounded).
-      const sp = lb.loadSpectrum(Float32Array.from(s.eigenvalues), s.rows);
+    const codes = spectra.map((sp0, i) => {
+      // The core encodes f32 eigenvalues and rows (what a .spec or pack holds, rounded): the
+      // first s of the k computed, as `lbssd correspond` encodes the first s of its k.
+      const sp = lb.loadSpectrum(Float32Array.from(sp0.eigenvalues.subarray(0, s)), firstColumns(sp0.rows, k, s));
       try {
         return model.encode(sp);
       } catch (e) {
@@ -103,10 +124,10 @@ async function run({ files, model: modelBytes }) {
     const ab = lb.match(codes[0], codes[1]);
     const ba = lb.match(codes[1], codes[0]);
     timings.match = performance.now() - t2;
-    // ── Correspondence refinement (ZoomOut) plugs in here ─────────────────────────────────
+    const t3 = performance.now();
     progress(null, 'correspondence-refinement');
-    const refined = refineCorrespondence(geo, spectra, { ab, ba });
-    // ───────────────────────────────────────────────────────────────────────────────────────
+    const refined = refineCorrespondence(geo, meshes, codes);
+    timings.refinement = performance.now() - t3;
     timings.total = performance.now() - t0;
     const shapes = meshes.map((m, i) => ({
       name: m.name,
@@ -116,14 +137,15 @@ async function run({ files, model: modelBytes }) {
       warnings: m.warnings,
       checksum: m.checksum.toString(16).padStart(16, '0'),
       eigenvalues: spectra[i].eigenvalues,
+      eigenpairs: k,
       maxResidual: spectra[i].maxResidual,
       orthogonalityError: spectra[i].orthogonalityError,
       codes: codes[i].bytes,
       bits: codes[i].bits,
     }));
     const transfer = [ab.index.buffer, ab.distance.buffer, ba.index.buffer, ba.distance.buffer];
-    if (refined) for (const x of [refined.ab, refined.ba]) transfer.push(x.index.buffer, x.distance.buffer);
-    for (const s of shapes) transfer.push(s.positions.buffer, s.faces.buffer, s.codes.buffer);
+    if (refined.map) transfer.push(refined.map.buffer, refined.initial.buffer);
+    for (const sh of shapes) transfer.push(sh.positions.buffer, sh.faces.buffer, sh.codes.buffer);
     postMessage({ type: 'result', shapes, ab, ba, refined, timings, model: model.summary }, transfer);
   } catch (e) {
     const file = e instanceof FileError ? e.file : null;

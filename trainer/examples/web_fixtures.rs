@@ -9,6 +9,9 @@
 //!   vertices each, same vertex ids; not among the demo's training or test poses), in two
 //!   formats so that both parsers run in the browser.
 //! - `broken.off`: an OFF file whose face names vertex 7 of a 4-vertex mesh (line 8).
+//! - `worm_flip.obj`: `worm_a.obj` with face 100 turned over (its last two corners swapped), so
+//!   that its faces are not consistently oriented: `lbssd correspond` refuses it with the
+//!   orientation cue, and so must the page.
 //!
 //! With `--bench` it writes the eigensolver benchmark's meshes instead (`web/bench-eigen.mjs`):
 //! `worm5k.off` (4,898 vertices) and `worm12k.off` (12,542 vertices), finer worms of the same
@@ -61,7 +64,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Ok(());
     }
     let p = WormParams::default();
-    write_obj(&dir.join("worm_a.obj"), &worm(&p, 20, 77))?;
+    let a = worm(&p, 20, 77);
+    write_obj(&dir.join("worm_a.obj"), &a)?;
+    let mut flipped = a.clone();
+    flipped.faces[100].swap(1, 2);
+    write_obj(&dir.join("worm_flip.obj"), &flipped)?;
     let mut ply = std::io::BufWriter::new(std::fs::File::create(dir.join("worm_b.ply"))?);
     write_ply_to(&mut ply, &worm(&p, 21, 77), None)?;
     ply.flush()?;
@@ -70,7 +77,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "OFF\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 1 7\n",
     )?;
     println!(
-        "wrote worm_a.obj, worm_b.ply, broken.off to {}",
+        "wrote worm_a.obj, worm_b.ply, broken.off, worm_flip.obj to {}",
         dir.display()
     );
     Ok(())

@@ -6,8 +6,10 @@
 // - two meshes uploaded through the file inputs (web/out/upload: worm_a.obj, worm_b.ply) give
 //   what `lbssd spectrum`, `lbssd encode` and `lbssd match` give on the same files with the same
 //   model: eigenvalues to 1e-10 relative, codes equal except bits whose native pre-activation is
-//   within PRE_ACTIVATION_TOLERANCE of zero, raw matches equal wherever both codes are; the saved
-//   file is the page's correspondence in the CLI's format;
+//   within PRE_ACTIVATION_TOLERANCE of zero, raw matches equal wherever both codes are; the
+//   refined map equals `lbssd correspond`'s map.txt (REFINED_MAP_TOLERANCE) and the page shows
+//   its orientation check with the CLI's numbers; both saved files are in the CLI's formats;
+// - a mesh with inconsistently oriented faces: the page shows the CLI's refusal and the raw matches;
 // - a broken file shows the CLI's error message; a mesh over the size limit is refused naming it;
 // - no request leaves the page's origin, and none at all is made after the page has loaded;
 // - the page works offline from `python3 -m http.server` and from the npm package (`npm pack`,
@@ -35,6 +37,15 @@ const shots = path.join(webRoot, 'out', 'screenshots');
  * differently from the batched one. Measured on the test pair: see web/README.md.
  */
 const PRE_ACTIVATION_TOLERANCE = 1e-3;
+/**
+ * Vertices of A whose refined image may differ from `lbssd correspond`'s when every code is
+ * equal: measured 0 of 1,682 on the test pair (web/README.md, "Browser against native"). The
+ * initial map is then computed from identical inputs except the odd descriptors, and ZoomOut's
+ * nearest-neighbour searches run in f32 on eigenvectors that differ from native in the last
+ * digits, so a near-tie could in principle go the other way; none does here, and the test
+ * asserts exactly that.
+ */
+const REFINED_MAP_TOLERANCE = 0;
 /** Eigenvalues: |λ_wasm − λ_native| ≤ 1e-10 · max(|λ_native|, 1) (λ₀ ≈ 0 of a closed mesh). */
 const EIGENVALUE_TOLERANCE = 1e-10;
 
@@ -104,6 +115,8 @@ after(async () => {
 });
 
 const expected = JSON.parse(await readFile(path.join(webRoot, 'demo', 'expected.json'), 'utf8'));
+/** Eigenpairs the page computes for a refined map: `lbssd correspond`'s max(120, s). */
+const refineK = Math.max(120, expected.eigenpairs);
 
 /**
  * Opens the page, waits until it has loaded (status "done"), and returns it with its request
@@ -185,7 +198,7 @@ test('the default page shows the trained pair with the native hit rates', async 
   await closeClean(page, log);
 });
 
-test('two uploaded meshes give what lbssd spectrum, encode and match give', async () => {
+test('two uploaded meshes give what lbssd spectrum, encode, match and correspond give', async () => {
   const base = await origin(webRoot);
   const { page, log } = await openPage(base);
   await page.setInputFiles('#file-a', path.join(upload, 'worm_a.obj'));
@@ -199,7 +212,13 @@ test('two uploaded meshes give what lbssd spectrum, encode and match give', asyn
   const progress = await page.evaluate(() => window.lbssdDemo.progress);
   const lanczos = progress.filter((p) => p.stage === 'lanczos');
   assert.ok(lanczos.length >= 4, `${lanczos.length} Lanczos progress reports`);
-  assert.ok(lanczos.every((p) => p.total > 0 && p.done <= p.total && p.wanted === expected.eigenpairs));
+  assert.ok(lanczos.every((p) => p.total > 0 && p.done <= p.total && p.wanted === refineK));
+  // ZoomOut's steps reach the page: 0 … 21 steps of the schedule 20 → 120 step 5, then the map
+  // of every vertex (the iterations run on 2,000 samples, more than this mesh has, so on all).
+  const zoom = progress.filter((p) => p.stage === 'correspondence-refinement' && p.total > 1);
+  assert.ok(zoom.length >= 10, `${zoom.length} refinement progress reports`);
+  assert.equal(zoom.at(-1).done, zoom.at(-1).total);
+  assert.equal(await page.getAttribute('body', 'data-view'), 'refined');
   assert.equal(await page.getAttribute('body', 'data-webgl'), 'ok');
   const cov = await coverage(page);
   assert.ok(cov[0] > 0.03 && cov[1] > 0.03, `shape coverage per half: ${cov}`);
@@ -215,6 +234,9 @@ test('two uploaded meshes give what lbssd spectrum, encode and match give', asyn
       abDistance: Array.from(o.ab.distance),
       checksums: o.checksums,
       vertices: o.vertices,
+      refined: Array.from(o.refined.map),
+      initial: Array.from(o.refined.initial),
+      method: o.refined.method,
     };
   });
   const names = ['worm_a', 'worm_b'];
@@ -270,8 +292,23 @@ test('two uploaded meshes give what lbssd spectrum, encode and match give', asyn
     assert.equal(own.ab[q], j, `query ${q}`);
     assert.equal(own.abDistance[q], d, `query ${q} distance`);
   });
+  // The refined map: lbssd correspond's map.txt on the same files and model.
+  const nativeMap = (await readFile(path.join(upload, 'map.txt'), 'utf8')).trimEnd().split('\n').map(Number);
+  assert.equal(nativeMap.length, own.vertices[0]);
+  assert.equal(own.method, 'ZoomOut + orientation cue');
+  const mapDiffers = nativeMap.filter((j, q) => own.refined[q] !== j).length;
+  const rawVsRefined = own.refined.filter((j, q) => own.ab[q] !== j).length;
+  if (flipped === 0) assert.ok(mapDiffers <= REFINED_MAP_TOLERANCE, `${mapDiffers} refined images differ from lbssd correspond's`);
+  // The orientation check as the CLI printed it.
+  const cli = (await readFile(path.join(upload, 'correspond.stdout'), 'utf8')).match(/([\d.]+)% of A's area keeps its orientation, ([\d.]+)% is turned over/);
+  assert.ok(cli, 'lbssd correspond printed its orientation check');
+  assert.match(await text(page, '#refinement'), new RegExp(`^ZoomOut \\+ orientation cue .*: ${cli[1].replace('.', '\\.')}% of A's area keeps its orientation, ${cli[2].replace('.', '\\.')}% is turned over`));
   const summary = {
     eigenvalueMaxRelDiff: worstEig,
+    eigenpairs: refineK,
+    refinedCompared: nativeMap.length,
+    refinedDiffering: mapDiffers,
+    refinedMovedFromRaw: rawVsRefined,
     bitsCompared: 2 * own.vertices[0] * bits,
     bitsWithinTolerance: nearZero,
     bitsFlipped: flipped,
@@ -284,15 +321,47 @@ test('two uploaded meshes give what lbssd spectrum, encode and match give', asyn
   await writeFile(path.join(webRoot, 'out', 'upload-vs-native.json'), JSON.stringify(summary, null, 1));
   assert.ok(compared >= 0.9 * nativeLines.length, `only ${compared} matches comparable`);
 
-  // The saved file: the page's raw matches in the CLI's format.
-  const [download] = await Promise.all([page.waitForEvent('download'), page.click('#save')]);
-  assert.equal(download.suggestedFilename(), 'worm_a_to_worm_b.txt');
-  const savedPath = path.join(webRoot, 'out', 'saved-correspondence.txt');
-  await download.saveAs(savedPath);
-  const saved = (await readFile(savedPath, 'utf8')).trimEnd().split('\n');
-  assert.equal(saved.length, own.vertices[0]);
-  saved.forEach((l, q) => assert.equal(l, `${own.ab[q]} ${own.abDistance[q]}`));
+  // The saved files: the refined map in lbssd correspond's format, the raw matches in lbssd match's.
+  const saveAs = async (button, name) => {
+    const [download] = await Promise.all([page.waitForEvent('download'), page.click(button)]);
+    assert.equal(download.suggestedFilename(), name);
+    const p = path.join(webRoot, 'out', name);
+    await download.saveAs(p);
+    return (await readFile(p, 'utf8')).trimEnd().split('\n');
+  };
+  const savedMap = await saveAs('#save', 'worm_a_to_worm_b.map.txt');
+  assert.equal(savedMap.length, own.vertices[0]);
+  savedMap.forEach((l, q) => assert.equal(l, `${own.refined[q]}`));
+  const savedRaw = await saveAs('#save-raw', 'worm_a_to_worm_b.corr.txt');
+  assert.equal(savedRaw.length, own.vertices[0]);
+  savedRaw.forEach((l, q) => assert.equal(l, `${own.ab[q]} ${own.abDistance[q]}`));
+  // The raw matches stay one click away.
+  await page.check('#show-raw');
+  assert.equal(await page.getAttribute('body', 'data-view'), 'raw');
+  await page.waitForTimeout(500); // a few animation frames
+  await page.screenshot({ path: path.join(shots, '3b-uploaded-raw.png') });
+  await page.uncheck('#show-raw');
+  assert.equal(await page.getAttribute('body', 'data-view'), 'refined');
 
+  await closeClean(page, log);
+});
+
+test('a mesh with inconsistently oriented faces: the CLI\'s refusal on the page, raw matches kept', async () => {
+  const base = await origin(webRoot);
+  const { page, log } = await openPage(base);
+  const cliError = (await readFile(path.join(upload, 'flip.stderr'), 'utf8')).trim();
+  assert.match(cliError, /^lbssd: error: worm_flip\.obj: faces are not consistently oriented/);
+  await page.setInputFiles('#file-a', path.join(upload, 'worm_flip.obj'));
+  await page.setInputFiles('#file-b', path.join(upload, 'worm_b.ply'));
+  await page.click('#run');
+  await page.waitForSelector('#status[data-state="result"], #status[data-state="failed"]', { timeout: 300_000 });
+  assert.equal(await page.getAttribute('#status', 'data-state'), 'result', await text(page, '#error'));
+  assert.equal(await page.getAttribute('#refinement', 'data-state'), 'refused');
+  assert.equal(await text(page, '#refinement'), `not refined: ${cliError.replace(/^lbssd: error: /, '')} — the raw Hamming matches are shown and saved`);
+  assert.equal(await page.getAttribute('body', 'data-view'), 'raw');
+  assert.equal(await page.isDisabled('#save'), true);
+  assert.equal(await page.isDisabled('#save-raw'), false);
+  await page.screenshot({ path: path.join(shots, '3c-inconsistent-orientation.png') });
   await closeClean(page, log);
 });
 
