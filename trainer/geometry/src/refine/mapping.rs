@@ -120,7 +120,7 @@ impl Start<'_> {
 /// assert_eq!((s[(0, 0)], s[(0, 1)], s[(0, 2)], s[(1, 7)]), (1.0, -1.0, 1.0, 1.0));
 /// ```
 pub fn signs_from_bytes(bytes: &[u8], bits: usize, count: usize) -> Result<Mat<f64>, MapError> {
-    if bits == 0 || bits % 8 != 0 {
+    if bits == 0 || !bits.is_multiple_of(8) {
         return Err(MapError::Descriptors(format!(
             "{bits}-bit codes: the width must be a positive multiple of 8"
         )));
