@@ -543,6 +543,7 @@ fn correspond<'py>(
             ..Default::default()
         }),
         cue: orientation.then(OrientationCue::default),
+        start: mapping::RefineStart::default(),
     };
     let mesh_a = arrays::mesh(v_a, f_a)?;
     let mesh_b = arrays::mesh(v_b, f_b)?;

@@ -6,6 +6,8 @@
 //! cargo run --release -p lbssd-trainer --example maps_tune -- [--tosca|--humans] DATA CACHE BITS VARIANT...
 //! ```
 //!
+//! `--scape-cv1`/`--scape-cv2`: the 2-fold split of SCAPE's training poses of
+//! `docs/correspondence.md` ("Robust refinement"), 15 pairs each.
 //! SCAPE (default): LBSSD trained on 9 of the 12 training poses, the 3 pairs among mesh012, 042
 //! and 066 scored. `--tosca`: trained on the TOSCA protocol's training shapes less dog and
 //! horse7/15; scored on dog0–2, horse7–15 and michael0–1. `--humans`: trained on SCAPE's 12
@@ -15,14 +17,17 @@
 //! Each `VARIANT` is `key=value` overrides: `start` (`lbssd` or `wks`), `refine` (`true`/`false`),
 //! `k0`, `kend`, `step`, `samples` (the schedule), `cue` (`true`/`false`), `iw` and `rw` (the
 //! cue's weights in the initial map and in the refinement), `times`, `eig`, `smooth` (the odd
-//! descriptors), `seed` (the model's). Prints per pair the mean geodesic error (fraction of the
+//! descriptors), `seed` (the model's), `noise` (with `start=truth`: the share of vertices
+//! sent elsewhere), `init` (`points`, `fmap` or `best`: the refinement's
+//! start), `fk`, `mu`, `ow` (the functional-map start's basis size, Laplacian weight and odd
+//! weight). Prints per pair the mean geodesic error (fraction of the
 //! diameter), whether it fails (> 0.10) and whether the map is mirrored, then the means.
 
 use lbssd_trainer::evaluation::dataset::{load_class, Dataset, SCAPE_CLASS};
 use lbssd_trainer::evaluation::geodesics::eval_geodesics;
 use lbssd_trainer::evaluation::map_eval::score_map;
 use lbssd_trainer::evaluation::mapping::{
-    correspond, CorrespondParams, MapShape, OrientationCue, Start,
+    correspond, CorrespondParams, FmapStart, MapShape, OrientationCue, RefineStart, Start,
 };
 use lbssd_trainer::evaluation::methods::{fit_method, spectral_descriptor, Fitted, MethodKind};
 use lbssd_trainer::evaluation::prepare::prepare;
@@ -125,6 +130,18 @@ fn split(which: &str, ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
                 recipe: TrainConfig::transfer_recipe,
             }
         }
+        "--scape-cv1" | "--scape-cv2" => {
+            // docs/correspondence.md, "Robust refinement": SCAPE's training poses alternately
+            // into two halves; fold 1 trains on O and scores E's 15 pairs, fold 2 the reverse.
+            let (e, o): (&[u32], &[u32]) = (&[0, 12, 30, 42, 54, 66], &[6, 24, 36, 48, 60, 70]);
+            let (train, val) = if which == "--scape-cv1" { (o, e) } else { (e, o) };
+            Validation {
+                train: scape_poses(ds, train, cache)?,
+                val: scape_poses(ds, val, cache)?,
+                pairs: pairs_among(&[0..6]),
+                recipe: TrainConfig::default_recipe,
+            }
+        }
         _ => Validation {
             train: scape_poses(ds, &[0, 6, 24, 30, 36, 48, 54, 60, 70], cache)?,
             val: scape_poses(ds, &[12, 42, 66], cache)?,
@@ -137,7 +154,7 @@ fn split(which: &str, ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
 fn main() -> Result<(), Error> {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
     let which = match args.first().map(String::as_str) {
-        Some(f @ ("--tosca" | "--humans")) => {
+        Some(f @ ("--tosca" | "--humans" | "--scape-cv1" | "--scape-cv2")) => {
             let f = f.to_string();
             args.remove(0);
             f
@@ -165,7 +182,9 @@ fn main() -> Result<(), Error> {
     let mut models: Vec<(u64, TrainedModel)> = Vec::new();
     for spec in &args[3..] {
         let (mut zo, mut cue) = (ZoomOutParams::default(), OrientationCue::default());
+        let (mut fstart, mut start_kind) = (FmapStart::default(), "points");
         let (mut refine, mut use_cue, mut start, mut seed) = (true, true, "lbssd", 1u64);
+        let mut noise = 0.0f64;
         for kv in spec.split_whitespace() {
             let (k, val) = kv.split_once('=').ok_or(format!("{kv}: not key=value"))?;
             match k {
@@ -190,12 +209,22 @@ fn main() -> Result<(), Error> {
                 "eig" => cue.odd.eigenpairs = val.parse()?,
                 "smooth" => cue.odd.smooth = val.parse()?,
                 "seed" => seed = val.parse()?,
+                "noise" => noise = val.parse()?,
+                "init" => start_kind = if val == "fmap" { "fmap" } else if val == "best" { "best" } else { "points" },
+                "fk" => fstart.fit.k = val.parse()?,
+                "mu" => fstart.fit.laplacian = val.parse()?,
+                "ow" => fstart.odd_weight = val.parse()?,
                 other => return Err(format!("unknown key {other}").into()),
             }
         }
         let params = CorrespondParams {
             refine: refine.then_some(zo),
             cue: use_cue.then_some(cue),
+            start: match start_kind {
+                "fmap" => RefineStart::Fmap(fstart),
+                "best" => RefineStart::Best(fstart),
+                _ => RefineStart::Pointwise,
+            },
         };
         let descs: Vec<Start<'_>>;
         let wks: Vec<faer::Mat<f64>>;
@@ -246,7 +275,13 @@ fn main() -> Result<(), Error> {
             let t = Instant::now();
             let c = if start == "truth" {
                 // The ground truth (same vertex ids) as the initial map: the refinement's floor.
-                let init: Vec<u32> = (0..v.val[i].mesh.vertices.len() as u32).collect();
+                // `noise`: that share of the vertices (every ⌈1/noise⌉-th, deterministic) sent to
+                // a vertex a fixed stride away instead (a perturbed ground truth).
+                let n = v.val[i].mesh.vertices.len() as u32;
+                let every = if noise > 0.0 { (1.0 / noise).ceil() as u32 } else { 0 };
+                let init: Vec<u32> = (0..n)
+                    .map(|x| if every > 0 && x % every == 0 { (x + n / 3) % n } else { x })
+                    .collect();
                 let zo = params.refine.unwrap_or_default();
                 let map = lbssd_trainer::geometry::refine::zoomout(
                     lbssd_trainer::geometry::refine::SpectralShape {
@@ -271,6 +306,8 @@ fn main() -> Result<(), Error> {
                     initial: init,
                     map,
                     seconds: (0.0, 0.0),
+                    energy: None,
+                    from_fmap: false,
                 }
             } else {
                 correspond(&shapes[i], &shapes[j], descs[i], descs[j], &params)?
@@ -284,13 +321,16 @@ fn main() -> Result<(), Error> {
             fail += usize::from(s.failed());
             mirror += usize::from(c.orientation.is_mirrored());
             line += &format!(
-                " {}-{} {:.3} ({:.3} of √area){}{}",
+                "\n    {}-{} {:.4} (initial {:.3}; {:.4} of √area; energy {:.4}){}{}{}",
                 v.val[i].name,
                 v.val[j].name,
                 s.mean_error,
+                s0.mean_error,
                 s.mean_error_area,
-                if s.failed() { "F" } else { "" },
-                if c.orientation.is_mirrored() { "M" } else { "" }
+                c.energy.unwrap_or(f64::NAN),
+                if c.from_fmap { " fmap" } else { "" },
+                if s.failed() { " F" } else { "" },
+                if c.orientation.is_mirrored() { " M" } else { "" }
             );
         }
         let n = v.pairs.len() as f64;

@@ -2,14 +2,16 @@
 //! itself converges to the identity; a mirrored copy is detected as mirrored, and the
 //! reflection-odd descriptors change sign on it (and nowhere else: not under a rigid motion, not
 //! when every face is turned inward). The shape is the demo's bumpy sphere, which has no
-//! symmetry, so the identity is the only near-isometry.
+//! symmetry, so the identity is the only near-isometry. A functional map fitted from descriptors
+//! (smooth functions of the coordinates) is the identity on the same shape and starts a
+//! refinement that finds the identity map on a re-triangulated copy.
 
 use lbssd_core::SplitMix64;
 use lbssd_geometry::eigen::EigenParams;
 use lbssd_geometry::mesh::Mesh;
 use lbssd_geometry::refine::{
-    check_orientation, map_orientation, odd_descriptors, zoomout, OddParams, SpectralShape,
-    ZoomOutParams,
+    check_orientation, fit_descriptor_fmap, map_orientation, odd_descriptors, pointwise_from_fmap,
+    zoomout, FmapFit, OddParams, RefineError, SpectralShape, ZoomOutParams,
 };
 use lbssd_geometry::shapes::bumpy::bumpy_sphere;
 use lbssd_geometry::spectrum::{compute, Computed};
@@ -249,4 +251,130 @@ fn odd_descriptors_ignore_rigid_motion_and_face_direction() {
             }
         }
     }
+}
+
+/// Monomials of degree 1–3 of the vertex coordinates (19 smooth extrinsic functions, equal on
+/// any copy with the same vertex positions).
+fn monomials(mesh: &Mesh) -> faer::Mat<f64> {
+    let mut exps = Vec::new();
+    for i in 0..4u32 {
+        for j in 0..4u32 {
+            for k in 0..4u32 {
+                if (1..=3).contains(&(i + j + k)) {
+                    exps.push((i, j, k));
+                }
+            }
+        }
+    }
+    faer::Mat::from_fn(mesh.vertices.len(), exps.len(), |v, c| {
+        let p = mesh.vertices[v];
+        let (i, j, k) = exps[c];
+        p[0].powi(i as i32) * p[1].powi(j as i32) * p[2].powi(k as i32)
+    })
+}
+
+#[test]
+fn a_descriptor_fit_on_the_same_shape_is_the_identity() {
+    // Identical shapes and descriptors: C = I has zero energy (the commutativity weights vanish
+    // on the diagonal), so it is the minimiser.
+    let a = bumpy_sphere(3);
+    let sa = spectrum(&a, 30);
+    let d = monomials(&a);
+    assert_eq!(d.ncols(), 19);
+    let w = vec![1.0; d.ncols()];
+    for laplacian in [0.0, 0.01, 1.0] {
+        let fit = FmapFit { k: 15, laplacian };
+        let v = &sa.record.values;
+        let c = fit_descriptor_fmap(shape(&sa), shape(&sa), v, v, d.as_ref(), d.as_ref(), &w, &fit)
+            .unwrap();
+        let mut worst = 0.0f64;
+        for i in 0..15 {
+            for j in 0..15 {
+                let e = if i == j { 1.0 } else { 0.0 };
+                worst = worst.max((c[(i, j)] - e).abs());
+            }
+        }
+        assert!(worst < 1e-6, "μ {laplacian}: |C − I| up to {worst}");
+    }
+}
+
+#[test]
+fn a_descriptor_fit_on_a_retriangulated_copy_recovers_the_identity_map() {
+    // Near-isometric copy: separately computed bases (signs, near-degenerate rotations), so C is
+    // an orthogonal-looking matrix rather than I; the map it induces, refined, is the identity.
+    let a = bumpy_sphere(4);
+    let b = retriangulate(&a);
+    let (sa, sb) = (spectrum(&a, 60), spectrum(&b, 60));
+    let (da, db) = (monomials(&a), monomials(&b));
+    let w = vec![1.0; da.ncols()];
+    let fit = FmapFit {
+        k: 12,
+        laplacian: 0.01,
+    };
+    let (va, vb) = (&sa.record.values, &sb.record.values);
+    let c = fit_descriptor_fmap(shape(&sa), shape(&sb), va, vb, da.as_ref(), db.as_ref(), &w, &fit)
+        .unwrap();
+    // Cᵀ C ≈ I (the functional map of an isometry between orthonormal bases).
+    let mut worst = 0.0f64;
+    for i in 0..12 {
+        for j in 0..12 {
+            let g: f64 = (0..12).map(|r| c[(r, i)] * c[(r, j)]).sum();
+            worst = worst.max((g - if i == j { 1.0 } else { 0.0 }).abs());
+        }
+    }
+    assert!(worst < 0.1, "|CᵀC − I| up to {worst}");
+    let start = pointwise_from_fmap(shape(&sa), shape(&sb), c.as_ref(), None).unwrap();
+    let ring0 = within_one_ring(&a, &start);
+    assert!(ring0 > 0.3, "{ring0} of the start within one ring");
+    let params = ZoomOutParams {
+        k_start: 12,
+        k_end: 50,
+        step: 3,
+        samples: 0,
+        ..ZoomOutParams::default()
+    };
+    let r = zoomout(shape(&sa), shape(&sb), &start, &params, None).unwrap();
+    let ring = within_one_ring(&a, &r.map);
+    assert!(ring > 0.99, "{ring} of the refined map within one ring");
+    assert!(r.energy.is_finite() && r.energy >= 0.0);
+    // On the shape itself, from the identity, the final map is its own functional map's map:
+    // the energy is zero.
+    let ids: Vec<u32> = (0..a.vertices.len() as u32).collect();
+    let same = zoomout(shape(&sa), shape(&sa), &ids, &params, None).unwrap();
+    assert_eq!(same.map, ids);
+    assert!(same.energy < 1e-12, "energy {}", same.energy);
+}
+
+#[test]
+fn descriptor_fit_inputs_of_the_wrong_size_are_errors() {
+    let a = bumpy_sphere(2);
+    let sa = spectrum(&a, 20);
+    let d = monomials(&a);
+    let v = &sa.record.values;
+    let w = vec![1.0; d.ncols()];
+    let fit = |k| FmapFit { k, laplacian: 0.01 };
+    let run = |dd: faer::MatRef<'_, f64>, w: &[f64], f: FmapFit| {
+        fit_descriptor_fmap(shape(&sa), shape(&sa), v, v, d.as_ref(), dd, w, &f)
+    };
+    assert!(matches!(
+        run(d.as_ref(), &w, fit(21)),
+        Err(RefineError::BasisTooSmall { needed: 21, have: 20 })
+    ));
+    assert!(matches!(
+        run(d.subcols(0, 3), &w, fit(10)),
+        Err(RefineError::Length { .. })
+    ));
+    assert!(matches!(
+        run(d.as_ref(), &w[1..], fit(10)),
+        Err(RefineError::Length { .. })
+    ));
+    assert!(matches!(
+        run(d.as_ref(), &w, FmapFit { k: 10, laplacian: f64::NAN }),
+        Err(RefineError::Schedule(_))
+    ));
+    let c = faer::Mat::<f64>::zeros(10, 9);
+    assert!(matches!(
+        pointwise_from_fmap(shape(&sa), shape(&sa), c.as_ref(), None),
+        Err(RefineError::Length { .. })
+    ));
 }

@@ -207,6 +207,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
                 }),
                 cue: (!raw && !no_orientation)
                     .then(crate::evaluation::mapping::OrientationCue::default),
+                start: crate::evaluation::mapping::RefineStart::default(),
             };
             let job = correspond::CorrespondJob {
                 model: &model,

@@ -19,9 +19,9 @@
 use crate::encoding::codes::Codes;
 use crate::geometry::mesh::Mesh;
 use crate::geometry::refine::{
-    check_orientation, map_orientation, nearest_rows, odd_descriptors, zoomout, Cue,
-    MapOrientation, OddParams, OrientationError, OrientationReport, RefineError, SpectralShape,
-    ZoomOutParams,
+    check_orientation, fit_descriptor_fmap, map_orientation, nearest_rows, odd_descriptors,
+    pointwise_from_fmap, zoomout, Cue, FmapFit, MapOrientation, OddParams, OrientationError,
+    OrientationReport, RefineError, SpectralShape, ZoomOutParams,
 };
 use faer::{Mat, MatRef};
 use std::time::Instant;
@@ -127,6 +127,48 @@ impl Default for OrientationCue {
     }
 }
 
+/// A functional-map start for the refinement: `C` fitted from the descriptors
+/// ([`fit_descriptor_fmap`]) with the descriptors' columns (total weight 1) and, with the cue,
+/// the reflection-odd columns (total weight [`FmapStart::odd_weight`]); the pointwise map it
+/// induces (with the cue columns as in the refinement) starts ZoomOut.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FmapStart {
+    /// The fit's basis size and Laplacian weight.
+    pub fit: FmapFit,
+    /// Total weight of the reflection-odd columns against the descriptors' (each group's
+    /// squared weights sum to its weight squared; ignored without the cue).
+    pub odd_weight: f64,
+}
+
+impl Default for FmapStart {
+    /// [`FmapFit::default`], odd weight 1.
+    fn default() -> Self {
+        FmapStart {
+            fit: FmapFit::default(),
+            odd_weight: 1.0,
+        }
+    }
+}
+
+/// Where the refinement starts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RefineStart {
+    /// From the initial pointwise map (nearest descriptors).
+    Pointwise,
+    /// From the pointwise map of a functional map fitted to the descriptors.
+    Fmap(FmapStart),
+    /// Both; the refined map with the lower [`crate::geometry::refine::Refined::energy`] is
+    /// kept (an intrinsic criterion: no ground truth).
+    Best(FmapStart),
+}
+
+impl Default for RefineStart {
+    /// [`RefineStart::Pointwise`].
+    fn default() -> Self {
+        RefineStart::Pointwise
+    }
+}
+
 /// How [`correspond`] runs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CorrespondParams {
@@ -135,6 +177,8 @@ pub struct CorrespondParams {
     /// The orientation cue; `None`: intrinsic only (a mirror map is then as good as the right
     /// one).
     pub cue: Option<OrientationCue>,
+    /// Where the refinement starts (ignored without refinement).
+    pub start: RefineStart,
 }
 
 impl Default for CorrespondParams {
@@ -144,6 +188,7 @@ impl Default for CorrespondParams {
         CorrespondParams {
             refine: Some(ZoomOutParams::default()),
             cue: Some(OrientationCue::default()),
+            start: RefineStart::default(),
         }
     }
 }
@@ -159,6 +204,11 @@ pub struct Correspondence {
     pub orientation: MapOrientation,
     /// Seconds spent: initial map (odd descriptors included), refinement.
     pub seconds: (f64, f64),
+    /// The refinement's final [`crate::geometry::refine::Refined::energy`] (`None` for a raw
+    /// map).
+    pub energy: Option<f64>,
+    /// Whether the kept refinement started from the fitted functional map.
+    pub from_fmap: bool,
 }
 
 /// Why [`correspond`] failed.
@@ -291,7 +341,7 @@ pub fn correspond(
     let initial = nearest_rows(qa.as_ref(), qb.as_ref());
     let init_seconds = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let map = match params.refine {
+    let (map, energy, from_fmap) = match params.refine {
         Some(zo) => {
             let cue = odd
                 .as_ref()
@@ -301,9 +351,43 @@ pub fn correspond(
                     b: ob.as_ref(),
                     weight: c.refine_weight / (oa.ncols().max(1) as f64).sqrt(),
                 });
-            zoomout(a.spectral(), b.spectral(), &initial, &zo, cue)?.map
+            let from_points = || zoomout(a.spectral(), b.spectral(), &initial, &zo, cue);
+            let from_fmap = |f: &FmapStart| -> Result<_, MapError> {
+                let odd_cols = odd.as_ref().map(|(oa, ob, _)| (oa, ob));
+                let (da, db, w) = fit_columns(&fa, &fb, odd_cols, f.odd_weight);
+                let c = fit_descriptor_fmap(
+                    a.spectral(),
+                    b.spectral(),
+                    a.values,
+                    b.values,
+                    da.as_ref(),
+                    db.as_ref(),
+                    &w,
+                    &f.fit,
+                )?;
+                let start = pointwise_from_fmap(a.spectral(), b.spectral(), c.as_ref(), cue)?;
+                Ok(zoomout(a.spectral(), b.spectral(), &start, &zo, cue)?)
+            };
+            match params.start {
+                RefineStart::Pointwise => {
+                    let r = from_points()?;
+                    (r.map, Some(r.energy), false)
+                }
+                RefineStart::Fmap(f) => {
+                    let r = from_fmap(&f)?;
+                    (r.map, Some(r.energy), true)
+                }
+                RefineStart::Best(f) => {
+                    let (p, q) = (from_points()?, from_fmap(&f)?);
+                    if q.energy < p.energy {
+                        (q.map, Some(q.energy), true)
+                    } else {
+                        (p.map, Some(p.energy), false)
+                    }
+                }
+            }
         }
-        None => initial.clone(),
+        None => (initial.clone(), None, false),
     };
     let refine_seconds = t.elapsed().as_secs_f64();
     Ok(Correspondence {
@@ -311,5 +395,36 @@ pub fn correspond(
         map,
         initial,
         seconds: (init_seconds, refine_seconds),
+        energy,
+        from_fmap,
     })
+}
+
+/// The descriptor columns of a functional-map fit and their weights: `fa`/`fb` (each column
+/// `1/√d`, total weight 1), then the odd columns if any (each `odd_weight/√c`).
+fn fit_columns(
+    fa: &Mat<f64>,
+    fb: &Mat<f64>,
+    odd: Option<(&Mat<f64>, &Mat<f64>)>,
+    odd_weight: f64,
+) -> (Mat<f64>, Mat<f64>, Vec<f64>) {
+    let d = fa.ncols();
+    let mut w = vec![1.0 / (d.max(1) as f64).sqrt(); d];
+    match odd {
+        None => (fa.clone(), fb.clone(), w),
+        Some((oa, ob)) => {
+            let c = oa.ncols();
+            w.extend(std::iter::repeat_n(odd_weight / (c.max(1) as f64).sqrt(), c));
+            let join = |x: &Mat<f64>, o: &Mat<f64>| {
+                Mat::from_fn(x.nrows(), d + c, |i, k| {
+                    if k < d {
+                        x[(i, k)]
+                    } else {
+                        o[(i, k - d)]
+                    }
+                })
+            };
+            (join(fa, oa), join(fb, ob), w)
+        }
+    }
 }

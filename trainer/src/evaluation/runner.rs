@@ -5,7 +5,7 @@
 use super::error::ExperimentError;
 use super::geodesics::eval_geodesics_with;
 use super::map_eval::{queries_of, score_map, MapKind, MapResult};
-use super::mapping::{correspond, CorrespondParams, MapShape, OrientationCue, Start};
+use super::mapping::{correspond, CorrespondParams, MapShape, OrientationCue, RefineStart, Start};
 use super::methods::Descriptors;
 use super::methods::{describe_all, fit_method, Fitted, MethodKind};
 use super::pair::{evaluate_pair, PairResult, PairTruth};
@@ -49,6 +49,8 @@ pub struct MapPlan {
     pub refine: ZoomOutParams,
     /// The orientation cue of the oriented rows.
     pub cue: OrientationCue,
+    /// Where the refined rows' refinement starts.
+    pub start: RefineStart,
 }
 
 impl Default for MapPlan {
@@ -57,6 +59,7 @@ impl Default for MapPlan {
         MapPlan {
             refine: ZoomOutParams::default(),
             cue: OrientationCue::default(),
+            start: RefineStart::default(),
         }
     }
 }
@@ -66,10 +69,12 @@ fn map_kinds(method: MethodKind, plan: &MapPlan) -> Vec<(MapKind, CorrespondPara
     let refined = CorrespondParams {
         refine: Some(plan.refine),
         cue: None,
+        start: plan.start,
     };
     let oriented = CorrespondParams {
         refine: Some(plan.refine),
         cue: Some(plan.cue),
+        start: plan.start,
     };
     match method {
         MethodKind::Lbssd => vec![
@@ -78,6 +83,7 @@ fn map_kinds(method: MethodKind, plan: &MapPlan) -> Vec<(MapKind, CorrespondPara
                 CorrespondParams {
                     refine: None,
                     cue: None,
+                    start: plan.start,
                 },
             ),
             (MapKind::LbssdRefined, refined),

@@ -5,6 +5,9 @@
 //!   map from the pointwise map with the mass matrix, pointwise map from the functional map by
 //!   nearest neighbours, the basis growing from `k_start` to `k_end` ([`ZoomOutParams`]);
 //!   optionally with extra columns in every search ([`Cue`]).
+//! - [`fmap`]: a functional map fitted from descriptors (descriptor preservation and Laplacian
+//!   commutativity, [`fit_descriptor_fmap`]) and the pointwise map it induces, a start for
+//!   [`zoomout()`].
 //! - [`knn`]: the nearest-neighbour search (blocked brute force on faer's GEMM, [`PointSet`]).
 //! - [`orientation`]: consistent face orientation ([`check_orientation`]), reflection-odd
 //!   descriptors ([`odd_descriptors`]) and the orientation of a map's triangles
@@ -14,10 +17,12 @@
 //! Builds for `wasm32-unknown-unknown` without the `parallel` feature (the only parallel loop,
 //! over blocks of queries, goes through the crate's `par` module).
 
+pub mod fmap;
 pub mod knn;
 pub mod orientation;
 pub mod zoomout;
 
+pub use fmap::{fit_descriptor_fmap, pointwise_from_fmap, FmapFit};
 pub use knn::{nearest_rows, PointSet};
 pub use orientation::{
     check_orientation, map_orientation, odd_descriptors, MapOrientation, OddParams,

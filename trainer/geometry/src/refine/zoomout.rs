@@ -115,6 +115,12 @@ pub struct Refined {
     pub fmap: Mat<f64>,
     /// The basis sizes of the steps that ran.
     pub schedule: Vec<usize>,
+    /// The objective of the last nearest-neighbour search, needing no ground truth: the
+    /// mass-weighted mean over every vertex `i` of A of `‖[Φ_A[i, :k_end] C, w·cue_A(i)] −
+    /// [Φ_B[T(i), :k_end], w·cue_B(T(i))]‖²` (how far the final map is from being the map of its
+    /// own functional map). Lower is better; comparable between runs on the same two shapes
+    /// with the same `k_end` and cue.
+    pub energy: f64,
 }
 
 /// Refines the pointwise map `init: A → B` (one index into B per vertex of A) by ZoomOut (the
@@ -154,16 +160,17 @@ pub fn zoomout(
     let mut map_s: Vec<u32> = sample.iter().map(|&i| init[i]).collect();
     let schedule = params.schedule();
     let mut fmap = Mat::zeros(0, 0);
+    let mut energy = 0.0;
     for &k in &schedule {
         crate::interrupt::check().map_err(|_| RefineError::Interrupted)?;
         fmap = fit_fmap(a, b, &sample, &map_s, k)?;
         if params.orthogonal {
             fmap = nearest_orthogonal(&fmap)?;
         }
-        map_s = recover(a, b, &sample, &fmap, k, cue);
+        (map_s, energy) = recover(a, b, &sample, &fmap, k, cue);
     }
-    let map = if sample.len() == na {
-        map_s
+    let (map, energy) = if sample.len() == na {
+        (map_s, energy)
     } else {
         let k = params.k_end;
         fmap = fit_fmap(a, b, &sample, &map_s, k)?;
@@ -177,6 +184,7 @@ pub fn zoomout(
         map,
         fmap,
         schedule,
+        energy,
     })
 }
 
@@ -300,7 +308,7 @@ fn nearest_orthogonal(c: &Mat<f64>) -> Result<Mat<f64>, RefineError> {
 }
 
 /// `T(i) = argmin_j ‖[(Φ_A[i, :k] C), w·cue_A(i)] − [Φ_B[j, :k], w·cue_B(j)]‖` for every `i` of
-/// `rows`.
+/// `rows`, and the mass-weighted mean of the squared distances to the chosen images.
 fn recover(
     a: SpectralShape<'_>,
     b: SpectralShape<'_>,
@@ -308,37 +316,19 @@ fn recover(
     fmap: &Mat<f64>,
     k: usize,
     cue: Option<Cue<'_>>,
-) -> Vec<u32> {
-    let c = cue.map_or(0, |c| c.a.ncols());
-    let wt = cue.map_or(0.0, |c| c.weight);
-    let pa = Mat::from_fn(rows.len(), k, |r, col| a.vectors[(rows[r], col)]);
-    let mut q = Mat::<f64>::zeros(rows.len(), k + c);
-    matmul(
-        q.as_mut().subcols_mut(0, k),
-        Accum::Replace,
-        pa.as_ref(),
-        fmap.as_ref(),
-        1.0,
-        Par::Seq,
-    );
-    let nb = b.vectors.nrows();
-    let mut pts = Mat::<f64>::zeros(nb, k + c);
-    pts.as_mut()
-        .subcols_mut(0, k)
-        .copy_from(b.vectors.subcols(0, k));
-    if let Some(cue) = cue {
-        for (r, &i) in rows.iter().enumerate() {
-            for col in 0..c {
-                q[(r, k + col)] = wt * cue.a[(i, col)];
-            }
-        }
-        for j in 0..nb {
-            for col in 0..c {
-                pts[(j, k + col)] = wt * cue.b[(j, col)];
-            }
-        }
+) -> (Vec<u32>, f64) {
+    debug_assert_eq!(fmap.nrows(), k);
+    let (q, pts) = super::fmap::search_rows(a, b, Some(rows), fmap.as_ref(), cue);
+    let map = PointSet::new(pts.as_ref()).nearest(q.as_ref());
+    let (mut num, mut den) = (0.0, 0.0);
+    for (r, (&i, &j)) in rows.iter().zip(&map).enumerate() {
+        let d2: f64 = (0..q.ncols())
+            .map(|c| (q[(r, c)] - pts[(j as usize, c)]).powi(2))
+            .sum();
+        num += a.mass[i] * d2;
+        den += a.mass[i];
     }
-    PointSet::new(pts.as_ref()).nearest(q.as_ref())
+    (map, if den > 0.0 { num / den } else { 0.0 })
 }
 
 /// `count` farthest points of the rows of `x` (Euclidean in the row space), from row 0. In the
