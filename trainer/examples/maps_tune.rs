@@ -134,7 +134,11 @@ fn split(which: &str, ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
             // docs/correspondence.md, "Robust refinement": SCAPE's training poses alternately
             // into two halves; fold 1 trains on O and scores E's 15 pairs, fold 2 the reverse.
             let (e, o): (&[u32], &[u32]) = (&[0, 12, 30, 42, 54, 66], &[6, 24, 36, 48, 60, 70]);
-            let (train, val) = if which == "--scape-cv1" { (o, e) } else { (e, o) };
+            let (train, val) = if which == "--scape-cv1" {
+                (o, e)
+            } else {
+                (e, o)
+            };
             Validation {
                 train: scape_poses(ds, train, cache)?,
                 val: scape_poses(ds, val, cache)?,
@@ -210,7 +214,15 @@ fn main() -> Result<(), Error> {
                 "smooth" => cue.odd.smooth = val.parse()?,
                 "seed" => seed = val.parse()?,
                 "noise" => noise = val.parse()?,
-                "init" => start_kind = if val == "fmap" { "fmap" } else if val == "best" { "best" } else { "points" },
+                "init" => {
+                    start_kind = if val == "fmap" {
+                        "fmap"
+                    } else if val == "best" {
+                        "best"
+                    } else {
+                        "points"
+                    }
+                }
                 "fk" => fstart.fit.k = val.parse()?,
                 "mu" => fstart.fit.laplacian = val.parse()?,
                 "ow" => fstart.odd_weight = val.parse()?,
@@ -278,9 +290,19 @@ fn main() -> Result<(), Error> {
                 // `noise`: that share of the vertices (every ⌈1/noise⌉-th, deterministic) sent to
                 // a vertex a fixed stride away instead (a perturbed ground truth).
                 let n = v.val[i].mesh.vertices.len() as u32;
-                let every = if noise > 0.0 { (1.0 / noise).ceil() as u32 } else { 0 };
+                let every = if noise > 0.0 {
+                    (1.0 / noise).ceil() as u32
+                } else {
+                    0
+                };
                 let init: Vec<u32> = (0..n)
-                    .map(|x| if every > 0 && x % every == 0 { (x + n / 3) % n } else { x })
+                    .map(|x| {
+                        if every > 0 && x % every == 0 {
+                            (x + n / 3) % n
+                        } else {
+                            x
+                        }
+                    })
                     .collect();
                 let zo = params.refine.unwrap_or_default();
                 let map = lbssd_trainer::geometry::refine::zoomout(
@@ -330,7 +352,11 @@ fn main() -> Result<(), Error> {
                 c.energy.unwrap_or(f64::NAN),
                 if c.from_fmap { " fmap" } else { "" },
                 if s.failed() { " F" } else { "" },
-                if c.orientation.is_mirrored() { " M" } else { "" }
+                if c.orientation.is_mirrored() {
+                    " M"
+                } else {
+                    ""
+                }
             );
         }
         let n = v.pairs.len() as f64;

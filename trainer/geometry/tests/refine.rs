@@ -285,8 +285,17 @@ fn a_descriptor_fit_on_the_same_shape_is_the_identity() {
     for laplacian in [0.0, 0.01, 1.0] {
         let fit = FmapFit { k: 15, laplacian };
         let v = &sa.record.values;
-        let c = fit_descriptor_fmap(shape(&sa), shape(&sa), v, v, d.as_ref(), d.as_ref(), &w, &fit)
-            .unwrap();
+        let c = fit_descriptor_fmap(
+            shape(&sa),
+            shape(&sa),
+            v,
+            v,
+            d.as_ref(),
+            d.as_ref(),
+            &w,
+            &fit,
+        )
+        .unwrap();
         let mut worst = 0.0f64;
         for i in 0..15 {
             for j in 0..15 {
@@ -312,8 +321,17 @@ fn a_descriptor_fit_on_a_retriangulated_copy_recovers_the_identity_map() {
         laplacian: 0.01,
     };
     let (va, vb) = (&sa.record.values, &sb.record.values);
-    let c = fit_descriptor_fmap(shape(&sa), shape(&sb), va, vb, da.as_ref(), db.as_ref(), &w, &fit)
-        .unwrap();
+    let c = fit_descriptor_fmap(
+        shape(&sa),
+        shape(&sb),
+        va,
+        vb,
+        da.as_ref(),
+        db.as_ref(),
+        &w,
+        &fit,
+    )
+    .unwrap();
     // Cᵀ C ≈ I (the functional map of an isometry between orthonormal bases).
     let mut worst = 0.0f64;
     for i in 0..12 {
@@ -358,7 +376,10 @@ fn descriptor_fit_inputs_of_the_wrong_size_are_errors() {
     };
     assert!(matches!(
         run(d.as_ref(), &w, fit(21)),
-        Err(RefineError::BasisTooSmall { needed: 21, have: 20 })
+        Err(RefineError::BasisTooSmall {
+            needed: 21,
+            have: 20
+        })
     ));
     assert!(matches!(
         run(d.subcols(0, 3), &w, fit(10)),
@@ -369,7 +390,14 @@ fn descriptor_fit_inputs_of_the_wrong_size_are_errors() {
         Err(RefineError::Length { .. })
     ));
     assert!(matches!(
-        run(d.as_ref(), &w, FmapFit { k: 10, laplacian: f64::NAN }),
+        run(
+            d.as_ref(),
+            &w,
+            FmapFit {
+                k: 10,
+                laplacian: f64::NAN
+            }
+        ),
         Err(RefineError::Schedule(_))
     ));
     let c = faer::Mat::<f64>::zeros(10, 9);

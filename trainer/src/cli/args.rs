@@ -263,6 +263,11 @@ pub enum Command {
         /// as likely as the right one; for meshes whose faces are not consistently oriented).
         #[arg(long)]
         no_orientation: bool,
+        /// Where the refinement starts: `pointwise` (the nearest-code map), `fmap` (the map of a
+        /// functional map fitted to the codes and the orientation cue) or `best` (both, keeping
+        /// the refined map with the lower final ZoomOut energy). See docs/correspondence.md.
+        #[arg(long, value_parser = ["pointwise", "fmap", "best"])]
+        start: Option<String>,
         /// Eigenfunctions of the first refinement step.
         #[arg(long, default_value_t = 20)]
         k_start: usize,

@@ -190,6 +190,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
             ply,
             raw,
             no_orientation,
+            start,
             k_start,
             k_end,
             step,
@@ -207,7 +208,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
                 }),
                 cue: (!raw && !no_orientation)
                     .then(crate::evaluation::mapping::OrientationCue::default),
-                start: crate::evaluation::mapping::RefineStart::default(),
+                start: crate::evaluation::mapping::RefineStart::from_name(start.as_deref()),
             };
             let job = correspond::CorrespondJob {
                 model: &model,

@@ -9,9 +9,10 @@
 //!    Euclidean for real-valued descriptors. With the orientation cue, the reflection-odd
 //!    descriptors of both shapes ([`crate::geometry::refine::odd_descriptors`]) are appended,
 //!    weighted by [`OrientationCue::init_weight`].
-//! 2. **Refinement**: ZoomOut ([`crate::geometry::refine::zoomout()`]); with the cue, the odd
-//!    descriptors are appended to every nearest-neighbour search too
-//!    ([`OrientationCue::refine_weight`]).
+//! 2. **Refinement**: ZoomOut ([`crate::geometry::refine::zoomout()`]), by default started from
+//!    the pointwise map of a functional map fitted to the descriptors and the odd descriptors
+//!    ([`RefineStart`]); with the cue, the odd descriptors are appended to every
+//!    nearest-neighbour search too ([`OrientationCue::refine_weight`]).
 //! 3. **Orientation check**: the share of A's triangles whose mapped triangles on B keep their
 //!    orientation ([`crate::geometry::refine::map_orientation`]); a map that turns most of them
 //!    over is a mirror map, reported in [`Correspondence::orientation`].
@@ -141,10 +142,14 @@ pub struct FmapStart {
 }
 
 impl Default for FmapStart {
-    /// [`FmapFit::default`], odd weight 1.
+    /// `k` 50 (at most the refinement's `k_end`), Laplacian weight 0.1, odd weight 1: chosen on
+    /// the 2-fold SCAPE validation split (`docs/correspondence.md`, "Robust refinement").
     fn default() -> Self {
         FmapStart {
-            fit: FmapFit::default(),
+            fit: FmapFit {
+                k: 50,
+                laplacian: 0.1,
+            },
             odd_weight: 1.0,
         }
     }
@@ -163,9 +168,23 @@ pub enum RefineStart {
 }
 
 impl Default for RefineStart {
-    /// [`RefineStart::Pointwise`].
+    /// [`RefineStart::Fmap`] with [`FmapStart::default`] (chosen on validation splits,
+    /// `docs/correspondence.md`; [`RefineStart::Pointwise`] is the earlier behaviour).
     fn default() -> Self {
-        RefineStart::Pointwise
+        RefineStart::Fmap(FmapStart::default())
+    }
+}
+
+impl RefineStart {
+    /// `"pointwise"`, `"fmap"` or `"best"` (the latter two with [`FmapStart::default`]); any
+    /// other name or `None`: [`RefineStart::default`].
+    pub fn from_name(name: Option<&str>) -> RefineStart {
+        match name {
+            Some("pointwise") => RefineStart::Pointwise,
+            Some("fmap") => RefineStart::Fmap(FmapStart::default()),
+            Some("best") => RefineStart::Best(FmapStart::default()),
+            _ => RefineStart::default(),
+        }
     }
 }
 
@@ -363,7 +382,11 @@ pub fn correspond(
                     da.as_ref(),
                     db.as_ref(),
                     &w,
-                    &f.fit,
+                    &FmapFit {
+                        // No larger than the refinement's largest basis.
+                        k: f.fit.k.min(zo.k_end),
+                        ..f.fit
+                    },
                 )?;
                 let start = pointwise_from_fmap(a.spectral(), b.spectral(), c.as_ref(), cue)?;
                 Ok(zoomout(a.spectral(), b.spectral(), &start, &zo, cue)?)
@@ -414,7 +437,10 @@ fn fit_columns(
         None => (fa.clone(), fb.clone(), w),
         Some((oa, ob)) => {
             let c = oa.ncols();
-            w.extend(std::iter::repeat_n(odd_weight / (c.max(1) as f64).sqrt(), c));
+            w.extend(std::iter::repeat_n(
+                odd_weight / (c.max(1) as f64).sqrt(),
+                c,
+            ));
             let join = |x: &Mat<f64>, o: &Mat<f64>| {
                 Mat::from_fn(x.nrows(), d + c, |i, k| {
                     if k < d {

@@ -154,7 +154,11 @@ pub fn fit_descriptor_fmap(
         .map(|(i, j)| diff2(i, j))
         .sum::<f64>()
         / (k * k) as f64;
-    let scale = if mean > 0.0 { fit.laplacian / mean } else { 0.0 };
+    let scale = if mean > 0.0 {
+        fit.laplacian / mean
+    } else {
+        0.0
+    };
     let mut c = Mat::<f64>::zeros(k, k);
     for i in 0..k {
         let mut sys = gram.clone();
