@@ -55,6 +55,7 @@ impl Default for FmapFit {
 /// [`RefineError::Schedule`] for `k` = 0 or a negative / non-finite `μ` or weight;
 /// [`RefineError::Singular`] when a row's system is singular (too few informative descriptors
 /// and `μ` = 0).
+#[allow(clippy::too_many_arguments)]
 pub fn fit_descriptor_fmap(
     a: SpectralShape<'_>,
     b: SpectralShape<'_>,
