@@ -142,7 +142,7 @@ fn split(which: &str, ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
             Validation {
                 train: scape_poses(ds, train, cache)?,
                 val: scape_poses(ds, val, cache)?,
-                pairs: pairs_among(&[0..6]),
+                pairs: lbssd_trainer::evaluation::protocol::unordered_pairs(6),
                 recipe: TrainConfig::default_recipe,
             }
         }
