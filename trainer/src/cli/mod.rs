@@ -190,6 +190,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
             ply,
             raw,
             no_orientation,
+            start,
             k_start,
             k_end,
             step,
@@ -207,6 +208,10 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
                 }),
                 cue: (!raw && !no_orientation)
                     .then(crate::evaluation::mapping::OrientationCue::default),
+                start: start
+                    .as_deref()
+                    .and_then(crate::evaluation::mapping::RefineStart::from_name)
+                    .unwrap_or_default(),
             };
             let job = correspond::CorrespondJob {
                 model: &model,

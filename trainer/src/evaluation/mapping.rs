@@ -9,7 +9,7 @@
 use crate::encoding::codes::Codes;
 use crate::geometry::refine::mapping::{self, Start as GeoStart};
 pub use crate::geometry::refine::mapping::{
-    CorrespondParams, Correspondence, MapError, MapShape, OrientationCue,
+    CorrespondParams, Correspondence, FmapStart, MapError, MapShape, OrientationCue, RefineStart,
 };
 use faer::{Mat, MatRef};
 
