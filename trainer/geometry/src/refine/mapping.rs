@@ -553,7 +553,7 @@ mod tests {
         let shape = MapShape::new(&mesh, &c.record.values, c.record.vectors.as_ref()).unwrap();
         // Descriptors: the first eigenfunctions themselves (real start), no cue.
         let d = c.record.vectors.subcols(1, 8);
-        let params = CorrespondParams {
+        let mut params = CorrespondParams {
             refine: Some(ZoomOutParams {
                 k_start: 5,
                 k_end: 30,
@@ -561,10 +561,18 @@ mod tests {
                 ..Default::default()
             }),
             cue: None,
+            start: RefineStart::Pointwise,
         };
-        let r = correspond(&shape, &shape, Start::Real(d), Start::Real(d), &params).unwrap();
-        assert!(r.map.iter().enumerate().all(|(i, &j)| j as usize == i));
-        assert!(r.orientation.preserved > 0.999, "{:?}", r.orientation);
+        for start in [RefineStart::Pointwise, RefineStart::default()] {
+            params.start = start;
+            let r = correspond(&shape, &shape, Start::Real(d), Start::Real(d), &params).unwrap();
+            assert!(
+                r.map.iter().enumerate().all(|(i, &j)| j as usize == i),
+                "{start:?}"
+            );
+            assert!(r.orientation.preserved > 0.999, "{:?}", r.orientation);
+            assert_eq!(r.from_fmap, start != RefineStart::Pointwise);
+        }
         assert_eq!(params.eigenpairs(20), 30);
         assert_eq!(CorrespondParams::default().eigenpairs(300), 300);
         // One face turned over: the cue refuses, naming the shape.
