@@ -279,9 +279,10 @@ def correspond(
     of B that each vertex of A (in A's order) maps to.
 
     The codes of ``model`` (batched encoder, as :meth:`Model.encode`) give the initial Hamming
-    map; ZoomOut refinement (``refine``) then grows the spectral basis from ``k_start`` to
-    ``k_end`` eigenfunctions by ``step``, iterating on ``samples`` farthest points of A (0: every
-    vertex). The orientation cue (``orientation``, reflection-odd descriptors) keeps the map
+    map; ZoomOut refinement (``refine``) starts from the pointwise map of a functional map fitted
+    to the codes and the orientation cue (``lbssd correspond``'s default ``--start fmap``), then
+    grows the spectral basis from ``k_start`` to ``k_end`` eigenfunctions by ``step``, iterating
+    on ``samples`` farthest points of A (0: every vertex). The orientation cue (``orientation``, reflection-odd descriptors) keeps the map
     from flipping left and right; it needs both meshes' faces consistently oriented, else
     :class:`MeshError` names the mesh (pass ``orientation=False`` for such meshes).
 
