@@ -10,11 +10,10 @@
 // compared with the native one (vertices that differ are counted and printed).
 import { readFileSync, mkdtempSync, rmSync } from 'node:fs';
 import { execFileSync } from 'node:child_process';
-import { createServer } from 'node:http';
 import { tmpdir, loadavg } from 'node:os';
 import { fileURLToPath } from 'node:url';
 import path from 'node:path';
-import { chromium } from 'playwright-core';
+import { median, openBenchPage } from './bench-page.mjs';
 import { loadGeometry } from './geometry.mjs';
 import { load } from './lbssd.mjs';
 
@@ -27,11 +26,6 @@ const runs = Number(runsArg ?? 5);
 const webRoot = path.dirname(fileURLToPath(import.meta.url));
 const pairs = (process.env.PAIRS ?? 'worm_a.obj:worm_b.ply').split(',').map((p) => p.split(':'));
 const modelBytes = new Uint8Array(readFileSync(modelPath));
-
-const median = (xs) => {
-  const s = [...xs].sort((a, b) => a - b);
-  return s.length % 2 ? s[(s.length - 1) / 2] : (s[s.length / 2 - 1] + s[s.length / 2]) / 2;
-};
 
 const tmp = mkdtempSync(path.join(tmpdir(), 'lbssd-bench-correspond-'));
 /** Native: `runs` timed calls of the library function on `threads` threads; the map. */
@@ -83,34 +77,7 @@ async function nodeSide(a, b) {
 }
 
 // Chromium: serve web/ and DIR, load both modules in the page, time correspond() there.
-const server = createServer((req, res) => {
-  const url = new URL(req.url, 'http://127.0.0.1');
-  if (url.pathname === '/blank.html') {
-    res.writeHead(200, { 'content-type': 'text/html' }).end('<!doctype html><title>lbssd refinement benchmark</title>');
-    return;
-  }
-  const [root, rel] = url.pathname.startsWith('/meshes/') ? [dir, url.pathname.slice(8)] : [webRoot, url.pathname.slice(1) || 'index.html'];
-  let body;
-  try {
-    body = readFileSync(path.resolve(root, rel));
-  } catch {
-    res.writeHead(404).end();
-    return;
-  }
-  const type = rel.endsWith('.wasm') ? 'application/wasm' : rel.endsWith('.mjs') ? 'text/javascript' : 'application/octet-stream';
-  res.writeHead(200, { 'content-type': type }).end(body);
-});
-await new Promise((r) => server.listen(0, '127.0.0.1', r));
-const origin = `http://127.0.0.1:${server.address().port}`;
-const profile = mkdtempSync(path.join(tmpdir(), 'lbssd-chromium-'));
-const context = await chromium.launchPersistentContext(profile, {
-  executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
-  headless: true,
-  args: ['--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--no-first-run', '--disable-quic'],
-});
-const page = await context.newPage();
-await page.goto(`${origin}/blank.html`);
-const chromiumVersion = context.browser()?.version() ?? (await page.evaluate(() => navigator.userAgent));
+const { origin, page, chromiumVersion, close } = await openBenchPage({ title: 'lbssd refinement benchmark', webRoot, meshDir: dir });
 await page.evaluate(
   async ([o, src]) => {
     const { loadGeometry } = await import(`${o}/geometry.mjs`);
@@ -180,7 +147,5 @@ console.log(
     rows,
   }),
 );
-await context.close();
-server.close();
+await close();
 rmSync(tmp, { recursive: true, force: true });
-rmSync(profile, { recursive: true, force: true });

@@ -9,11 +9,10 @@
 // Chromium runs the module on the page's main thread of an otherwise empty page.
 import { readFileSync, mkdtempSync, rmSync } from 'node:fs';
 import { execFileSync } from 'node:child_process';
-import { createServer } from 'node:http';
 import { tmpdir, loadavg } from 'node:os';
 import { fileURLToPath } from 'node:url';
 import path from 'node:path';
-import { chromium } from 'playwright-core';
+import { median, openBenchPage } from './bench-page.mjs';
 import { loadGeometry } from './geometry.mjs';
 import { readSpec } from './test/native-files.mjs';
 
@@ -30,11 +29,6 @@ const cases = [
   ['worm12k.off', 100],
   ['worm12k.off', 300],
 ];
-
-const median = (xs) => {
-  const s = [...xs].sort((a, b) => a - b);
-  return s.length % 2 ? s[(s.length - 1) / 2] : (s[s.length / 2 - 1] + s[s.length / 2]) / 2;
-};
 
 function checkAgainst(native, values, what) {
   let worst = 0;
@@ -65,35 +59,7 @@ function node(mesh, k) {
 }
 
 // Chromium: serve web/ and DIR, import geometry.mjs in the page, time spectrum() there.
-const server = createServer((req, res) => {
-  const url = new URL(req.url, 'http://127.0.0.1');
-  if (url.pathname === '/blank.html') {
-    res.writeHead(200, { 'content-type': 'text/html' }).end('<!doctype html><title>lbssd eigensolver benchmark</title>');
-    return;
-  }
-  const [root, rel] = url.pathname.startsWith('/meshes/') ? [dir, url.pathname.slice(8)] : [webRoot, url.pathname.slice(1) || 'index.html'];
-  const file = path.resolve(root, rel);
-  let body;
-  try {
-    body = readFileSync(file);
-  } catch {
-    res.writeHead(404).end();
-    return;
-  }
-  const type = file.endsWith('.wasm') ? 'application/wasm' : file.endsWith('.mjs') ? 'text/javascript' : 'text/html';
-  res.writeHead(200, { 'content-type': type }).end(body);
-});
-await new Promise((r) => server.listen(0, '127.0.0.1', r));
-const origin = `http://127.0.0.1:${server.address().port}`;
-const profile = mkdtempSync(path.join(tmpdir(), 'lbssd-chromium-'));
-const context = await chromium.launchPersistentContext(profile, {
-  executablePath: process.env.CHROMIUM ?? '/usr/bin/chromium',
-  headless: true,
-  args: ['--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update', '--disable-sync', '--no-first-run', '--disable-quic'],
-});
-const page = await context.newPage();
-await page.goto(`${origin}/blank.html`);
-const chromiumVersion = context.browser()?.version() ?? (await page.evaluate(() => navigator.userAgent));
+const { origin, page, chromiumVersion, close } = await openBenchPage({ title: 'lbssd eigensolver benchmark', webRoot, meshDir: dir });
 await page.evaluate(async (o) => {
   const { loadGeometry } = await import(`${o}/geometry.mjs`);
   window.geo = await loadGeometry(`${o}/geometry.wasm`);
@@ -148,7 +114,5 @@ console.log(
     rows: rows.map(({ runs: _, ...r }) => r),
   }),
 );
-await context.close();
-server.close();
+await close();
 rmSync(tmp, { recursive: true, force: true });
-rmSync(profile, { recursive: true, force: true });
