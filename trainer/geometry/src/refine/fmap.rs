@@ -3,7 +3,7 @@
 //! descriptor preservation plus Laplacian commutativity in the first `k` eigenfunctions, and the
 //! pointwise map such a functional map induces ([`pointwise_from_fmap`]).
 //!
-//! Conventions (as [`super::zoomout`]): `C` (`k × k`) maps B's spectral coefficients to A's,
+//! Conventions (as [`mod@super::zoomout`]): `C` (`k × k`) maps B's spectral coefficients to A's,
 //! `f ∘ T ≈ Φ_A C Φ_B⁺ f` for a map `T: A → B`. A descriptor column `g` (one value per vertex)
 //! has coefficients `a = Φ_A[:, :k]ᵀ M_A g_A` on A and `b = Φ_B[:, :k]ᵀ M_B g_B` on B, and a
 //! good map carries one onto the other: `C b ≈ a`. [`fit_descriptor_fmap`] minimises
