@@ -33,6 +33,7 @@
 use crate::eigen::{FactorError, SpdFactor};
 use crate::mesh::Mesh;
 use crate::operators::{self, OperatorError, OperatorParams};
+use crate::vec3::{cross, dot, norm, sub};
 use faer::Mat;
 
 /// Columns solved together in one multi-right-hand-side batch (bounds the memory of a query at
@@ -154,23 +155,6 @@ fn components(n: usize, faces: &[FaceGeom]) -> Vec<u32> {
         }
     }
     (0..n as u32).map(|v| find(&mut parent, v)).collect()
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
 }
 
 impl HeatGeodesics {

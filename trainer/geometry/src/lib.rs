@@ -30,3 +30,4 @@ pub mod progress;
 pub mod refine;
 pub mod shapes;
 pub mod spectrum;
+mod vec3;

@@ -25,6 +25,7 @@
 
 use super::report::MeshReport;
 use super::Mesh;
+use crate::vec3::{cross, dot, norm, sub, triangle_normal as normal};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
@@ -452,25 +453,4 @@ impl<'a> State<'a> {
             original_vertices: n,
         }
     }
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
-}
-/// Unnormalised normal, length twice the area.
-fn normal(p: [[f64; 3]; 3]) -> [f64; 3] {
-    cross(sub(p[1], p[0]), sub(p[2], p[0]))
 }

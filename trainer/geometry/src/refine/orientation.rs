@@ -18,6 +18,7 @@
 //! volume is within rounding of zero keeps the face order as given ([`OrientationReport::sign`]).
 
 use super::zoomout::SpectralShape;
+use crate::vec3::{cross, dot, norm, sub, triangle_normal};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, Par};
 use std::collections::HashMap;
@@ -382,30 +383,6 @@ pub fn vertex_normals(mesh: &Mesh) -> Vec<[f64; 3]> {
 
 fn corners(mesh: &Mesh, f: &[u32; 3]) -> [[f64; 3]; 3] {
     f.map(|v| mesh.vertices[v as usize])
-}
-
-fn triangle_normal(p: [[f64; 3]; 3]) -> [f64; 3] {
-    cross(sub(p[1], p[0]), sub(p[2], p[0]))
-}
-
-fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn norm(a: [f64; 3]) -> f64 {
-    dot(a, a).sqrt()
 }
 
 #[cfg(test)]
