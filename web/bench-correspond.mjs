@@ -13,7 +13,7 @@ import { execFileSync } from 'node:child_process';
 import { tmpdir, loadavg } from 'node:os';
 import { fileURLToPath } from 'node:url';
 import path from 'node:path';
-import { median, openBenchPage } from './bench-page.mjs';
+import { benchEnvironment, median, openBenchPage } from './bench-page.mjs';
 import { loadGeometry } from './geometry.mjs';
 import { load } from './lbssd.mjs';
 
@@ -135,14 +135,9 @@ for (const [a, b] of pairs) {
     `${row.pair}  n=${row.vertices}  native ${row.native1.toFixed(3)} s (1 thread), ${row.native2.toFixed(3)} s (2 threads)  node ${row.node.toFixed(3)} s (${(row.node / row.native1).toFixed(2)}× 1-thread native)  chromium ${row.chromium.toFixed(3)} s (${(row.chromium / row.native1).toFixed(2)}×)  vertices differing from native: node ${differs.node}, chromium ${differs.chromium}`,
   );
 }
-const load1 = loadavg()[0];
 console.log(
   JSON.stringify({
-    node: process.version,
-    chromium: chromiumVersion,
-    geometryWasmBytes: readFileSync(path.join(webRoot, 'geometry.wasm')).length,
-    lbssdWasmBytes: readFileSync(path.join(webRoot, 'lbssd.wasm')).length,
-    loadAverage: [load0, load1],
+    ...benchEnvironment({ webRoot, chromiumVersion, load0 }),
     runs,
     rows,
   }),

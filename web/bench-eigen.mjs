@@ -12,7 +12,7 @@ import { execFileSync } from 'node:child_process';
 import { tmpdir, loadavg } from 'node:os';
 import { fileURLToPath } from 'node:url';
 import path from 'node:path';
-import { median, openBenchPage } from './bench-page.mjs';
+import { benchEnvironment, median, openBenchPage } from './bench-page.mjs';
 import { loadGeometry } from './geometry.mjs';
 import { readSpec } from './test/native-files.mjs';
 
@@ -102,14 +102,9 @@ for (const [mesh, k] of cases) {
     `${mesh.padEnd(12)} n=${String(n).padStart(6)} k=${String(k).padStart(3)}  native ${row.native.toFixed(2)} s  node ${row.node.toFixed(2)} s (${(row.node / row.native).toFixed(2)}×)  chromium ${row.chromium.toFixed(2)} s (${(row.chromium / row.native).toFixed(2)}×)  eigenvalues within ${worst.toExponential(1)}`,
   );
 }
-const load1 = loadavg()[0];
 console.log(
   JSON.stringify({
-    node: process.version,
-    chromium: chromiumVersion,
-    geometryWasmBytes: readFileSync(path.join(webRoot, 'geometry.wasm')).length,
-    lbssdWasmBytes: readFileSync(path.join(webRoot, 'lbssd.wasm')).length,
-    loadAverage: [load0, load1],
+    ...benchEnvironment({ webRoot, chromiumVersion, load0 }),
     runs,
     rows: rows.map(({ runs: _, ...r }) => r),
   }),

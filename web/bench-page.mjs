@@ -3,7 +3,7 @@
 // it, and the median of repeated timings. Not part of the npm package.
 import { readFileSync, mkdtempSync, rmSync } from 'node:fs';
 import { createServer } from 'node:http';
-import { tmpdir } from 'node:os';
+import { tmpdir, loadavg } from 'node:os';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
 
@@ -59,5 +59,16 @@ export async function openBenchPage({ title, webRoot, meshDir }) {
       server.close();
       rmSync(profile, { recursive: true, force: true });
     },
+  };
+}
+
+/** The fields every benchmark's JSON line starts with: versions, module sizes, load before/after. */
+export function benchEnvironment({ webRoot, chromiumVersion, load0 }) {
+  return {
+    node: process.version,
+    chromium: chromiumVersion,
+    geometryWasmBytes: readFileSync(path.join(webRoot, 'geometry.wasm')).length,
+    lbssdWasmBytes: readFileSync(path.join(webRoot, 'lbssd.wasm')).length,
+    loadAverage: [load0, loadavg()[0]],
   };
 }
