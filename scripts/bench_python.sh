@@ -19,7 +19,7 @@ venv=${LBSSD_PY_VENV:-$root/target/py-venv}
 if [[ ! -x $venv/bin/python ]]; then python3 -m venv "$venv"; fi
 export PATH="$venv/bin:$PATH"  # maturin's build backend runs the `maturin` of PATH
 "$venv/bin/python" -m pip install -q --disable-pip-version-check \
-    "maturin>=1.9,<2" numpy scipy faiss-cpu "dask[distributed]"
+    "maturin>=1.9,<2" numpy scipy faiss-cpu "dask[distributed]" pytest  # pytest: the generated meshes come from python/tests/conftest.py
 # The CLI binary is needed only by the spectrum comparison.
 case " $* " in
     *" --only collection "* | *" --only match "* | *" --only=collection "* | *" --only=match "*) ;;
