@@ -2,9 +2,10 @@
 //! matrices), by blocked brute force on faer's GEMM: `‖q − y‖² = ‖q‖² − 2 q·y + ‖y‖²`, where the
 //! `q·y` of a block of queries against a block of points is one matrix product in `f32`.
 //!
-//! Chosen over a k-d tree by measurement (`docs/correspondence.md`, "Nearest neighbours"): in
-//! the 20–200 dimensions of a spectral embedding a k-d tree visits most of its leaves, while the
-//! products run at the machine's GEMM speed.
+//! Chosen over a k-d tree by measurement (`trainer/examples/knn_bench.rs`, figures in
+//! `docs/correspondence.md`, "Nearest neighbours"): on ZoomOut's searches a k-d tree is faster
+//! only for a nearly exact map in at most about 56 dimensions, and 4–28× slower for a partly
+//! wrong map or in the last steps' 126 dimensions, while the products run at GEMM speed.
 //!
 //! Ties (equal `f32` scores) go to the lowest point index, whatever the block split or the
 //! number of threads, so results are deterministic.
