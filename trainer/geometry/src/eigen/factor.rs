@@ -2,12 +2,13 @@
 //! supernodal Cholesky. Used by the shift-invert eigensolver (`L − σM`) and by the heat method
 //! (`M + tL`, `L + εM`).
 
+use super::trisolve::SupernodalSolve;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::supernodal::SupernodalLdltRef;
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, LltRef, SymbolicCholesky,
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
     SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::linalg::SupernodalThreshold;
@@ -151,6 +152,11 @@ impl SpdFactor {
         Ok(())
     }
 
+    /// The eigensolver's block solve of the factor ([`super::trisolve`]).
+    pub(super) fn supernodal(&self) -> SupernodalSolve<'_> {
+        supernodal_solve(&self.symbolic, &self.values, false)
+    }
+
     /// [`solve_in_place`](Self::solve_in_place) for callers in this crate that built `rhs` with
     /// `dim()` rows themselves.
     pub(crate) fn solve_unchecked(&self, rhs: MatMut<'_, f64>, par: Par) {
@@ -220,6 +226,24 @@ impl LowerCsc {
             values,
             diag_pos,
         })
+    }
+}
+
+/// The block solve ([`super::trisolve`]) of a supernodal factor's `values` (`LDLᵀ` when
+/// `ldlt`, else `LLᵀ`).
+fn supernodal_solve<'a>(
+    symbolic: &'a SymbolicCholesky<usize>,
+    values: &'a [f64],
+    ldlt: bool,
+) -> SupernodalSolve<'a> {
+    let SymbolicCholeskyRaw::Supernodal(sn) = symbolic.raw() else {
+        unreachable!("supernodal factorisation is forced")
+    };
+    SupernodalSolve {
+        symbolic: sn,
+        values,
+        fwd: symbolic.perm().map(|p| p.arrays().0),
+        ldlt,
     }
 }
 
@@ -360,18 +384,22 @@ impl LdltFactor<'_> {
         self.values.len()
     }
 
-    /// Overwrites each column of `rhs` (`n × r`) with `(A − σM)⁻¹` applied to it.
+    /// The eigensolver's block solve of the factor ([`super::trisolve`]).
+    pub(super) fn supernodal(&self) -> SupernodalSolve<'_> {
+        supernodal_solve(self.symbolic, &self.values, true)
+    }
+
+    /// Overwrites each column of `rhs` (`n × r`) with `(A − σM)⁻¹` applied to it, with faer's
+    /// solve (the reference the eigensolver's own sweeps, [`Self::supernodal`], are tested
+    /// against).
+    #[cfg(test)]
     pub(crate) fn solve_unchecked(&self, rhs: MatMut<'_, f64>, par: Par) {
         let req = self
             .symbolic
             .solve_in_place_scratch::<f64>(rhs.ncols(), par);
         let mut mem = MemBuffer::new(req);
-        LdltRef::new(self.symbolic, &self.values).solve_in_place_with_conj(
-            Conj::No,
-            rhs,
-            par,
-            MemStack::new(&mut mem),
-        );
+        faer::sparse::linalg::cholesky::LdltRef::new(self.symbolic, &self.values)
+            .solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut mem));
     }
 }
 

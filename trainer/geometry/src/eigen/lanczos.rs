@@ -36,19 +36,21 @@ const REORTH_DROP: f64 = 1.0;
 
 /// `(L − σM)⁻¹` applied in place to a block of columns.
 pub(super) trait Inverse: Sync {
-    /// `x ← (L − σM)⁻¹ x`.
+    /// `x ← (L − σM)⁻¹ x`. `par` may be ignored: both factors solve on the calling thread with
+    /// the crate's own supernodal sweeps ([`super::trisolve`]), about twice as fast as faer's
+    /// solve on 16-column blocks; the callers split wide blocks between threads themselves.
     fn solve(&self, x: MatMut<'_, f64>, par: Par);
 }
 
 impl Inverse for SpdFactor {
-    fn solve(&self, x: MatMut<'_, f64>, par: Par) {
-        self.solve_unchecked(x, par);
+    fn solve(&self, x: MatMut<'_, f64>, _par: Par) {
+        self.supernodal().solve(x);
     }
 }
 
 impl Inverse for LdltFactor<'_> {
-    fn solve(&self, x: MatMut<'_, f64>, par: Par) {
-        self.solve_unchecked(x, par);
+    fn solve(&self, x: MatMut<'_, f64>, _par: Par) {
+        self.supernodal().solve(x);
     }
 }
 

@@ -54,6 +54,7 @@ mod factor;
 mod lanczos;
 mod slicing;
 pub(crate) mod sparse_ops;
+mod trisolve;
 
 pub use factor::{FactorError, SpdFactor};
 
