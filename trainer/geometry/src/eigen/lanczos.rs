@@ -122,7 +122,7 @@ impl ShiftInvert<'_> {
     }
 
     /// `x ← T x`. On several threads the columns are split between them, each solving its
-    /// share sequentially (the triangular solves of one block scale poorly inside faer).
+    /// share sequentially (the sweeps of one block have no parallelism of their own).
     fn apply_once(&mut self, mut x: MatMut<'_, f64>) {
         scale_rows(x.rb_mut(), self.sqrt_mass);
         let threads = self.par.degree();

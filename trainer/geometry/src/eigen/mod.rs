@@ -17,7 +17,8 @@
 //! Shift-invert: with `D = M^½`, the pencil becomes the standard symmetric operator
 //! `T = D (L − σM)⁻¹ D` (σ < 0 makes `L − σM` positive definite), whose largest eigenvalues
 //! `θ = 1/(λ − σ)` are the wanted smallest `λ`. `L − σM` is factored once with faer's supernodal
-//! sparse Cholesky ([`SpdFactor`]). A thick-restarted block Lanczos on `T` with full
+//! sparse Cholesky ([`SpdFactor`]); the triangular solves of each block run the crate's own
+//! supernodal sweeps on a row-major copy of the block (`trisolve.rs`). A thick-restarted block Lanczos on `T` with full
 //! re-orthogonalisation (a local classical Gram–Schmidt pass against the previous block, then a
 //! full pass against the whole basis as dense matrix products, repeated only when it removed
 //! more than what remains) runs until the
