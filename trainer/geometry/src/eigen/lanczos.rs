@@ -36,19 +36,21 @@ const REORTH_DROP: f64 = 1.0;
 
 /// `(L − σM)⁻¹` applied in place to a block of columns.
 pub(super) trait Inverse: Sync {
-    /// `x ← (L − σM)⁻¹ x`.
+    /// `x ← (L − σM)⁻¹ x`. `par` may be ignored: both factors solve on the calling thread with
+    /// the crate's own supernodal sweeps ([`super::trisolve`]), about twice as fast as faer's
+    /// solve on 16-column blocks; the callers split wide blocks between threads themselves.
     fn solve(&self, x: MatMut<'_, f64>, par: Par);
 }
 
 impl Inverse for SpdFactor {
-    fn solve(&self, x: MatMut<'_, f64>, par: Par) {
-        self.solve_unchecked(x, par);
+    fn solve(&self, x: MatMut<'_, f64>, _par: Par) {
+        self.supernodal().solve(x);
     }
 }
 
 impl Inverse for LdltFactor<'_> {
-    fn solve(&self, x: MatMut<'_, f64>, par: Par) {
-        self.solve_unchecked(x, par);
+    fn solve(&self, x: MatMut<'_, f64>, _par: Par) {
+        self.supernodal().solve(x);
     }
 }
 
@@ -120,7 +122,7 @@ impl ShiftInvert<'_> {
     }
 
     /// `x ← T x`. On several threads the columns are split between them, each solving its
-    /// share sequentially (the triangular solves of one block scale poorly inside faer).
+    /// share sequentially (the sweeps of one block have no parallelism of their own).
     fn apply_once(&mut self, mut x: MatMut<'_, f64>) {
         scale_rows(x.rb_mut(), self.sqrt_mass);
         let threads = self.par.degree();
