@@ -20,8 +20,10 @@
 //! descriptors), `seed` (the model's), `noise` (with `start=truth`: the share of vertices
 //! sent elsewhere), `init` (`points`, `fmap` or `best`: the refinement's
 //! start), `fk`, `mu`, `ow` (the functional-map start's basis size, Laplacian weight and odd
-//! weight). Prints per pair the mean geodesic error (fraction of the
-//! diameter), whether it fails (> 0.10) and whether the map is mirrored, then the means.
+//! weight), `orient`, `dcomm` (its orientation-operator and descriptor-commutativity weights),
+//! `wks` (the weight of real-valued WKS columns in its fit).
+//! Prints per pair the mean geodesic error (fraction of the diameter), whether it fails (> 0.10)
+//! and whether the map is mirrored, then the means.
 
 use lbssd_trainer::evaluation::dataset::{load_class, Dataset, SCAPE_CLASS};
 use lbssd_trainer::evaluation::geodesics::eval_geodesics;
@@ -226,6 +228,9 @@ fn main() -> Result<(), Error> {
                 "fk" => fstart.fit.k = val.parse()?,
                 "mu" => fstart.fit.laplacian = val.parse()?,
                 "ow" => fstart.odd_weight = val.parse()?,
+                "orient" => fstart.orient_weight = val.parse()?,
+                "dcomm" => fstart.dcomm_weight = val.parse()?,
+                "wks" => fstart.wks_weight = val.parse()?,
                 other => return Err(format!("unknown key {other}").into()),
             }
         }

@@ -4,14 +4,19 @@
 //! when every face is turned inward). The shape is the demo's bumpy sphere, which has no
 //! symmetry, so the identity is the only near-isometry. A functional map fitted from descriptors
 //! (smooth functions of the coordinates) is the identity on the same shape and starts a
-//! refinement that finds the identity map on a re-triangulated copy.
+//! refinement that finds the identity map on a re-triangulated copy. With the orientation
+//! operators (Ren et al. 2018) in the fit, the joint solve reduces to the closed form when they
+//! weigh nothing, lowers the energy otherwise, and tells the identity from the mirror symmetry of
+//! a shape that has one, where intrinsic descriptors cannot.
 
 use lbssd_core::SplitMix64;
 use lbssd_geometry::eigen::EigenParams;
 use lbssd_geometry::mesh::Mesh;
+use lbssd_geometry::refine::spectral_ops::{coefficients, combine, orientation_basis};
 use lbssd_geometry::refine::{
-    check_orientation, fit_descriptor_fmap, map_orientation, odd_descriptors, pointwise_from_fmap,
-    zoomout, FmapFit, OddParams, RefineError, SpectralShape, ZoomOutParams,
+    check_orientation, fit_descriptor_fmap, fit_energy, fit_fmap_with_operators, map_orientation,
+    odd_descriptors, pointwise_from_fmap, zoomout, FitInputs, FmapFit, OddParams, OperatorPair,
+    RefineError, SpectralShape, ZoomOutParams,
 };
 use lbssd_geometry::shapes::bumpy::bumpy_sphere;
 use lbssd_geometry::spectrum::{compute, Computed};
@@ -405,4 +410,214 @@ fn descriptor_fit_inputs_of_the_wrong_size_are_errors() {
         pointwise_from_fmap(shape(&sa), shape(&sa), c.as_ref(), None),
         Err(RefineError::Length { .. })
     ));
+}
+
+/// The orientation operators (fit basis size `k`) of the columns of `d` on a shape, one per
+/// column, each weighted `1/√d`.
+fn orientation_ops(
+    mesh: &Mesh,
+    c: &Computed,
+    d: faer::MatRef<'_, f64>,
+    k: usize,
+) -> Vec<faer::Mat<f64>> {
+    let basis = orientation_basis(mesh, shape(c), &check_orientation(mesh), k).unwrap();
+    let co = coefficients(shape(c), d, k);
+    (0..d.ncols())
+        .map(|g| combine(&basis, &(0..k).map(|i| co[(i, g)]).collect::<Vec<_>>()))
+        .collect()
+}
+
+fn pairs<'a>(
+    oa: &'a [faer::Mat<f64>],
+    ob: &'a [faer::Mat<f64>],
+    weight: f64,
+) -> Vec<OperatorPair<'a>> {
+    oa.iter()
+        .zip(ob)
+        .map(|(a, b)| OperatorPair {
+            a: a.as_ref(),
+            b: b.as_ref(),
+            weight,
+        })
+        .collect()
+}
+
+#[test]
+fn the_joint_fit_without_operators_is_the_closed_form_and_with_them_lowers_its_energy() {
+    let a = bumpy_sphere(3);
+    let b = lbssd_geometry::shapes::bumpy::bent_copy(&a);
+    let (sa, sb) = (spectrum(&a, 30), spectrum(&b, 30));
+    let (da, db) = (monomials(&a), monomials(&b));
+    let w = vec![1.0 / (da.ncols() as f64).sqrt(); da.ncols()];
+    let inputs = FitInputs {
+        a: shape(&sa),
+        b: shape(&sb),
+        values_a: &sa.record.values,
+        values_b: &sb.record.values,
+        desc_a: da.as_ref(),
+        desc_b: db.as_ref(),
+        weights: &w,
+    };
+    let fit = FmapFit {
+        k: 14,
+        laplacian: 0.1,
+    };
+    let closed = fit_descriptor_fmap(
+        inputs.a,
+        inputs.b,
+        inputs.values_a,
+        inputs.values_b,
+        da.as_ref(),
+        db.as_ref(),
+        &w,
+        &fit,
+    )
+    .unwrap();
+    let (oa, ob) = (
+        orientation_ops(&a, &sa, da.as_ref(), fit.k),
+        orientation_ops(&b, &sb, db.as_ref(), fit.k),
+    );
+    let max_diff = |x: &faer::Mat<f64>, y: &faer::Mat<f64>| {
+        let mut m = 0.0f64;
+        for i in 0..fit.k {
+            for j in 0..fit.k {
+                m = m.max((x[(i, j)] - y[(i, j)]).abs());
+            }
+        }
+        m
+    };
+    // No terms, or terms of weight 0: the rows decouple and the answer is the closed form's.
+    for ops in [Vec::new(), pairs(&oa, &ob, 0.0)] {
+        let joint = fit_fmap_with_operators(&inputs, &ops, &fit).unwrap();
+        let d = max_diff(&joint, &closed);
+        assert!(d < 1e-8, "{} terms: |Δ| up to {d}", ops.len());
+    }
+    // With the orientation terms: the joint minimiser's energy is below the closed form's
+    // answer's (which ignores them), and adding the terms can only raise the minimum.
+    let ops = pairs(&oa, &ob, 0.5);
+    let joint = fit_fmap_with_operators(&inputs, &ops, &fit).unwrap();
+    let e_joint = fit_energy(&inputs, &ops, &fit, joint.as_ref()).unwrap();
+    let e_closed = fit_energy(&inputs, &ops, &fit, closed.as_ref()).unwrap();
+    let e_plain = fit_energy(&inputs, &[], &fit, closed.as_ref()).unwrap();
+    assert!(e_joint < e_closed, "{e_joint} vs {e_closed}");
+    assert!(e_joint >= e_plain - 1e-12, "{e_joint} vs {e_plain}");
+    // The energy is a quadratic minimised at `joint`: any step away raises it.
+    let mut step = joint.clone();
+    step[(2, 3)] += 1e-3;
+    assert!(fit_energy(&inputs, &ops, &fit, step.as_ref()).unwrap() > e_joint);
+    // Operators of the wrong size, negative weights, too large a basis: errors.
+    let small = faer::Mat::<f64>::zeros(3, 3);
+    let bad = [OperatorPair {
+        a: small.as_ref(),
+        b: small.as_ref(),
+        weight: 1.0,
+    }];
+    assert!(matches!(
+        fit_fmap_with_operators(&inputs, &bad, &fit),
+        Err(RefineError::Length { .. })
+    ));
+    let negative = pairs(&oa, &ob, -1.0);
+    assert!(matches!(
+        fit_fmap_with_operators(&inputs, &negative, &fit),
+        Err(RefineError::Schedule(_))
+    ));
+    let huge = FmapFit {
+        k: lbssd_geometry::refine::MAX_COUPLED_K + 1,
+        laplacian: 0.1,
+    };
+    assert!(matches!(
+        fit_fmap_with_operators(&inputs, &[], &huge),
+        Err(RefineError::Schedule(_))
+    ));
+}
+
+/// A bumpy sphere whose two bumps lie in the plane x = 0: the mirror x → −x is an isometry of the
+/// mesh (the icosphere's vertex set and faces are symmetric under it), and its only one.
+fn symmetric_bumpy() -> Mesh {
+    let mut mesh = lbssd_geometry::shapes::icosphere(3, 1.0);
+    for p in &mut mesh.vertices {
+        let mut r = 1.0;
+        for (c, height, width) in [
+            ([0.0, 0.0, 1.0], 0.55, 0.35),
+            ([0.0, 0.94, -0.34], 0.3, 0.3),
+        ] {
+            let d2: f64 = (0..3).map(|i| (p[i] - c[i] as f64).powi(2)).sum();
+            r += height * (-d2 / (2.0 * width * width)).exp();
+        }
+        *p = p.map(|x| x * r);
+    }
+    mesh
+}
+
+#[test]
+fn the_orientation_term_tells_the_identity_from_the_mirror_symmetry() {
+    let a = symmetric_bumpy();
+    let n = a.vertices.len();
+    // The mirror as a vertex permutation.
+    let mirror: Vec<u32> = a
+        .vertices
+        .iter()
+        .map(|p| {
+            let q = [-p[0], p[1], p[2]];
+            let d = |v: &[f64; 3]| (0..3).map(|i| (v[i] - q[i]).powi(2)).sum::<f64>();
+            (0..n)
+                .min_by(|&i, &j| d(&a.vertices[i]).total_cmp(&d(&a.vertices[j])))
+                .unwrap() as u32
+        })
+        .collect();
+    assert!(mirror.iter().enumerate().any(|(i, &j)| i != j as usize));
+    let sa = spectrum(&a, 16);
+    let k = 10;
+    // Intrinsic descriptors (squared eigenfunctions): the same at a point and at its mirror
+    // image, so the descriptor and Laplacian terms cannot tell the two maps apart.
+    let d = faer::Mat::from_fn(n, 12, |v, c| sa.record.vectors[(v, c + 1)].powi(2));
+    assert!((0..n).all(|v| (d[(v, 3)] - d[(mirror[v] as usize, 3)]).abs() < 1e-6));
+    let w = vec![1.0 / 12f64.sqrt(); 12];
+    let values = &sa.record.values;
+    let inputs = FitInputs {
+        a: shape(&sa),
+        b: shape(&sa),
+        values_a: values,
+        values_b: values,
+        desc_a: d.as_ref(),
+        desc_b: d.as_ref(),
+        weights: &w,
+    };
+    let fit = FmapFit { k, laplacian: 0.1 };
+    let o = orientation_ops(&a, &sa, d.as_ref(), k);
+    let ops = pairs(&o, &o, 1.0 / 12f64.sqrt());
+    // The mirror's functional map C_S = Φᵀ M Π_S Φ.
+    let phi = &sa.record.vectors;
+    let mass = &sa.operators.mass;
+    let cs = faer::Mat::from_fn(k, k, |i, j| {
+        (0..n)
+            .map(|v| phi[(v, i)] * mass[v] * phi[(mirror[v] as usize, j)])
+            .sum::<f64>()
+    });
+    let id = faer::Mat::<f64>::identity(k, k);
+    // Without the operators both maps have (near) zero energy; with them the identity keeps 0
+    // and the mirror costs 4 Σ w² = 4 (an even function's orientation operator anticommutes
+    // with the mirror: C_S O C_S = −O, so C_S O − O C_S = 2 C_S O).
+    let plain = |c: &faer::Mat<f64>| fit_energy(&inputs, &[], &fit, c.as_ref()).unwrap();
+    let full = |c: &faer::Mat<f64>| fit_energy(&inputs, &ops, &fit, c.as_ref()).unwrap();
+    assert!(
+        plain(&id) < 1e-12 && plain(&cs) < 1e-3,
+        "{} {}",
+        plain(&id),
+        plain(&cs)
+    );
+    assert!(full(&id) < 1e-12);
+    assert!((full(&cs) - 4.0).abs() < 0.2, "mirror energy {}", full(&cs));
+    // The joint fit finds the identity, whose pointwise map keeps the orientation.
+    let c = fit_fmap_with_operators(&inputs, &ops, &fit).unwrap();
+    let mut worst = 0.0f64;
+    for i in 0..k {
+        for j in 0..k {
+            worst = worst.max((c[(i, j)] - id[(i, j)]).abs());
+        }
+    }
+    assert!(worst < 1e-4, "|C − I| up to {worst}");
+    let map = pointwise_from_fmap(shape(&sa), shape(&sa), c.as_ref(), None).unwrap();
+    let o = map_orientation(&a, &a, &map);
+    assert!(o.score() > 0.9, "{o:?}");
 }

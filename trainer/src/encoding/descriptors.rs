@@ -128,38 +128,12 @@ pub fn hks(values: &[f64], vectors: MatRef<'_, f64>, count: usize) -> DMatrix<f3
 /// The wave kernel signature (Aubry et al.; pyFM conventions): eigenvalues `≤ 1e-5` are dropped;
 /// `e_k = ln λ_k`, `σ = 7 (e_max − e_min) / count`, energies
 /// `linspace(e_min + 2σ, e_max − 2σ, count)`, weights `exp(−(E − e_k)² / 2σ²)`, and each energy
-/// normalised by its weight sum. Returns `count × #V`.
+/// normalised by its weight sum. Returns `count × #V`: the values of
+/// [`crate::geometry::refine::spectral_ops::wks`] (one implementation, which the functional-map
+/// fit of `lbssd correspond` uses too), rounded to `f32`.
 pub fn wks(values: &[f64], vectors: MatRef<'_, f64>, count: usize) -> DMatrix<f32> {
-    let s = values.len().min(vectors.ncols());
-    let logs: Vec<f64> = values[..s]
-        .iter()
-        .map(|&l| if l > 1e-5 { l.ln() } else { f64::NAN })
-        .collect();
-    let valid: Vec<f64> = logs.iter().copied().filter(|v| v.is_finite()).collect();
-    let e_min = valid.iter().copied().fold(f64::INFINITY, f64::min);
-    let e_max = valid.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let sigma = 7.0 * (e_max - e_min) / count as f64;
-    let (lo, hi) = (e_min + 2.0 * sigma, e_max - 2.0 * sigma);
-    let coefs: Vec<Vec<f64>> = (0..count)
-        .map(|i| {
-            let a = if count > 1 {
-                i as f64 / (count - 1) as f64
-            } else {
-                0.0
-            };
-            let e = lo + a * (hi - lo);
-            logs.iter()
-                .map(|lk| {
-                    if lk.is_finite() {
-                        (-(e - lk) * (e - lk) / (2.0 * sigma * sigma)).exp()
-                    } else {
-                        0.0
-                    }
-                })
-                .collect()
-        })
-        .collect();
-    spectral_filter(&coefs, vectors)
+    let w = crate::geometry::refine::spectral_ops::wks(values, vectors, count);
+    DMatrix::from_fn(count, vectors.nrows(), |f, x| w[(x, f)] as f32)
 }
 
 /// `out[(f, x)] = Σ_k c_fk φ_k(x)² / Σ_k c_fk`.

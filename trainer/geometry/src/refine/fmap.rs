@@ -17,8 +17,15 @@
 //! the eigenbases) normalised to unit mean weight. `E` separates over the rows of `C`: row `i`
 //! solves the `k × k` system `(B Bᵀ + μ diag(W_i·)) c_i = B a_i` (the descriptors' `b` as the
 //! columns of `B`, scaled by their weights), by Cholesky.
+//!
+//! [`fit_fmap_with_operators`] adds operator-commutativity terms `Σ_p w_p² ‖C O^B_p − O^A_p C‖²_F
+//! / ‖O^A_p‖²_F` (with this direction of `C`: a map that commutes with the operator satisfies
+//! `C O_B = O_A C`; papers that write `C` from A to B have `‖C O_A − O_B C‖`), for instance the
+//! orientation operators of [`super::spectral_ops`] (Ren et al. 2018). They couple the rows, so it
+//! solves all `k²` normal equations at once; [`fit_energy`] evaluates the energy.
 
 use super::knn::PointSet;
+use super::spectral_ops::coefficients;
 use super::zoomout::{Cue, SpectralShape};
 use super::RefineError;
 use faer::linalg::matmul::matmul;
@@ -66,6 +73,286 @@ pub fn fit_descriptor_fmap(
     weights: &[f64],
     fit: &FmapFit,
 ) -> Result<Mat<f64>, RefineError> {
+    let inputs = FitInputs {
+        a,
+        b,
+        values_a,
+        values_b,
+        desc_a,
+        desc_b,
+        weights,
+    };
+    let t = terms(&inputs, fit)?;
+    let k = fit.k;
+    let mut c = Mat::<f64>::zeros(k, k);
+    for i in 0..k {
+        let mut sys = t.gram.clone();
+        for j in 0..k {
+            sys[(j, j)] += t.lap[(i, j)];
+        }
+        let llt = sys.llt(Side::Lower).map_err(|_| RefineError::Singular {
+            k,
+            samples: desc_a.ncols(),
+        })?;
+        let row = llt.solve(t.rhs.col(i).as_mat());
+        for j in 0..k {
+            c[(i, j)] = row[(j, 0)];
+        }
+    }
+    Ok(c)
+}
+
+/// The inputs of a functional-map fit, as [`fit_descriptor_fmap`] takes them one by one: both
+/// shapes' spectra, their ascending unit-area eigenvalues (at least `k` each), matching
+/// descriptor columns (`#A × d` and `#B × d`) and one weight per column.
+#[derive(Clone, Copy, Debug)]
+pub struct FitInputs<'a> {
+    /// Shape A (eigenvectors and mass).
+    pub a: SpectralShape<'a>,
+    /// Shape B.
+    pub b: SpectralShape<'a>,
+    /// A's eigenvalues, ascending.
+    pub values_a: &'a [f64],
+    /// B's eigenvalues, ascending.
+    pub values_b: &'a [f64],
+    /// A's descriptor columns, `#A × d`.
+    pub desc_a: MatRef<'a, f64>,
+    /// B's descriptor columns, `#B × d` (column `g` matches A's column `g`).
+    pub desc_b: MatRef<'a, f64>,
+    /// One weight `w_g` per column (finite, ≥ 0).
+    pub weights: &'a [f64],
+}
+
+/// An operator-commutativity term of [`fit_fmap_with_operators`]: `k × k` operators `O_A`,
+/// `O_B` of one function in the two shapes' bases (e.g. [`super::spectral_ops::orientation_basis`]
+/// combined with the function's coefficients), entering as `w² ‖C O_B − O_A C‖²_F / ‖O_A‖²_F`.
+///
+/// Direction: `C` maps B's coefficients to A's (the [module docs](self)), so a map that carries
+/// `f_B` to `f_A = f_B ∘ T` and commutes with the operator satisfies `C O_B = O_A C` (pull back
+/// `O_B g`, or apply `O_A` to the pulled-back `g`: the same function). A pair whose `O_A` is zero
+/// is ignored.
+#[derive(Clone, Copy, Debug)]
+pub struct OperatorPair<'a> {
+    /// The operator on A, `k × k`.
+    pub a: MatRef<'a, f64>,
+    /// The operator on B, `k × k`.
+    pub b: MatRef<'a, f64>,
+    /// Its weight `w` (finite, ≥ 0).
+    pub weight: f64,
+}
+
+/// The largest basis [`fit_fmap_with_operators`] accepts: its dense system has `k²` unknowns
+/// (`k` = 80: 6,400, a 330 MB matrix and about 9·10¹⁰ flops for its Cholesky factor).
+pub const MAX_COUPLED_K: usize = 80;
+
+/// Fits `C` (`k × k`, B's coefficients to A's) by the energy of the [module docs](self) plus the
+/// operator-commutativity terms `Σ_p w_p² ‖C O^B_p − O^A_p C‖²_F / ‖O^A_p‖²_F` of `ops` (for
+/// instance the orientation operators of Ren et al. 2018, which tell an orientation-preserving
+/// map from its mirror). These couple the rows of `C`, so all `k²` normal equations are solved
+/// at once (dense Cholesky; `O(k⁶)`, see [`MAX_COUPLED_K`]). Without terms (or all weights 0)
+/// the answer is [`fit_descriptor_fmap`]'s.
+///
+/// # Errors
+/// As [`fit_descriptor_fmap`], and [`RefineError::Length`] for an operator that is not `k × k`,
+/// [`RefineError::Schedule`] for a negative or non-finite operator weight or `k` above
+/// [`MAX_COUPLED_K`], [`RefineError::Singular`] when the whole system is singular.
+pub fn fit_fmap_with_operators(
+    inputs: &FitInputs<'_>,
+    ops: &[OperatorPair<'_>],
+    fit: &FmapFit,
+) -> Result<Mat<f64>, RefineError> {
+    let k = fit.k;
+    if k > MAX_COUPLED_K {
+        return Err(RefineError::Schedule(format!(
+            "functional-map fit with operator terms: k {k} is above the limit {MAX_COUPLED_K}"
+        )));
+    }
+    let t = terms(inputs, fit)?;
+    let scaled = operator_scales(ops, k)?;
+    let kk = k * k;
+    let idx = |i: usize, j: usize| i * k + j;
+    let mut h = Mat::<f64>::zeros(kk, kk);
+    // Descriptor and Laplacian terms: block-diagonal over the rows of C.
+    for i in 0..k {
+        for j in 0..k {
+            for jj in 0..k {
+                h[(idx(i, j), idx(i, jj))] += t.gram[(j, jj)];
+            }
+            h[(idx(i, j), idx(i, j))] += t.lap[(i, j)];
+        }
+    }
+    if !scaled.is_empty() {
+        // ‖C O_B − O_A C‖² = Σ_pq (Σ_l C_pl O_B[l,q] − Σ_l O_A[p,l] C_lq)²; its Hessian at
+        // (ij, i'j') is δ_ii' (O_B O_Bᵀ)_jj' + δ_jj' (O_Aᵀ O_A)_ii' − O_A[i,i'] O_B[j,j'] −
+        // O_A[i',i] O_B[j',j].
+        let mut sb = Mat::<f64>::zeros(k, k);
+        let mut sa = Mat::<f64>::zeros(k, k);
+        let p = scaled.len();
+        let mut xa = Mat::<f64>::zeros(kk, p);
+        let mut xb = Mat::<f64>::zeros(kk, p);
+        for (col, (op, s)) in scaled.iter().enumerate() {
+            matmul(
+                sb.as_mut(),
+                Accum::Add,
+                op.b,
+                op.b.transpose(),
+                *s,
+                Par::Seq,
+            );
+            matmul(
+                sa.as_mut(),
+                Accum::Add,
+                op.a.transpose(),
+                op.a,
+                *s,
+                Par::Seq,
+            );
+            let r = s.sqrt();
+            for i in 0..k {
+                for ii in 0..k {
+                    xa[(idx(i, ii), col)] = r * op.a[(i, ii)];
+                    xb[(idx(i, ii), col)] = r * op.b[(i, ii)];
+                }
+            }
+        }
+        // cross[(i, i'), (j, j')] = Σ_p s_p O_A[i,i'] O_B[j,j'].
+        let mut cross = Mat::<f64>::zeros(kk, kk);
+        matmul(
+            cross.as_mut(),
+            Accum::Replace,
+            xa.as_ref(),
+            xb.transpose(),
+            1.0,
+            Par::Seq,
+        );
+        for i in 0..k {
+            for j in 0..k {
+                let row = idx(i, j);
+                for ii in 0..k {
+                    for jj in 0..k {
+                        h[(row, idx(ii, jj))] -=
+                            cross[(idx(i, ii), idx(j, jj))] + cross[(idx(ii, i), idx(jj, j))];
+                    }
+                    h[(row, idx(i, ii))] += sb[(j, ii)];
+                    h[(row, idx(ii, j))] += sa[(i, ii)];
+                }
+            }
+        }
+    }
+    let rhs = Mat::from_fn(kk, 1, |r, _| t.rhs[(r % k, r / k)]);
+    let llt = h.llt(Side::Lower).map_err(|_| RefineError::Singular {
+        k,
+        samples: inputs.desc_a.ncols(),
+    })?;
+    let x = llt.solve(rhs.as_ref());
+    Ok(Mat::from_fn(k, k, |i, j| x[(idx(i, j), 0)]))
+}
+
+/// The energy [`fit_fmap_with_operators`] minimises, at `c` (`k × k`, `k` = `fit.k`): descriptor
+/// term, Laplacian term and the operator terms of `ops` (no ground truth; for comparing fits).
+///
+/// # Errors
+/// As [`fit_fmap_with_operators`], and [`RefineError::Length`] for a `c` that is not `k × k`.
+pub fn fit_energy(
+    inputs: &FitInputs<'_>,
+    ops: &[OperatorPair<'_>],
+    fit: &FmapFit,
+    c: MatRef<'_, f64>,
+) -> Result<f64, RefineError> {
+    let k = fit.k;
+    if c.nrows() != k || c.ncols() != k {
+        return Err(RefineError::Length {
+            what: "functional map size",
+            expected: k,
+            found: if c.nrows() != k { c.nrows() } else { c.ncols() },
+        });
+    }
+    let t = terms(inputs, fit)?;
+    let scaled = operator_scales(ops, k)?;
+    let sq = |m: &Mat<f64>| {
+        let mut s = 0.0;
+        for j in 0..m.ncols() {
+            for i in 0..m.nrows() {
+                s += m[(i, j)].powi(2);
+            }
+        }
+        s
+    };
+    let d = t.cb.ncols();
+    let mut cb = Mat::<f64>::zeros(k, d);
+    matmul(cb.as_mut(), Accum::Replace, c, t.cb.as_ref(), 1.0, Par::Seq);
+    let desc = sq(&Mat::from_fn(k, d, |i, g| cb[(i, g)] - t.ca[(i, g)]));
+    let lap: f64 = (0..k)
+        .flat_map(|i| (0..k).map(move |j| (i, j)))
+        .map(|(i, j)| t.lap[(i, j)] * c[(i, j)].powi(2))
+        .sum();
+    let mut comm = 0.0;
+    for (op, s) in &scaled {
+        let mut d = Mat::<f64>::zeros(k, k);
+        matmul(d.as_mut(), Accum::Replace, c, op.b, 1.0, Par::Seq);
+        matmul(d.as_mut(), Accum::Add, op.a, c, -1.0, Par::Seq);
+        comm += s * sq(&d);
+    }
+    Ok(desc + lap + comm)
+}
+
+/// The operator terms with their factors `w² / ‖O_A‖²_F` (zero operators and zero weights
+/// dropped), after checking their sizes and weights.
+fn operator_scales<'o, 'a>(
+    ops: &'o [OperatorPair<'a>],
+    k: usize,
+) -> Result<Vec<(&'o OperatorPair<'a>, f64)>, RefineError> {
+    let mut out = Vec::with_capacity(ops.len());
+    for op in ops {
+        for (what, m) in [("operator on A", op.a), ("operator on B", op.b)] {
+            if m.nrows() != k || m.ncols() != k {
+                return Err(RefineError::Length {
+                    what,
+                    expected: k,
+                    found: if m.nrows() != k { m.nrows() } else { m.ncols() },
+                });
+            }
+        }
+        if !op.weight.is_finite() || op.weight < 0.0 {
+            return Err(RefineError::Schedule(format!(
+                "operator weight {}: must be finite and ≥ 0",
+                op.weight
+            )));
+        }
+        let mut norm2 = 0.0;
+        for j in 0..k {
+            for i in 0..k {
+                norm2 += op.a[(i, j)].powi(2);
+            }
+        }
+        if op.weight > 0.0 && norm2 > 0.0 {
+            out.push((op, op.weight.powi(2) / norm2));
+        }
+    }
+    Ok(out)
+}
+
+/// The descriptor and Laplacian terms of a fit: the weighted coefficients (`k × d`, column `g`
+/// scaled by `w_g / ‖g_A‖_M`), their Gram matrix `B Bᵀ`, the right-hand sides `B Aᵀ` (column `i`
+/// for row `i` of `C`) and the Laplacian weights `μ W_ij`.
+struct Terms {
+    ca: Mat<f64>,
+    cb: Mat<f64>,
+    gram: Mat<f64>,
+    rhs: Mat<f64>,
+    lap: Mat<f64>,
+}
+
+fn terms(inputs: &FitInputs<'_>, fit: &FmapFit) -> Result<Terms, RefineError> {
+    let FitInputs {
+        a,
+        b,
+        values_a,
+        values_b,
+        desc_a,
+        desc_b,
+        weights,
+    } = *inputs;
     let k = fit.k;
     if k == 0 || !fit.laplacian.is_finite() || fit.laplacian < 0.0 {
         return Err(RefineError::Schedule(format!(
@@ -104,21 +391,7 @@ pub fn fit_descriptor_fmap(
             "descriptor weight {w}: must be finite and ≥ 0"
         )));
     }
-    // Coefficients k × d, each column scaled by w_g / ‖g_A‖_M.
-    let coef = |s: SpectralShape<'_>, g: MatRef<'_, f64>| {
-        let mg = Mat::from_fn(g.nrows(), d, |i, c| s.mass[i] * g[(i, c)]);
-        let mut out = Mat::<f64>::zeros(k, d);
-        matmul(
-            out.as_mut(),
-            Accum::Replace,
-            s.vectors.subcols(0, k).transpose(),
-            mg.as_ref(),
-            1.0,
-            Par::Seq,
-        );
-        out
-    };
-    let (mut ca, mut cb) = (coef(a, desc_a), coef(b, desc_b));
+    let (mut ca, mut cb) = (coefficients(a, desc_a, k), coefficients(b, desc_b, k));
     for g in 0..d {
         let norm = (0..desc_a.nrows())
             .map(|i| a.mass[i] * desc_a[(i, g)].powi(2))
@@ -160,21 +433,13 @@ pub fn fit_descriptor_fmap(
     } else {
         0.0
     };
-    let mut c = Mat::<f64>::zeros(k, k);
-    for i in 0..k {
-        let mut sys = gram.clone();
-        for j in 0..k {
-            sys[(j, j)] += scale * diff2(i, j);
-        }
-        let llt = sys
-            .llt(Side::Lower)
-            .map_err(|_| RefineError::Singular { k, samples: d })?;
-        let row = llt.solve(rhs.col(i).as_mat());
-        for j in 0..k {
-            c[(i, j)] = row[(j, 0)];
-        }
-    }
-    Ok(c)
+    Ok(Terms {
+        lap: Mat::from_fn(k, k, |i, j| scale * diff2(i, j)),
+        ca,
+        cb,
+        gram,
+        rhs,
+    })
 }
 
 /// The pointwise map `A → B` a functional map induces: `T(i) = argmin_j ‖[(Φ_A[i, :k] C),

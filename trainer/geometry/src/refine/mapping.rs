@@ -19,10 +19,12 @@
 //!    orientation ([`super::map_orientation`]); a map that turns most of them over is a mirror
 //!    map, reported in [`Correspondence::orientation`].
 
+use super::spectral_ops::{coefficients, combine, multiplication_basis, orientation_basis, wks};
 use super::{
-    check_orientation, fit_descriptor_fmap, map_orientation, nearest_rows, odd_descriptors,
-    pointwise_from_fmap, zoomout, Cue, FmapFit, MapOrientation, OddParams, OrientationError,
-    OrientationReport, RefineError, SpectralShape, ZoomOutParams,
+    check_orientation, fit_descriptor_fmap, fit_fmap_with_operators, map_orientation, nearest_rows,
+    odd_descriptors, pointwise_from_fmap, zoomout, Cue, FitInputs, FmapFit, MapOrientation,
+    OddParams, OperatorPair, OrientationError, OrientationReport, RefineError, SpectralShape,
+    ZoomOutParams,
 };
 use crate::clock::Stopwatch;
 use crate::mesh::Mesh;
@@ -170,7 +172,9 @@ impl Default for OrientationCue {
 /// A functional-map start for the refinement: `C` fitted from the descriptors
 /// ([`fit_descriptor_fmap`]) with the descriptors' columns (total weight 1) and, with the cue,
 /// the reflection-odd columns (total weight [`FmapStart::odd_weight`]); the pointwise map it
-/// induces (with the cue columns as in the refinement) starts ZoomOut.
+/// induces (with the cue columns as in the refinement) starts ZoomOut. With
+/// [`FmapStart::orient_weight`] or [`FmapStart::dcomm_weight`] above 0 the fit adds
+/// operator-commutativity terms and solves them jointly ([`fit_fmap_with_operators`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FmapStart {
     /// The fit's basis size and Laplacian weight.
@@ -178,11 +182,32 @@ pub struct FmapStart {
     /// Total weight of the reflection-odd columns against the descriptors' (each group's
     /// squared weights sum to its weight squared; ignored without the cue).
     pub odd_weight: f64,
+    /// Total weight of the orientation-preserving term of Ren et al. 2018: for every fitted
+    /// column `g` (smoothed onto the fit's `k` eigenfunctions), the orientation operator `f ↦
+    /// ⟨n × ∇g, ∇f⟩` of both shapes ([`super::spectral_ops::orientation_basis`]) enters as
+    /// `w² ‖C O^B_g − O^A_g C‖² / ‖O^A_g‖²` with `w` the column's share of this weight (its
+    /// descriptor weight over the root of the sum of their squares). 0: no such term. Needs
+    /// consistently oriented faces (the cue's check); ignored without the cue.
+    pub orient_weight: f64,
+    /// Total weight of the descriptor-commutativity term (the multiplication operators `f ↦ g
+    /// f` of the same columns, [`super::spectral_ops::multiplication_basis`], shared out as
+    /// [`FmapStart::orient_weight`]). 0: no such term.
+    pub dcomm_weight: f64,
+    /// Total weight of real-valued wave kernel signatures ([`wks`], [`FIT_WKS_ENERGIES`]
+    /// energies over every eigenpair of the spectrum) appended to the fitted columns, against
+    /// the descriptors' total weight 1. 0: none. They enter the fit (and its operator terms)
+    /// only, not the initial map or the refinement's searches.
+    pub wks_weight: f64,
 }
 
+/// The number of wave kernel signature energies [`FmapStart::wks_weight`] adds (pyFM's
+/// pipeline fits 100 WKS energies subsampled by 2).
+pub const FIT_WKS_ENERGIES: usize = 50;
+
 impl Default for FmapStart {
-    /// `k` 50 (at most the refinement's `k_end`), Laplacian weight 0.1, odd weight 1: chosen on
-    /// the 2-fold SCAPE validation split (`docs/correspondence.md`, "Robust refinement").
+    /// `k` 50 (at most the refinement's `k_end`), Laplacian weight 0.1, odd weight 1, no operator
+    /// terms: chosen on the 2-fold SCAPE validation split (`docs/correspondence.md`, "Robust
+    /// refinement").
     fn default() -> Self {
         FmapStart {
             fit: FmapFit {
@@ -190,6 +215,9 @@ impl Default for FmapStart {
                 laplacian: 0.1,
             },
             odd_weight: 1.0,
+            orient_weight: 0.0,
+            dcomm_weight: 0.0,
+            wks_weight: 0.0,
         }
     }
 }
@@ -425,22 +453,56 @@ pub fn correspond(
                 });
             let from_points = || zoomout(a.spectral(), b.spectral(), &initial, &zo, cue);
             let from_fmap = |f: &FmapStart| -> Result<_, MapError> {
-                let odd_cols = odd.as_ref().map(|(oa, ob, _)| (oa, ob));
-                let (da, db, w) = fit_columns(&fa, &fb, odd_cols, f.odd_weight);
-                let c = fit_descriptor_fmap(
-                    a.spectral(),
-                    b.spectral(),
-                    a.values,
-                    b.values,
-                    da.as_ref(),
-                    db.as_ref(),
-                    &w,
-                    &FmapFit {
-                        // No larger than the refinement's largest basis.
-                        k: f.fit.k.min(zo.k_end),
-                        ..f.fit
-                    },
-                )?;
+                let mut groups = vec![(&fa, &fb, 1.0)];
+                if let Some((oa, ob, _)) = odd.as_ref() {
+                    groups.push((oa, ob, f.odd_weight));
+                }
+                let wks_cols = (f.wks_weight > 0.0).then(|| {
+                    let make = |s: &MapShape<'_>| wks(s.values, s.vectors, FIT_WKS_ENERGIES);
+                    crate::par::join(|| make(a), || make(b))
+                });
+                if let Some((wa, wb)) = wks_cols.as_ref() {
+                    groups.push((wa, wb, f.wks_weight));
+                }
+                let (da, db, w) = fit_columns(&groups);
+                let fit = FmapFit {
+                    // No larger than the refinement's largest basis.
+                    k: f.fit.k.min(zo.k_end),
+                    ..f.fit
+                };
+                let inputs = FitInputs {
+                    a: a.spectral(),
+                    b: b.spectral(),
+                    values_a: a.values,
+                    values_b: b.values,
+                    desc_a: da.as_ref(),
+                    desc_b: db.as_ref(),
+                    weights: &w,
+                };
+                let orient = if odd.is_some() { f.orient_weight } else { 0.0 };
+                let c = if orient > 0.0 || f.dcomm_weight > 0.0 {
+                    let ops = operator_terms(a, b, &inputs, fit.k, orient, f.dcomm_weight)?;
+                    let pairs: Vec<OperatorPair<'_>> = ops
+                        .iter()
+                        .map(|(oa, ob, weight)| OperatorPair {
+                            a: oa.as_ref(),
+                            b: ob.as_ref(),
+                            weight: *weight,
+                        })
+                        .collect();
+                    fit_fmap_with_operators(&inputs, &pairs, &fit)?
+                } else {
+                    fit_descriptor_fmap(
+                        a.spectral(),
+                        b.spectral(),
+                        a.values,
+                        b.values,
+                        da.as_ref(),
+                        db.as_ref(),
+                        &w,
+                        &fit,
+                    )?
+                };
                 let start = pointwise_from_fmap(a.spectral(), b.spectral(), c.as_ref(), cue)?;
                 Ok(zoomout(a.spectral(), b.spectral(), &start, &zo, cue)?)
             };
@@ -476,36 +538,80 @@ pub fn correspond(
     })
 }
 
-/// The descriptor columns of a functional-map fit and their weights: `fa`/`fb` (each column
-/// `1/√d`, total weight 1), then the odd columns if any (each `odd_weight/√c`).
-fn fit_columns(
-    fa: &Mat<f64>,
-    fb: &Mat<f64>,
-    odd: Option<(&Mat<f64>, &Mat<f64>)>,
-    odd_weight: f64,
-) -> (Mat<f64>, Mat<f64>, Vec<f64>) {
-    let d = fa.ncols();
-    let mut w = vec![1.0 / (d.max(1) as f64).sqrt(); d];
-    match odd {
-        None => (fa.clone(), fb.clone(), w),
-        Some((oa, ob)) => {
-            let c = oa.ncols();
-            w.extend(std::iter::repeat_n(
-                odd_weight / (c.max(1) as f64).sqrt(),
-                c,
-            ));
-            let join = |x: &Mat<f64>, o: &Mat<f64>| {
-                Mat::from_fn(x.nrows(), d + c, |i, k| {
-                    if k < d {
-                        x[(i, k)]
-                    } else {
-                        o[(i, k - d)]
-                    }
-                })
-            };
-            (join(fa, oa), join(fb, ob), w)
+/// The operator terms of a functional-map fit with operators: for every fitted column `g` of
+/// `inputs` with a non-zero weight, its orientation operators (weight `orient · w_g / ‖w‖`) and/or
+/// its multiplication operators (weight `dcomm · w_g / ‖w‖`) on A and B, built from the column's
+/// projection onto the first `k` eigenfunctions. The shapes' orientation must have been checked.
+fn operator_terms(
+    a: &MapShape<'_>,
+    b: &MapShape<'_>,
+    inputs: &FitInputs<'_>,
+    k: usize,
+    orient: f64,
+    dcomm: f64,
+) -> Result<Vec<(Mat<f64>, Mat<f64>, f64)>, RefineError> {
+    let norm = inputs.weights.iter().map(|w| w * w).sum::<f64>().sqrt();
+    if norm == 0.0 {
+        return Ok(Vec::new());
+    }
+    let ca = coefficients(a.spectral(), inputs.desc_a, k);
+    let cb = coefficients(b.spectral(), inputs.desc_b, k);
+    let mut out = Vec::new();
+    for (total, orientation) in [(orient, true), (dcomm, false)] {
+        if total <= 0.0 {
+            continue;
+        }
+        let basis = |s: &MapShape<'_>| {
+            if orientation {
+                orientation_basis(s.mesh, s.spectral(), &s.orientation, k)
+            } else {
+                multiplication_basis(s.spectral(), k)
+            }
+        };
+        let (ba, bb) = crate::par::join(|| basis(a), || basis(b));
+        let (ba, bb) = (ba?, bb?);
+        for (g, &w) in inputs.weights.iter().enumerate() {
+            if w > 0.0 {
+                let col = |c: &Mat<f64>| (0..k).map(|i| c[(i, g)]).collect::<Vec<_>>();
+                out.push((
+                    combine(&ba, &col(&ca)),
+                    combine(&bb, &col(&cb)),
+                    total * w / norm,
+                ));
+            }
         }
     }
+    Ok(out)
+}
+
+/// The descriptor columns of a functional-map fit and their weights: the groups' columns side by
+/// side, each column of a group of `c` columns and total weight `w` weighted `w/√c` (the
+/// descriptors first, with total weight 1).
+fn fit_columns(groups: &[(&Mat<f64>, &Mat<f64>, f64)]) -> (Mat<f64>, Mat<f64>, Vec<f64>) {
+    let d: usize = groups.iter().map(|(x, _, _)| x.ncols()).sum();
+    let mut w = Vec::with_capacity(d);
+    for (x, _, total) in groups {
+        w.extend(std::iter::repeat_n(
+            total / (x.ncols().max(1) as f64).sqrt(),
+            x.ncols(),
+        ));
+    }
+    let join = |side: usize| {
+        let n = groups
+            .first()
+            .map_or(0, |g| if side == 0 { g.0 } else { g.1 }.nrows());
+        let mut out = Mat::<f64>::zeros(n, d);
+        let mut at = 0;
+        for g in groups {
+            let x = if side == 0 { g.0 } else { g.1 };
+            out.as_mut()
+                .subcols_mut(at, x.ncols())
+                .copy_from(x.as_ref());
+            at += x.ncols();
+        }
+        out
+    };
+    (join(0), join(1), w)
 }
 
 #[cfg(test)]
@@ -537,6 +643,48 @@ mod tests {
             signs_from_bytes(&[0; 3], 12, 2),
             Err(MapError::Descriptors(_))
         ));
+    }
+
+    #[test]
+    fn the_operator_terms_and_wks_columns_keep_a_shape_mapped_to_itself() {
+        let mesh = crate::shapes::bumpy::bumpy_sphere(3);
+        let c = compute(
+            &mesh,
+            &EigenParams {
+                k: 40,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let shape = MapShape::new(&mesh, &c.record.values, c.record.vectors.as_ref()).unwrap();
+        let d = c.record.vectors.subcols(1, 8);
+        let zo = ZoomOutParams {
+            k_start: 5,
+            k_end: 30,
+            samples: 0,
+            ..Default::default()
+        };
+        for (orient, dcomm, wks) in [(1.0, 0.0, 0.0), (0.0, 1.0, 1.0), (1.0, 1.0, 1.0)] {
+            let start = FmapStart {
+                fit: FmapFit {
+                    k: 20,
+                    laplacian: 0.1,
+                },
+                orient_weight: orient,
+                dcomm_weight: dcomm,
+                wks_weight: wks,
+                ..FmapStart::default()
+            };
+            let params = CorrespondParams {
+                refine: Some(zo),
+                cue: Some(OrientationCue::default()),
+                start: RefineStart::Fmap(start),
+            };
+            let r = correspond(&shape, &shape, Start::Real(d), Start::Real(d), &params).unwrap();
+            let exact = r.map.iter().enumerate().filter(|(i, &j)| *i == j as usize);
+            assert_eq!(exact.count(), r.map.len(), "{orient} {dcomm} {wks}");
+            assert!(r.from_fmap && !r.orientation.is_mirrored());
+        }
     }
 
     #[test]

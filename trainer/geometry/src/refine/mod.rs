@@ -8,6 +8,8 @@
 //! - [`fmap`]: a functional map fitted from descriptors (descriptor preservation and Laplacian
 //!   commutativity, [`fit_descriptor_fmap`]) and the pointwise map it induces, a start for
 //!   [`zoomout()`].
+//!   [`fit_fmap_with_operators`] adds operator-commutativity terms (the orientation-preserving
+//!   term of Ren et al. 2018) with the operators of [`spectral_ops`].
 //! - [`knn`]: the nearest-neighbour search (blocked brute force on faer's GEMM, [`PointSet`]).
 //! - [`orientation`]: consistent face orientation ([`check_orientation`]), reflection-odd
 //!   descriptors ([`odd_descriptors`]) and the orientation of a map's triangles
@@ -24,9 +26,13 @@ pub mod fmap;
 pub mod knn;
 pub mod mapping;
 pub mod orientation;
+pub mod spectral_ops;
 pub mod zoomout;
 
-pub use fmap::{fit_descriptor_fmap, pointwise_from_fmap, FmapFit};
+pub use fmap::{
+    fit_descriptor_fmap, fit_energy, fit_fmap_with_operators, pointwise_from_fmap, FitInputs,
+    FmapFit, OperatorPair, MAX_COUPLED_K,
+};
 pub use knn::{nearest_rows, PointSet};
 pub use mapping::{
     correspond, signs_from_bytes, CorrespondParams, Correspondence, MapError, MapShape,
