@@ -21,7 +21,9 @@
 //! sent elsewhere), `init` (`points`, `fmap` or `best`: the refinement's
 //! start), `fk`, `mu`, `ow` (the functional-map start's basis size, Laplacian weight and odd
 //! weight), `orient`, `dcomm` (its orientation-operator and descriptor-commutativity weights),
-//! `wks` (the weight of real-valued WKS columns in its fit).
+//! `wks` (the weight of real-valued WKS columns in its fit). The functional-map start's unset
+//! keys keep `FmapStart::default` (so `init=fmap` alone has the adopted `orient` 0.3; `orient=0`
+//! is the fit before 2026-12-23).
 //! Prints per pair the mean geodesic error (fraction of the diameter), whether it fails (> 0.10)
 //! and whether the map is mirrored, then the means.
 

@@ -90,7 +90,12 @@ fn correspond_writes_one_image_per_vertex_of_a() {
 fn correspond_errors_name_the_input_and_write_nothing() {
     let d = scratch("cli-correspond-errors");
     fixtures(&d);
-    let cases: [(&str, i32, &[&str]); 7] = [
+    let cases: [(&str, i32, &[&str]); 8] = [
+        (
+            "correspond {d}/a.off {d}/b.off --model {d}/m.lbssd -o {d}/out.txt --orient-weight=-1",
+            2,
+            &["--orient-weight -1: must be finite and ≥ 0"],
+        ),
         (
             "correspond {d}/bad.off {d}/b.off --model {d}/m.lbssd -o {d}/out.txt --k-end 30",
             1,

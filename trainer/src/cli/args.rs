@@ -268,6 +268,11 @@ pub enum Command {
         /// the refined map with the lower final ZoomOut energy). See docs/correspondence.md.
         #[arg(long, value_parser = crate::evaluation::mapping::RefineStart::NAMES)]
         start: Option<String>,
+        /// Weight of the orientation-preserving operator term (Ren et al. 2018) in the fitted
+        /// functional map of the `fmap` and `best` starts (0: off, the fit before 2026-12-23;
+        /// ignored with --no-orientation). See docs/correspondence.md.
+        #[arg(long, default_value_t = crate::geometry::refine::mapping::DEFAULT_ORIENT_WEIGHT)]
+        orient_weight: f64,
         /// Eigenfunctions of the first refinement step.
         #[arg(long, default_value_t = 20)]
         k_start: usize,

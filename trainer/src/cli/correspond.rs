@@ -7,7 +7,9 @@ use super::encode::encode_shape;
 use super::error::{io, JobError, UsageError};
 use super::inputs::{load_spectrum, LoadedSpectrum};
 use crate::evaluation::correspond::map_colors;
-use crate::evaluation::mapping::{correspond, CorrespondParams, Correspondence, MapShape, Start};
+use crate::evaluation::mapping::{
+    correspond, CorrespondParams, Correspondence, MapShape, RefineStart, Start,
+};
 use crate::formats::atomic::Transaction;
 use crate::formats::correspondence::stage_map;
 use crate::formats::mesh::stage_ply;
@@ -75,6 +77,15 @@ pub fn run(job: &CorrespondJob<'_>) -> Result<Correspondence, JobError> {
             return Err(UsageError(format!(
                 "--k-start {} --k-end {} --step {}: need 1 ≤ k-start ≤ k-end and step ≥ 1",
                 z.k_start, z.k_end, z.step
+            ))
+            .into());
+        }
+    }
+    if let RefineStart::Fmap(f) | RefineStart::Best(f) = job.params.start {
+        if !f.orient_weight.is_finite() || f.orient_weight < 0.0 {
+            return Err(UsageError(format!(
+                "--orient-weight {}: must be finite and ≥ 0",
+                f.orient_weight
             ))
             .into());
         }

@@ -191,6 +191,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
             raw,
             no_orientation,
             start,
+            orient_weight,
             k_start,
             k_end,
             step,
@@ -211,7 +212,8 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
                 start: start
                     .as_deref()
                     .and_then(crate::evaluation::mapping::RefineStart::from_name)
-                    .unwrap_or_default(),
+                    .unwrap_or_default()
+                    .with_orient_weight(orient_weight),
             };
             let job = correspond::CorrespondJob {
                 model: &model,

@@ -200,14 +200,20 @@ pub struct FmapStart {
     pub wks_weight: f64,
 }
 
+/// The default [`FmapStart::orient_weight`] (what `lbssd correspond --orient-weight` defaults to):
+/// 0.3, adopted on the 2-fold SCAPE validation split on 2026-12-23 (before: 0).
+pub const DEFAULT_ORIENT_WEIGHT: f64 = 0.3;
+
 /// The number of wave kernel signature energies [`FmapStart::wks_weight`] adds (pyFM's
 /// pipeline fits 100 WKS energies subsampled by 2).
 pub const FIT_WKS_ENERGIES: usize = 50;
 
 impl Default for FmapStart {
-    /// `k` 50 (at most the refinement's `k_end`), Laplacian weight 0.1, odd weight 1, no operator
-    /// terms: chosen on the 2-fold SCAPE validation split (`docs/correspondence.md`, "Robust
-    /// refinement").
+    /// `k` 50 (at most the refinement's `k_end`), Laplacian weight 0.1, odd weight 1,
+    /// orientation-operator weight 0.3, no descriptor commutativity, no WKS columns: chosen on
+    /// the 2-fold SCAPE validation split (`docs/correspondence.md`, "Robust refinement" and
+    /// "Operator terms and WKS columns in the fit"). [`DEFAULT_ORIENT_WEIGHT`] is the one place
+    /// of the orientation weight's default.
     fn default() -> Self {
         FmapStart {
             fit: FmapFit {
@@ -215,7 +221,7 @@ impl Default for FmapStart {
                 laplacian: 0.1,
             },
             odd_weight: 1.0,
-            orient_weight: 0.0,
+            orient_weight: DEFAULT_ORIENT_WEIGHT,
             dcomm_weight: 0.0,
             wks_weight: 0.0,
         }
@@ -245,6 +251,22 @@ impl Default for RefineStart {
 impl RefineStart {
     /// The names `lbssd correspond --start` takes.
     pub const NAMES: [&'static str; 3] = ["pointwise", "fmap", "best"];
+
+    /// This start with [`FmapStart::orient_weight`] set to `weight` (unchanged for
+    /// [`RefineStart::Pointwise`], which fits no functional map).
+    pub fn with_orient_weight(self, weight: f64) -> RefineStart {
+        match self {
+            RefineStart::Pointwise => RefineStart::Pointwise,
+            RefineStart::Fmap(f) => RefineStart::Fmap(FmapStart {
+                orient_weight: weight,
+                ..f
+            }),
+            RefineStart::Best(f) => RefineStart::Best(FmapStart {
+                orient_weight: weight,
+                ..f
+            }),
+        }
+    }
 
     /// `"pointwise"`, `"fmap"` or `"best"` (the latter two with [`FmapStart::default`]);
     /// `None` for any other name.
@@ -453,6 +475,19 @@ pub fn correspond(
                 });
             let from_points = || zoomout(a.spectral(), b.spectral(), &initial, &zo, cue);
             let from_fmap = |f: &FmapStart| -> Result<_, MapError> {
+                for (what, w) in [
+                    ("orientation-operator", f.orient_weight),
+                    ("descriptor-commutativity", f.dcomm_weight),
+                    ("WKS", f.wks_weight),
+                    ("odd-column", f.odd_weight),
+                ] {
+                    if !w.is_finite() || w < 0.0 {
+                        return Err(RefineError::Schedule(format!(
+                            "functional-map start: {what} weight {w}: must be finite and ≥ 0"
+                        ))
+                        .into());
+                    }
+                }
                 let mut groups = vec![(&fa, &fb, 1.0)];
                 if let Some((oa, ob, _)) = odd.as_ref() {
                     groups.push((oa, ob, f.odd_weight));
@@ -685,6 +720,21 @@ mod tests {
             assert_eq!(exact.count(), r.map.len(), "{orient} {dcomm} {wks}");
             assert!(r.from_fmap && !r.orientation.is_mirrored());
         }
+        // A negative weight is refused, not ignored.
+        let params = CorrespondParams {
+            refine: Some(zo),
+            cue: Some(OrientationCue::default()),
+            start: RefineStart::default().with_orient_weight(-1.0),
+        };
+        let e = correspond(&shape, &shape, Start::Real(d), Start::Real(d), &params).unwrap_err();
+        assert!(
+            e.to_string().contains("orientation-operator weight -1"),
+            "{e}"
+        );
+        assert_eq!(
+            RefineStart::Pointwise.with_orient_weight(2.0),
+            RefineStart::Pointwise
+        );
     }
 
     #[test]
