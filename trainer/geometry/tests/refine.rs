@@ -541,7 +541,7 @@ fn symmetric_bumpy() -> Mesh {
             ([0.0, 0.0, 1.0], 0.55, 0.35),
             ([0.0, 0.94, -0.34], 0.3, 0.3),
         ] {
-            let d2: f64 = (0..3).map(|i| (p[i] - c[i] as f64).powi(2)).sum();
+            let d2: f64 = (0..3).map(|i| (p[i] - c[i]).powi(2)).sum();
             r += height * (-d2 / (2.0 * width * width)).exp();
         }
         *p = p.map(|x| x * r);

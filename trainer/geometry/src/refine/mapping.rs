@@ -573,6 +573,9 @@ pub fn correspond(
     })
 }
 
+/// One operator term with owned matrices: A's operator, B's, its weight.
+type OwnedPair = (Mat<f64>, Mat<f64>, f64);
+
 /// The operator terms of a functional-map fit with operators: for every fitted column `g` of
 /// `inputs` with a non-zero weight, its orientation operators (weight `orient · w_g / ‖w‖`) and/or
 /// its multiplication operators (weight `dcomm · w_g / ‖w‖`) on A and B, built from the column's
@@ -584,7 +587,7 @@ fn operator_terms(
     k: usize,
     orient: f64,
     dcomm: f64,
-) -> Result<Vec<(Mat<f64>, Mat<f64>, f64)>, RefineError> {
+) -> Result<Vec<OwnedPair>, RefineError> {
     let norm = inputs.weights.iter().map(|w| w * w).sum::<f64>().sqrt();
     if norm == 0.0 {
         return Ok(Vec::new());
