@@ -521,6 +521,20 @@ fn the_joint_fit_without_operators_is_the_closed_form_and_with_them_lowers_its_e
         fit_fmap_with_operators(&inputs, &negative, &fit),
         Err(RefineError::Schedule(_))
     ));
+    // Nothing to fit (zero weights, no Laplacian term): singular, reported.
+    let zero = vec![0.0; w.len()];
+    let empty = FitInputs {
+        weights: &zero,
+        ..inputs
+    };
+    let flat = FmapFit {
+        k: 6,
+        laplacian: 0.0,
+    };
+    assert!(matches!(
+        fit_fmap_with_operators(&empty, &[], &flat),
+        Err(RefineError::Singular { k: 6, .. })
+    ));
     let huge = FmapFit {
         k: lbssd_geometry::refine::MAX_COUPLED_K + 1,
         laplacian: 0.1,

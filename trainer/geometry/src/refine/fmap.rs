@@ -145,6 +145,9 @@ pub struct OperatorPair<'a> {
 /// (`k` = 80: 6,400, a 330 MB matrix and about 9·10¹⁰ flops for its Cholesky factor).
 pub const MAX_COUPLED_K: usize = 80;
 
+/// The relative ridge [`fit_fmap_with_operators`] adds when its system fails to factor.
+const RIDGE: f64 = 1e-8;
+
 /// Fits `C` (`k × k`, B's coefficients to A's) by the energy of the [module docs](self) plus the
 /// operator-commutativity terms `Σ_p w_p² ‖C O^B_p − O^A_p C‖²_F / ‖O^A_p‖²_F` of `ops` (for
 /// instance the orientation operators of Ren et al. 2018, which tell an orientation-preserving
@@ -155,7 +158,9 @@ pub const MAX_COUPLED_K: usize = 80;
 /// # Errors
 /// As [`fit_descriptor_fmap`], and [`RefineError::Length`] for an operator that is not `k × k`,
 /// [`RefineError::Schedule`] for a negative or non-finite operator weight or `k` above
-/// [`MAX_COUPLED_K`], [`RefineError::Singular`] when the whole system is singular.
+/// [`MAX_COUPLED_K`], [`RefineError::Singular`] when the whole system is singular (a system that
+/// fails to factor is first retried with a ridge of `1e-8` times its mean diagonal: the
+/// semi-definite case of a symmetric shape).
 pub fn fit_fmap_with_operators(
     inputs: &FitInputs<'_>,
     ops: &[OperatorPair<'_>],
@@ -240,10 +245,27 @@ pub fn fit_fmap_with_operators(
         }
     }
     let rhs = Mat::from_fn(kk, 1, |r, _| t.rhs[(r % k, r / k)]);
-    let llt = h.llt(Side::Lower).map_err(|_| RefineError::Singular {
-        k,
-        samples: inputs.desc_a.ncols(),
-    })?;
+    // A system that is only semi-definite (a symmetric shape whose descriptors say nothing about
+    // some directions) can fail the factorisation by rounding; it is retried once with a ridge
+    // of RIDGE times the mean diagonal added (the minimiser of the energy plus that small
+    // multiple of ‖C‖²).
+    let llt = match h.llt(Side::Lower) {
+        Ok(llt) => llt,
+        Err(_) => {
+            let singular = RefineError::Singular {
+                k,
+                samples: inputs.desc_a.ncols(),
+            };
+            let mean = (0..kk).map(|r| h[(r, r)]).sum::<f64>() / kk as f64;
+            if mean.is_nan() || mean <= 0.0 {
+                return Err(singular);
+            }
+            for r in 0..kk {
+                h[(r, r)] += RIDGE * mean;
+            }
+            h.llt(Side::Lower).map_err(|_| singular)?
+        }
+    };
     let x = llt.solve(rhs.as_ref());
     Ok(Mat::from_fn(k, k, |i, j| x[(idx(i, j), 0)]))
 }
