@@ -23,7 +23,14 @@
 //! weight), `orient`, `dcomm` (its orientation-operator and descriptor-commutativity weights),
 //! `wks` (the weight of real-valued WKS columns in its fit). The functional-map start's unset
 //! keys keep `FmapStart::default` (so `init=fmap` alone has the adopted `orient` 0.3; `orient=0`
-//! is the fit before 2026-12-23).
+//! is the fit before 2026-12-23). `init=select`: several starts, each refined both ways, one
+//! kept by a ground-truth-free score (`RefineStart::Select`); `cand` lists its candidates,
+//! comma-separated: a basis size `K` (the functional-map start at `fk` = `K`), `K/W` (the same
+//! with `orient` = `W`) or `p` (the pointwise start), default `50,30,p`; `crit` (`cycle`,
+//! `coverage`, `orth` or `energy`) the score. `diag=true` with `init=select`: no selection by
+//! `correspond`; instead every candidate is printed per pair with its true error and every
+//! score (and the error of the inverted `B → A` map's functional map), followed by the result
+//! each criterion's choice (and the best choice by the ground truth) would give.
 //! Prints per pair the mean geodesic error (fraction of the diameter), whether it fails (> 0.10)
 //! and whether the map is mirrored, then the means.
 
@@ -35,6 +42,9 @@ use lbssd_trainer::evaluation::mapping::{
 };
 use lbssd_trainer::evaluation::methods::{fit_method, spectral_descriptor, Fitted, MethodKind};
 use lbssd_trainer::evaluation::prepare::prepare;
+use lbssd_trainer::geometry::refine::mapping::{
+    correspond_both_ways, pick, SelectCriterion, SelectStarts, Start as GeoStart,
+};
 use lbssd_trainer::geometry::refine::ZoomOutParams;
 use lbssd_trainer::geometry::spectrum::PreparedShape;
 use lbssd_trainer::learning::data::training_data;
@@ -193,6 +203,7 @@ fn main() -> Result<(), Error> {
         let (mut fstart, mut start_kind) = (FmapStart::default(), "points");
         let (mut refine, mut use_cue, mut start, mut seed) = (true, true, "lbssd", 1u64);
         let mut noise = 0.0f64;
+        let (mut cand, mut crit, mut diag) = ("50,30,p".to_string(), SelectCriterion::Cycle, false);
         for kv in spec.split_whitespace() {
             let (k, val) = kv.split_once('=').ok_or(format!("{kv}: not key=value"))?;
             match k {
@@ -223,6 +234,8 @@ fn main() -> Result<(), Error> {
                         "fmap"
                     } else if val == "best" {
                         "best"
+                    } else if val == "select" {
+                        "select"
                     } else {
                         "points"
                     }
@@ -233,6 +246,9 @@ fn main() -> Result<(), Error> {
                 "orient" => fstart.orient_weight = val.parse()?,
                 "dcomm" => fstart.dcomm_weight = val.parse()?,
                 "wks" => fstart.wks_weight = val.parse()?,
+                "cand" => cand = val.to_string(),
+                "crit" => crit = criterion(val)?,
+                "diag" => diag = val.parse()?,
                 other => return Err(format!("unknown key {other}").into()),
             }
         }
@@ -242,9 +258,33 @@ fn main() -> Result<(), Error> {
             start: match start_kind {
                 "fmap" => RefineStart::Fmap(fstart),
                 "best" => RefineStart::Best(fstart),
+                "select" => {
+                    let starts = candidates(&cand, &fstart)?;
+                    let mut sizes = [0usize; 3];
+                    let fmaps: Vec<_> = starts.iter().flatten().collect();
+                    if fmaps.len() > 3
+                        || fmaps
+                            .iter()
+                            .any(|f| f.orient_weight != fstart.orient_weight)
+                    {
+                        if !diag {
+                            return Err(format!("{cand}: init=select takes at most 3 basis sizes (K/W only with diag=true)").into());
+                        }
+                    }
+                    for (s, f) in sizes.iter_mut().zip(&fmaps) {
+                        *s = f.fit.k;
+                    }
+                    RefineStart::Select(SelectStarts {
+                        fmap: fstart,
+                        basis_sizes: sizes,
+                        pointwise: starts.iter().any(Option::is_none),
+                        criterion: crit,
+                    })
+                }
                 _ => RefineStart::Pointwise,
             },
         };
+
         let descs: Vec<Start<'_>>;
         let wks: Vec<faer::Mat<f64>>;
         let codes: Vec<lbssd_trainer::encoding::codes::Codes>;
@@ -286,6 +326,13 @@ fn main() -> Result<(), Error> {
                 .map(|p| model.encode_exact(&p.values, p.vectors.as_ref()))
                 .collect::<Result<_, _>>()?;
             descs = codes.iter().map(Start::Codes).collect();
+        }
+        if diag {
+            let starts = candidates(&cand, &fstart)?;
+            diagnose(
+                &v, &shapes, &geo, &descs, &params, &starts, &cand, spec, bits,
+            )?;
+            continue;
         }
         let (mut err, mut fail, mut mirror, mut secs) = (0.0, 0, 0, 0.0);
         let (mut w5, mut init_err) = (0.0, 0.0);
@@ -375,5 +422,158 @@ fn main() -> Result<(), Error> {
             secs / n
         );
     }
+    Ok(())
+}
+
+fn criterion(name: &str) -> Result<SelectCriterion, Error> {
+    Ok(match name {
+        "cycle" => SelectCriterion::Cycle,
+        "coverage" => SelectCriterion::Coverage,
+        "orth" => SelectCriterion::Orthogonality,
+        "energy" => SelectCriterion::Energy,
+        other => return Err(format!("crit={other}: cycle, coverage, orth or energy").into()),
+    })
+}
+
+/// The candidate starts of `cand` (`K`, `K/W` or `p`, comma-separated) around `base`.
+fn candidates(cand: &str, base: &FmapStart) -> Result<Vec<Option<FmapStart>>, Error> {
+    cand.split(',')
+        .map(|c| {
+            if c == "p" {
+                return Ok(None);
+            }
+            let (k, w) = match c.split_once('/') {
+                Some((k, w)) => (k.parse()?, w.parse()?),
+                None => (c.parse()?, base.orient_weight),
+            };
+            let mut f = *base;
+            f.fit.k = k;
+            f.orient_weight = w;
+            Ok(Some(f))
+        })
+        .collect()
+}
+
+/// `diag=true`: every candidate of every pair with its true error and scores, then what each
+/// criterion's choice would give (no selection inside `correspond`).
+#[allow(clippy::too_many_arguments)]
+fn diagnose(
+    v: &Validation,
+    shapes: &[MapShape<'_>],
+    geo: &[lbssd_trainer::evaluation::geodesics::EvalGeodesics],
+    descs: &[Start<'_>],
+    params: &CorrespondParams,
+    starts: &[Option<FmapStart>],
+    cand: &str,
+    spec: &str,
+    bits: usize,
+) -> Result<(), Error> {
+    use lbssd_trainer::geometry::refine::{map_orientation, pointwise_from_fmap, Cue};
+    let crits = [
+        ("cycle", SelectCriterion::Cycle),
+        ("coverage", SelectCriterion::Coverage),
+        ("orth", SelectCriterion::Orthogonality),
+        ("energy", SelectCriterion::Energy),
+    ];
+    let names: Vec<&str> = cand.split(',').collect();
+    // Per criterion (and the oracle, last): summed error, failures, mirrored.
+    let mut table = vec![(0.0f64, 0usize, 0usize); crits.len() + 1];
+    let mut per_cand = vec![(0.0f64, 0usize); starts.len()];
+    let t = Instant::now();
+    println!("{bits} [{spec}] diagnostic (candidates {cand}):");
+    for &(i, j) in &v.pairs {
+        let rows = |s: &Start<'_>| match s {
+            Start::Codes(c) => c.signs(),
+            Start::Real(m) => m.to_owned(),
+        };
+        let (ra, rb) = (rows(&descs[i]), rows(&descs[j]));
+        fn geo_start<'m>(s: &Start<'_>, m: &'m faer::Mat<f64>) -> GeoStart<'m> {
+            match s {
+                Start::Codes(_) => GeoStart::Signs(m.as_ref()),
+                Start::Real(_) => GeoStart::Real(m.as_ref()),
+            }
+        }
+        let all = correspond_both_ways(
+            &shapes[i],
+            &shapes[j],
+            geo_start(&descs[i], &ra),
+            geo_start(&descs[j], &rb),
+            params,
+            starts,
+        )?;
+        let mut errs = Vec::new();
+        let mut mirrored = Vec::new();
+        println!("  {}-{}:", v.val[i].name, v.val[j].name);
+        for (c, name) in all.iter().zip(&names) {
+            let s = score_map(&c.ab.map, &geo[j], &geo[j].samples);
+            // The B → A functional map transposed (it is orthogonal), turned into a map A → B
+            // with every vertex (no cue): the "other direction, inverted" start's map.
+            let ct = c.ba.fmap.transpose().to_owned();
+            let inv = pointwise_from_fmap(
+                lbssd_trainer::geometry::refine::SpectralShape {
+                    vectors: v.val[i].vectors.as_ref(),
+                    mass: &shapes[i].mass,
+                },
+                lbssd_trainer::geometry::refine::SpectralShape {
+                    vectors: v.val[j].vectors.as_ref(),
+                    mass: &shapes[j].mass,
+                },
+                ct.as_ref(),
+                None::<Cue<'_>>,
+            )?;
+            let si = score_map(&inv, &geo[j], &geo[j].samples);
+            let m = map_orientation(&v.val[i].mesh, &v.val[j].mesh, &c.ab.map).is_mirrored();
+            println!(
+                "    {name:>6}: error {:.4}{} (inverted B→A {:.4})  cycle {:.4}  coverage {:.4}  orth {:.4}  energy {:.4}",
+                s.mean_error,
+                if s.failed() { " F" } else if m { " M" } else { "  " },
+                si.mean_error,
+                c.scores.cycle,
+                c.scores.coverage,
+                c.scores.orthogonality,
+                0.5 * (c.ab.energy + c.ba.energy),
+            );
+            errs.push((s.mean_error, s.failed()));
+            mirrored.push(m);
+        }
+        for (k, (e, f)) in errs.iter().enumerate() {
+            per_cand[k].0 += e;
+            per_cand[k].1 += usize::from(*f);
+        }
+        let mut choose = |row: usize, k: usize| {
+            table[row].0 += errs[k].0;
+            table[row].1 += usize::from(errs[k].1);
+            table[row].2 += usize::from(mirrored[k]);
+        };
+        let mut picked = Vec::new();
+        for (r, (_, crit)) in crits.iter().enumerate() {
+            let k = pick(&all, *crit);
+            picked.push(names[k]);
+            choose(r, k);
+        }
+        let oracle = (0..errs.len())
+            .min_by(|&x, &y| errs[x].0.total_cmp(&errs[y].0))
+            .expect("candidates");
+        choose(crits.len(), oracle);
+        println!(
+            "    picked (cycle, coverage, orth, energy): {picked:?}, best by truth {}",
+            names[oracle]
+        );
+    }
+    let n = v.pairs.len() as f64;
+    println!("  per candidate (mean error, failed):");
+    for (name, (e, f)) in names.iter().zip(&per_cand) {
+        println!("    {name:>6}: {:.4}  failed {f}/{}", e / n, v.pairs.len());
+    }
+    println!("  per criterion (mean error, failed, mirrored):");
+    for (r, (e, f, m)) in table.iter().enumerate() {
+        let name = crits.get(r).map_or("truth (oracle)", |c| c.0);
+        println!(
+            "    {name:>14}: {:.4}  failed {f}/{}  mirrored {m}",
+            e / n,
+            v.pairs.len()
+        );
+    }
+    println!("  {:.1} s/pair", t.elapsed().as_secs_f64() / n);
     Ok(())
 }

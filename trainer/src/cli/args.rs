@@ -264,13 +264,16 @@ pub enum Command {
         #[arg(long)]
         no_orientation: bool,
         /// Where the refinement starts: `pointwise` (the nearest-code map), `fmap` (the map of a
-        /// functional map fitted to the codes and the orientation cue) or `best` (both, keeping
-        /// the refined map with the lower final ZoomOut energy). See docs/correspondence.md.
+        /// functional map fitted to the codes and the orientation cue), `best` (both, keeping
+        /// the refined map with the lower final ZoomOut energy) or `select` (the `fmap` start at
+        /// basis sizes 50 and 30 and the pointwise start, each refined A → B and B → A, keeping
+        /// the one whose two maps are most cycle-consistent: 6 ZoomOut runs instead of 1). See
+        /// docs/correspondence.md.
         #[arg(long, value_parser = crate::evaluation::mapping::RefineStart::NAMES)]
         start: Option<String>,
         /// Weight of the orientation-preserving operator term (Ren et al. 2018) in the fitted
-        /// functional map of the `fmap` and `best` starts (0: off, the fit before 2026-12-23;
-        /// ignored with --no-orientation). See docs/correspondence.md.
+        /// functional map of the `fmap`, `best` and `select` starts (0: off, the fit before
+        /// 2026-12-23; ignored with --no-orientation). See docs/correspondence.md.
         #[arg(long, default_value_t = crate::geometry::refine::mapping::DEFAULT_ORIENT_WEIGHT)]
         orient_weight: f64,
         /// Eigenfunctions of the first refinement step.

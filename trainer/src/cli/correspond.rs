@@ -7,9 +7,7 @@ use super::encode::encode_shape;
 use super::error::{io, JobError, UsageError};
 use super::inputs::{load_spectrum, LoadedSpectrum};
 use crate::evaluation::correspond::map_colors;
-use crate::evaluation::mapping::{
-    correspond, CorrespondParams, Correspondence, MapShape, RefineStart, Start,
-};
+use crate::evaluation::mapping::{correspond, CorrespondParams, Correspondence, MapShape, Start};
 use crate::formats::atomic::Transaction;
 use crate::formats::correspondence::stage_map;
 use crate::formats::mesh::stage_ply;
@@ -81,7 +79,7 @@ pub fn run(job: &CorrespondJob<'_>) -> Result<Correspondence, JobError> {
             .into());
         }
     }
-    if let RefineStart::Fmap(f) | RefineStart::Best(f) = job.params.start {
+    if let Some(f) = job.params.start.fmap() {
         if !f.orient_weight.is_finite() || f.orient_weight < 0.0 {
             return Err(UsageError(format!(
                 "--orient-weight {}: must be finite and ≥ 0",

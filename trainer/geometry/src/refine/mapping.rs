@@ -19,6 +19,7 @@
 //!    orientation ([`super::map_orientation`]); a map that turns most of them over is a mirror
 //!    map, reported in [`Correspondence::orientation`].
 
+use super::consistency::{map_scores, MapScores, ScoredShape};
 use super::spectral_ops::{coefficients, combine, multiplication_basis, orientation_basis, wks};
 use super::{
     check_orientation, fit_descriptor_fmap, fit_fmap_with_operators, map_orientation, nearest_rows,
@@ -238,6 +239,77 @@ pub enum RefineStart {
     /// Both; the refined map with the lower [`super::Refined::energy`] is kept (an intrinsic
     /// criterion: no ground truth).
     Best(FmapStart),
+    /// Several starts, each refined in both directions (`A → B` and `B → A`), the `A → B` map of
+    /// the start with the best ground-truth-free score kept ([`SelectStarts`]; costs two ZoomOut
+    /// runs per candidate start).
+    Select(SelectStarts),
+}
+
+/// What [`RefineStart::Select`] compares its candidate starts by (all without ground truth;
+/// [`super::consistency`]). Lower [`Candidate::score`] wins.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SelectCriterion {
+    /// The cycle error of the two directions' maps ([`MapScores::cycle`]).
+    Cycle,
+    /// The coverage of each shape by the other's map ([`MapScores::coverage`], higher wins).
+    Coverage,
+    /// The unprojected functional maps' deviation from orthogonality
+    /// ([`MapScores::orthogonality`]).
+    Orthogonality,
+    /// The mean of both directions' final ZoomOut energies ([`super::Refined::energy`]).
+    Energy,
+}
+
+/// The candidates and the criterion of [`RefineStart::Select`]: functional-map starts that
+/// differ from [`SelectStarts::fmap`] only in the basis size (one per non-zero entry of
+/// [`SelectStarts::basis_sizes`]), optionally the pointwise start; each runs `A → B` and `B →
+/// A`, so `n` candidates cost `2n` ZoomOut runs (and `2n` fits) instead of one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SelectStarts {
+    /// The functional-map start whose basis size the candidates vary.
+    pub fmap: FmapStart,
+    /// The candidates' fit basis sizes (0: no candidate), in order; ties go to the earlier.
+    pub basis_sizes: [usize; 3],
+    /// Whether the pointwise start (the nearest-code map) is a candidate too (after the
+    /// functional-map starts).
+    pub pointwise: bool,
+    /// How the candidates are compared.
+    pub criterion: SelectCriterion,
+}
+
+impl Default for SelectStarts {
+    /// [`FmapStart::default`] at basis sizes 50 and 30 and the pointwise start, compared by
+    /// [`SelectCriterion::Cycle`].
+    fn default() -> Self {
+        SelectStarts {
+            fmap: FmapStart::default(),
+            basis_sizes: [50, 30, 0],
+            pointwise: true,
+            criterion: SelectCriterion::Cycle,
+        }
+    }
+}
+
+impl SelectStarts {
+    /// The candidate starts in order (`None`: the pointwise start), as
+    /// [`correspond_both_ways`] takes them.
+    pub fn starts(&self) -> Vec<Option<FmapStart>> {
+        let mut out: Vec<Option<FmapStart>> = self
+            .basis_sizes
+            .iter()
+            .filter(|&&k| k > 0)
+            .map(|&k| {
+                Some(FmapStart {
+                    fit: FmapFit { k, ..self.fmap.fit },
+                    ..self.fmap
+                })
+            })
+            .collect();
+        if self.pointwise {
+            out.push(None);
+        }
+        out
+    }
 }
 
 impl Default for RefineStart {
@@ -250,7 +322,7 @@ impl Default for RefineStart {
 
 impl RefineStart {
     /// The names `lbssd correspond --start` takes.
-    pub const NAMES: [&'static str; 3] = ["pointwise", "fmap", "best"];
+    pub const NAMES: [&'static str; 4] = ["pointwise", "fmap", "best", "select"];
 
     /// This start with [`FmapStart::orient_weight`] set to `weight` (unchanged for
     /// [`RefineStart::Pointwise`], which fits no functional map).
@@ -265,16 +337,34 @@ impl RefineStart {
                 orient_weight: weight,
                 ..f
             }),
+            RefineStart::Select(s) => RefineStart::Select(SelectStarts {
+                fmap: FmapStart {
+                    orient_weight: weight,
+                    ..s.fmap
+                },
+                ..s
+            }),
         }
     }
 
-    /// `"pointwise"`, `"fmap"` or `"best"` (the latter two with [`FmapStart::default`]);
-    /// `None` for any other name.
+    /// The functional-map settings this start fits with (for [`RefineStart::Select`], those
+    /// its candidates vary); `None` for [`RefineStart::Pointwise`].
+    pub fn fmap(&self) -> Option<FmapStart> {
+        match self {
+            RefineStart::Pointwise => None,
+            RefineStart::Fmap(f) | RefineStart::Best(f) => Some(*f),
+            RefineStart::Select(s) => Some(s.fmap),
+        }
+    }
+
+    /// `"pointwise"`, `"fmap"`, `"best"` (both with [`FmapStart::default`]) or `"select"`
+    /// ([`SelectStarts::default`]); `None` for any other name.
     pub fn from_name(name: &str) -> Option<RefineStart> {
         match name {
             "pointwise" => Some(RefineStart::Pointwise),
             "fmap" => Some(RefineStart::Fmap(FmapStart::default())),
             "best" => Some(RefineStart::Best(FmapStart::default())),
+            "select" => Some(RefineStart::Select(SelectStarts::default())),
             _ => None,
         }
     }
@@ -381,21 +471,33 @@ fn append(rows: &Mat<f64>, cols: Option<&Mat<f64>>, weight: f64) -> Mat<f64> {
     })
 }
 
-/// The correspondence `A → B` from descriptors `start_a`, `start_b` (see the [module
-/// docs](self)).
-///
-/// # Errors
-/// [`MapError::Orientation`] when the cue is on and a mesh is not consistently oriented;
-/// [`MapError::Descriptors`] / [`MapError::Length`] for mismatched inputs; [`MapError::Refine`]
-/// (too few eigenpairs for the schedule, interrupted).
-pub fn correspond(
+/// The checked inputs of a correspondence: both shapes' descriptor rows, the odd descriptors
+/// (with the cue) and the rows of the initial map's search.
+struct Prepared {
+    fa: Mat<f64>,
+    fb: Mat<f64>,
+    odd: Option<(Mat<f64>, Mat<f64>, OrientationCue)>,
+    qa: Mat<f64>,
+    qb: Mat<f64>,
+}
+
+impl Prepared {
+    /// The odd descriptors of A and B in this direction (`swap`: B's first).
+    fn odd(&self, swap: bool) -> Option<(&Mat<f64>, &Mat<f64>, &OrientationCue)> {
+        self.odd
+            .as_ref()
+            .map(|(oa, ob, c)| if swap { (ob, oa, c) } else { (oa, ob, c) })
+    }
+}
+
+/// Checks the inputs of [`correspond`] and builds the descriptor rows and the odd descriptors.
+fn prepare(
     a: &MapShape<'_>,
     b: &MapShape<'_>,
     start_a: Start<'_>,
     start_b: Start<'_>,
     params: &CorrespondParams,
-) -> Result<Correspondence, MapError> {
-    let t = Stopwatch::start();
+) -> Result<Prepared, MapError> {
     let (fa, scale) = start_a.rows();
     let (fb, _) = start_b.rows();
     match (start_a, start_b) {
@@ -460,103 +562,268 @@ pub fn correspond(
         odd.as_ref().filter(|_| use_init).map(|(_, ob, _)| ob),
         init_weight,
     );
-    let initial = nearest_rows(qa.as_ref(), qb.as_ref());
+    Ok(Prepared {
+        fa,
+        fb,
+        odd,
+        qa,
+        qb,
+    })
+}
+
+/// The refinement's cue columns in one direction.
+fn refine_cue<'m>(odd: Option<(&'m Mat<f64>, &'m Mat<f64>, &OrientationCue)>) -> Option<Cue<'m>> {
+    odd.filter(|(_, _, c)| c.refine_weight > 0.0)
+        .map(|(oa, ob, c)| Cue {
+            a: oa.as_ref(),
+            b: ob.as_ref(),
+            weight: c.refine_weight / (oa.ncols().max(1) as f64).sqrt(),
+        })
+}
+
+/// ZoomOut `A → B` from the pointwise map `initial` (`fmap` = `None`) or from the pointwise map
+/// of the functional map fitted as `fmap` says (`fa`, `fb`: the descriptor rows; `odd`: the odd
+/// descriptors and the cue, in this direction).
+#[allow(clippy::too_many_arguments)]
+fn refine_from(
+    a: &MapShape<'_>,
+    b: &MapShape<'_>,
+    fa: &Mat<f64>,
+    fb: &Mat<f64>,
+    odd: Option<(&Mat<f64>, &Mat<f64>, &OrientationCue)>,
+    initial: &[u32],
+    zo: &ZoomOutParams,
+    fmap: Option<&FmapStart>,
+) -> Result<super::Refined, MapError> {
+    let cue = refine_cue(odd);
+    let Some(f) = fmap else {
+        return Ok(zoomout(a.spectral(), b.spectral(), initial, zo, cue)?);
+    };
+    for (what, w) in [
+        ("orientation-operator", f.orient_weight),
+        ("descriptor-commutativity", f.dcomm_weight),
+        ("WKS", f.wks_weight),
+        ("odd-column", f.odd_weight),
+    ] {
+        if !w.is_finite() || w < 0.0 {
+            return Err(RefineError::Schedule(format!(
+                "functional-map start: {what} weight {w}: must be finite and ≥ 0"
+            ))
+            .into());
+        }
+    }
+    let mut groups = vec![(fa, fb, 1.0)];
+    if let Some((oa, ob, _)) = odd {
+        groups.push((oa, ob, f.odd_weight));
+    }
+    let wks_cols = (f.wks_weight > 0.0).then(|| {
+        let make = |s: &MapShape<'_>| wks(s.values, s.vectors, FIT_WKS_ENERGIES);
+        crate::par::join(|| make(a), || make(b))
+    });
+    if let Some((wa, wb)) = wks_cols.as_ref() {
+        groups.push((wa, wb, f.wks_weight));
+    }
+    let (da, db, w) = fit_columns(&groups);
+    let fit = FmapFit {
+        // No larger than the refinement's largest basis.
+        k: f.fit.k.min(zo.k_end),
+        ..f.fit
+    };
+    let inputs = FitInputs {
+        a: a.spectral(),
+        b: b.spectral(),
+        values_a: a.values,
+        values_b: b.values,
+        desc_a: da.as_ref(),
+        desc_b: db.as_ref(),
+        weights: &w,
+    };
+    let orient = if odd.is_some() { f.orient_weight } else { 0.0 };
+    let c = if orient > 0.0 || f.dcomm_weight > 0.0 {
+        let ops = operator_terms(a, b, &inputs, fit.k, orient, f.dcomm_weight)?;
+        let pairs: Vec<OperatorPair<'_>> = ops
+            .iter()
+            .map(|(oa, ob, weight)| OperatorPair {
+                a: oa.as_ref(),
+                b: ob.as_ref(),
+                weight: *weight,
+            })
+            .collect();
+        fit_fmap_with_operators(&inputs, &pairs, &fit)?
+    } else {
+        fit_descriptor_fmap(
+            a.spectral(),
+            b.spectral(),
+            a.values,
+            b.values,
+            da.as_ref(),
+            db.as_ref(),
+            &w,
+            &fit,
+        )?
+    };
+    let start = pointwise_from_fmap(a.spectral(), b.spectral(), c.as_ref(), cue)?;
+    Ok(zoomout(a.spectral(), b.spectral(), &start, zo, cue)?)
+}
+
+/// One refinement start run in both directions, with its ground-truth-free scores (what
+/// [`RefineStart::Select`] compares; [`correspond_both_ways`] returns them).
+#[derive(Clone, Debug)]
+pub struct Candidate {
+    /// The start: `None` the pointwise start, otherwise the functional-map start's settings.
+    pub fmap: Option<FmapStart>,
+    /// The refined map `A → B`.
+    pub ab: super::Refined,
+    /// The refined map `B → A` (the same start built from B's side).
+    pub ba: super::Refined,
+    /// Cycle consistency, coverage and orthogonality of the two maps.
+    pub scores: MapScores,
+}
+
+impl Candidate {
+    /// This candidate's value of `criterion` (lower is better): the cycle error, one minus the
+    /// coverage, the orthogonality defect, or the mean of both directions' final energies.
+    pub fn score(&self, criterion: SelectCriterion) -> f64 {
+        match criterion {
+            SelectCriterion::Cycle => self.scores.cycle,
+            SelectCriterion::Coverage => 1.0 - self.scores.coverage,
+            SelectCriterion::Orthogonality => self.scores.orthogonality,
+            SelectCriterion::Energy => 0.5 * (self.ab.energy + self.ba.energy),
+        }
+    }
+}
+
+/// Runs every start of `starts` (`None`: the pointwise start; `Some`: a functional-map start)
+/// in both directions, `A → B` and `B → A`, and scores each pair of maps ([`map_scores`] at the
+/// refinement's `k_end`). Costs two ZoomOut runs (and two fits) per start. `params.refine` must
+/// be set; `params.start` is ignored.
+///
+/// # Errors
+/// As [`correspond`]; [`MapError::Refine`] when `params.refine` is `None`.
+pub fn correspond_both_ways(
+    a: &MapShape<'_>,
+    b: &MapShape<'_>,
+    start_a: Start<'_>,
+    start_b: Start<'_>,
+    params: &CorrespondParams,
+    starts: &[Option<FmapStart>],
+) -> Result<Vec<Candidate>, MapError> {
+    let p = prepare(a, b, start_a, start_b, params)?;
+    let zo = params
+        .refine
+        .ok_or_else(|| RefineError::Schedule("candidate starts need a refinement".into()))?;
+    candidates(a, b, &p, &zo, starts, None)
+}
+
+/// [`correspond_both_ways`] on prepared inputs (`initial`: the initial map `A → B` when already
+/// computed).
+fn candidates(
+    a: &MapShape<'_>,
+    b: &MapShape<'_>,
+    p: &Prepared,
+    zo: &ZoomOutParams,
+    starts: &[Option<FmapStart>],
+    initial: Option<&[u32]>,
+) -> Result<Vec<Candidate>, MapError> {
+    let pointwise = starts.iter().any(Option::is_none);
+    let init_ab = match (initial, pointwise) {
+        (Some(m), _) => m.to_vec(),
+        (None, true) => nearest_rows(p.qa.as_ref(), p.qb.as_ref()),
+        (None, false) => Vec::new(),
+    };
+    let init_ba = if pointwise {
+        nearest_rows(p.qb.as_ref(), p.qa.as_ref())
+    } else {
+        Vec::new()
+    };
+    fn scored<'s>(s: &'s MapShape<'_>) -> ScoredShape<'s> {
+        ScoredShape {
+            positions: &s.mesh.vertices,
+            area: s.mesh.area(),
+            spectral: s.spectral(),
+        }
+    }
+    starts
+        .iter()
+        .map(|start| {
+            let ab = refine_from(
+                a,
+                b,
+                &p.fa,
+                &p.fb,
+                p.odd(false),
+                &init_ab,
+                zo,
+                start.as_ref(),
+            )?;
+            let ba = refine_from(
+                b,
+                a,
+                &p.fb,
+                &p.fa,
+                p.odd(true),
+                &init_ba,
+                zo,
+                start.as_ref(),
+            )?;
+            let scores = map_scores(scored(a), scored(b), &ab.map, &ba.map, zo.k_end);
+            Ok(Candidate {
+                fmap: *start,
+                ab,
+                ba,
+                scores,
+            })
+        })
+        .collect()
+}
+
+/// The correspondence `A → B` from descriptors `start_a`, `start_b` (see the [module
+/// docs](self)).
+///
+/// # Errors
+/// [`MapError::Orientation`] when the cue is on and a mesh is not consistently oriented;
+/// [`MapError::Descriptors`] / [`MapError::Length`] for mismatched inputs; [`MapError::Refine`]
+/// (too few eigenpairs for the schedule, interrupted).
+pub fn correspond(
+    a: &MapShape<'_>,
+    b: &MapShape<'_>,
+    start_a: Start<'_>,
+    start_b: Start<'_>,
+    params: &CorrespondParams,
+) -> Result<Correspondence, MapError> {
+    let t = Stopwatch::start();
+    let p = prepare(a, b, start_a, start_b, params)?;
+    let initial = nearest_rows(p.qa.as_ref(), p.qb.as_ref());
     let init_seconds = t.seconds();
     let t = Stopwatch::start();
     let (map, energy, from_fmap) = match params.refine {
         Some(zo) => {
-            let cue = odd
-                .as_ref()
-                .filter(|(_, _, c)| c.refine_weight > 0.0)
-                .map(|(oa, ob, c)| Cue {
-                    a: oa.as_ref(),
-                    b: ob.as_ref(),
-                    weight: c.refine_weight / (oa.ncols().max(1) as f64).sqrt(),
-                });
-            let from_points = || zoomout(a.spectral(), b.spectral(), &initial, &zo, cue);
-            let from_fmap = |f: &FmapStart| -> Result<_, MapError> {
-                for (what, w) in [
-                    ("orientation-operator", f.orient_weight),
-                    ("descriptor-commutativity", f.dcomm_weight),
-                    ("WKS", f.wks_weight),
-                    ("odd-column", f.odd_weight),
-                ] {
-                    if !w.is_finite() || w < 0.0 {
-                        return Err(RefineError::Schedule(format!(
-                            "functional-map start: {what} weight {w}: must be finite and ≥ 0"
-                        ))
-                        .into());
-                    }
-                }
-                let mut groups = vec![(&fa, &fb, 1.0)];
-                if let Some((oa, ob, _)) = odd.as_ref() {
-                    groups.push((oa, ob, f.odd_weight));
-                }
-                let wks_cols = (f.wks_weight > 0.0).then(|| {
-                    let make = |s: &MapShape<'_>| wks(s.values, s.vectors, FIT_WKS_ENERGIES);
-                    crate::par::join(|| make(a), || make(b))
-                });
-                if let Some((wa, wb)) = wks_cols.as_ref() {
-                    groups.push((wa, wb, f.wks_weight));
-                }
-                let (da, db, w) = fit_columns(&groups);
-                let fit = FmapFit {
-                    // No larger than the refinement's largest basis.
-                    k: f.fit.k.min(zo.k_end),
-                    ..f.fit
-                };
-                let inputs = FitInputs {
-                    a: a.spectral(),
-                    b: b.spectral(),
-                    values_a: a.values,
-                    values_b: b.values,
-                    desc_a: da.as_ref(),
-                    desc_b: db.as_ref(),
-                    weights: &w,
-                };
-                let orient = if odd.is_some() { f.orient_weight } else { 0.0 };
-                let c = if orient > 0.0 || f.dcomm_weight > 0.0 {
-                    let ops = operator_terms(a, b, &inputs, fit.k, orient, f.dcomm_weight)?;
-                    let pairs: Vec<OperatorPair<'_>> = ops
-                        .iter()
-                        .map(|(oa, ob, weight)| OperatorPair {
-                            a: oa.as_ref(),
-                            b: ob.as_ref(),
-                            weight: *weight,
-                        })
-                        .collect();
-                    fit_fmap_with_operators(&inputs, &pairs, &fit)?
-                } else {
-                    fit_descriptor_fmap(
-                        a.spectral(),
-                        b.spectral(),
-                        a.values,
-                        b.values,
-                        da.as_ref(),
-                        db.as_ref(),
-                        &w,
-                        &fit,
-                    )?
-                };
-                let start = pointwise_from_fmap(a.spectral(), b.spectral(), c.as_ref(), cue)?;
-                Ok(zoomout(a.spectral(), b.spectral(), &start, &zo, cue)?)
+            let run = |f: Option<&FmapStart>| {
+                refine_from(a, b, &p.fa, &p.fb, p.odd(false), &initial, &zo, f)
             };
             match params.start {
                 RefineStart::Pointwise => {
-                    let r = from_points()?;
+                    let r = run(None)?;
                     (r.map, Some(r.energy), false)
                 }
                 RefineStart::Fmap(f) => {
-                    let r = from_fmap(&f)?;
+                    let r = run(Some(&f))?;
                     (r.map, Some(r.energy), true)
                 }
                 RefineStart::Best(f) => {
-                    let (p, q) = (from_points()?, from_fmap(&f)?);
-                    if q.energy < p.energy {
+                    let (pt, q) = (run(None)?, run(Some(&f))?);
+                    if q.energy < pt.energy {
                         (q.map, Some(q.energy), true)
                     } else {
-                        (p.map, Some(p.energy), false)
+                        (pt.map, Some(pt.energy), false)
                     }
+                }
+                RefineStart::Select(s) => {
+                    let starts = s.starts();
+                    let all = candidates(a, b, &p, &zo, &starts, Some(&initial))?;
+                    let best = pick(&all, s.criterion);
+                    let c = &all[best];
+                    (c.ab.map.clone(), Some(c.ab.energy), c.fmap.is_some())
                 }
             }
         }
@@ -571,6 +838,21 @@ pub fn correspond(
         energy,
         from_fmap,
     })
+}
+
+/// The index of the candidate with the lowest [`Candidate::score`] (the first on ties).
+///
+/// # Panics
+/// When `all` is empty.
+pub fn pick(all: &[Candidate], criterion: SelectCriterion) -> usize {
+    assert!(!all.is_empty(), "no candidates");
+    let mut best = 0;
+    for (i, c) in all.iter().enumerate().skip(1) {
+        if c.score(criterion) < all[best].score(criterion) {
+            best = i;
+        }
+    }
+    best
 }
 
 /// One operator term with owned matrices: A's operator, B's, its weight.
@@ -738,6 +1020,106 @@ mod tests {
             RefineStart::Pointwise.with_orient_weight(2.0),
             RefineStart::Pointwise
         );
+    }
+
+    #[test]
+    fn select_runs_every_candidate_both_ways_and_keeps_a_self_map_exact() {
+        let mesh = crate::shapes::bumpy::bumpy_sphere(3);
+        let c = compute(
+            &mesh,
+            &EigenParams {
+                k: 40,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let shape = MapShape::new(&mesh, &c.record.values, c.record.vectors.as_ref()).unwrap();
+        let d = c.record.vectors.subcols(1, 8);
+        let select = SelectStarts {
+            fmap: FmapStart {
+                fit: FmapFit {
+                    k: 20,
+                    laplacian: 0.1,
+                },
+                ..FmapStart::default()
+            },
+            basis_sizes: [20, 10, 0],
+            pointwise: true,
+            criterion: SelectCriterion::Cycle,
+        };
+        let starts = select.starts();
+        assert_eq!(starts.len(), 3);
+        assert_eq!(starts[1].map(|f| f.fit.k), Some(10));
+        assert!(starts[2].is_none());
+        let params = CorrespondParams {
+            refine: Some(ZoomOutParams {
+                k_start: 5,
+                k_end: 30,
+                samples: 0,
+                ..Default::default()
+            }),
+            cue: Some(OrientationCue::default()),
+            start: RefineStart::Select(select),
+        };
+        let all = correspond_both_ways(
+            &shape,
+            &shape,
+            Start::Real(d),
+            Start::Real(d),
+            &params,
+            &starts,
+        )
+        .unwrap();
+        assert_eq!(all.len(), 3);
+        for cand in &all {
+            // The identity both ways: cycle error 0, every vertex covered.
+            assert_eq!(cand.scores.cycle, 0.0, "{:?}", cand.fmap);
+            assert!((cand.scores.coverage - 1.0).abs() < 1e-12);
+            assert_eq!(cand.ab.map, cand.ba.map);
+        }
+        let r = correspond(&shape, &shape, Start::Real(d), Start::Real(d), &params).unwrap();
+        assert!(r.map.iter().enumerate().all(|(i, &j)| j as usize == i));
+        assert!(r.from_fmap, "ties go to the first candidate");
+        assert_eq!(
+            RefineStart::from_name("select"),
+            Some(RefineStart::Select(SelectStarts::default()))
+        );
+        assert_eq!(
+            RefineStart::Select(select)
+                .with_orient_weight(0.0)
+                .fmap()
+                .map(|f| f.orient_weight),
+            Some(0.0)
+        );
+    }
+
+    #[test]
+    fn pick_takes_the_lowest_score_of_the_criterion() {
+        let refined = |energy: f64| super::super::Refined {
+            map: vec![0],
+            fmap: Mat::zeros(1, 1),
+            schedule: vec![1],
+            energy,
+        };
+        let cand = |cycle: f64, coverage: f64, orthogonality: f64, energy: f64| Candidate {
+            fmap: None,
+            ab: refined(energy),
+            ba: refined(energy),
+            scores: MapScores {
+                cycle,
+                coverage,
+                orthogonality,
+            },
+        };
+        let all = [
+            cand(0.2, 0.9, 0.1, 3.0),
+            cand(0.1, 0.7, 0.3, 2.0),
+            cand(0.1, 0.8, 0.2, 1.0),
+        ];
+        assert_eq!(pick(&all, SelectCriterion::Cycle), 1, "ties to the first");
+        assert_eq!(pick(&all, SelectCriterion::Coverage), 0);
+        assert_eq!(pick(&all, SelectCriterion::Orthogonality), 0);
+        assert_eq!(pick(&all, SelectCriterion::Energy), 2);
     }
 
     #[test]

@@ -10,6 +10,8 @@
 //!   [`zoomout()`].
 //!   [`fit_fmap_with_operators`] adds operator-commutativity terms (the orientation-preserving
 //!   term of Ren et al. 2018) with the operators of [`spectral_ops`].
+//! - [`consistency`]: ground-truth-free scores of a pair of maps `A → B`, `B → A` (cycle
+//!   error, coverage, orthogonality), by which [`correspond`] can choose among starts.
 //! - [`knn`]: the nearest-neighbour search (blocked brute force on faer's GEMM, [`PointSet`]).
 //! - [`orientation`]: consistent face orientation ([`check_orientation`]), reflection-odd
 //!   descriptors ([`odd_descriptors`]) and the orientation of a map's triangles
@@ -22,6 +24,7 @@
 //! Builds for `wasm32-unknown-unknown` without the `parallel` feature (the only parallel loop,
 //! over blocks of queries, goes through the crate's `par` module).
 
+pub mod consistency;
 pub mod fmap;
 pub mod knn;
 pub mod mapping;
