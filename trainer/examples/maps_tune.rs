@@ -43,7 +43,7 @@ use lbssd_trainer::evaluation::mapping::{
 use lbssd_trainer::evaluation::methods::{fit_method, spectral_descriptor, Fitted, MethodKind};
 use lbssd_trainer::evaluation::prepare::prepare;
 use lbssd_trainer::geometry::refine::mapping::{
-    correspond_both_ways, pick, SelectCriterion, SelectStarts, Start as GeoStart,
+    correspond_both_ways, pick, SelectCriterion, SelectFit, SelectStarts, Start as GeoStart,
 };
 use lbssd_trainer::geometry::refine::ZoomOutParams;
 use lbssd_trainer::geometry::spectrum::PreparedShape;
@@ -260,23 +260,23 @@ fn main() -> Result<(), Error> {
                 "best" => RefineStart::Best(fstart),
                 "select" => {
                     let starts = candidates(&cand, &fstart)?;
-                    let mut sizes = [0usize; 3];
                     let fmaps: Vec<_> = starts.iter().flatten().collect();
-                    if fmaps.len() > 3
-                        || fmaps
-                            .iter()
-                            .any(|f| f.orient_weight != fstart.orient_weight)
-                    {
-                        if !diag {
-                            return Err(format!("{cand}: init=select takes at most 3 basis sizes (K/W only with diag=true)").into());
-                        }
+                    if fmaps.len() > 3 {
+                        return Err(format!("{cand}: init=select takes at most 3 fits").into());
                     }
-                    for (s, f) in sizes.iter_mut().zip(&fmaps) {
-                        *s = f.fit.k;
+                    let mut fits = [SelectFit {
+                        k: 0,
+                        orient_weight: 0.0,
+                    }; 3];
+                    for (s, f) in fits.iter_mut().zip(&fmaps) {
+                        *s = SelectFit {
+                            k: f.fit.k,
+                            orient_weight: f.orient_weight,
+                        };
                     }
                     RefineStart::Select(SelectStarts {
                         fmap: fstart,
-                        basis_sizes: sizes,
+                        fits,
                         pointwise: starts.iter().any(Option::is_none),
                         criterion: crit,
                     })
@@ -526,7 +526,12 @@ fn diagnose(
             println!(
                 "    {name:>6}: error {:.4}{} (inverted B→A {:.4})  cycle {:.4}  coverage {:.4}  orth {:.4}  energy {:.4}",
                 s.mean_error,
-                if s.failed() { " F" } else if m { " M" } else { "  " },
+                match (s.failed(), m) {
+                    (true, true) => " FM",
+                    (true, false) => " F",
+                    (false, true) => " M",
+                    _ => "",
+                },
                 si.mean_error,
                 c.scores.cycle,
                 c.scores.coverage,

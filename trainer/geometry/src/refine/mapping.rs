@@ -260,16 +260,27 @@ pub enum SelectCriterion {
     Energy,
 }
 
+/// One functional-map candidate of [`SelectStarts`]: the basis size and the
+/// orientation-operator weight that replace [`SelectStarts::fmap`]'s.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SelectFit {
+    /// The fit's basis size (0: no candidate).
+    pub k: usize,
+    /// The orientation-operator weight ([`FmapStart::orient_weight`]).
+    pub orient_weight: f64,
+}
+
 /// The candidates and the criterion of [`RefineStart::Select`]: functional-map starts that
-/// differ from [`SelectStarts::fmap`] only in the basis size (one per non-zero entry of
-/// [`SelectStarts::basis_sizes`]), optionally the pointwise start; each runs `A → B` and `B →
-/// A`, so `n` candidates cost `2n` ZoomOut runs (and `2n` fits) instead of one.
+/// differ from [`SelectStarts::fmap`] only in the basis size and the orientation-operator weight
+/// (one per entry of [`SelectStarts::fits`] with `k` > 0), optionally the pointwise start; each
+/// runs `A → B` and `B → A`, so `n` candidates cost `2n` ZoomOut runs (and `2n` fits) instead
+/// of one.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SelectStarts {
-    /// The functional-map start whose basis size the candidates vary.
+    /// The functional-map start the candidates vary (Laplacian weight, odd weight, other terms).
     pub fmap: FmapStart,
-    /// The candidates' fit basis sizes (0: no candidate), in order; ties go to the earlier.
-    pub basis_sizes: [usize; 3],
+    /// The candidates' basis sizes and orientation weights, in order; ties go to the earlier.
+    pub fits: [SelectFit; 3],
     /// Whether the pointwise start (the nearest-code map) is a candidate too (after the
     /// functional-map starts).
     pub pointwise: bool,
@@ -278,13 +289,29 @@ pub struct SelectStarts {
 }
 
 impl Default for SelectStarts {
-    /// [`FmapStart::default`] at basis sizes 50 and 30 and the pointwise start, compared by
-    /// [`SelectCriterion::Cycle`].
+    /// Two candidates compared by [`SelectCriterion::Cycle`]: [`FmapStart::default`] and the
+    /// same without the orientation-operator term (`k` 50, weights
+    /// [`DEFAULT_ORIENT_WEIGHT`] and 0), no pointwise start (4 ZoomOut runs per map; the
+    /// candidate of `docs/correspondence.md`, "Several starts and a ground-truth-free choice").
     fn default() -> Self {
+        let f = FmapStart::default();
         SelectStarts {
-            fmap: FmapStart::default(),
-            basis_sizes: [50, 30, 0],
-            pointwise: true,
+            fmap: f,
+            fits: [
+                SelectFit {
+                    k: f.fit.k,
+                    orient_weight: f.orient_weight,
+                },
+                SelectFit {
+                    k: f.fit.k,
+                    orient_weight: 0.0,
+                },
+                SelectFit {
+                    k: 0,
+                    orient_weight: 0.0,
+                },
+            ],
+            pointwise: false,
             criterion: SelectCriterion::Cycle,
         }
     }
@@ -295,12 +322,16 @@ impl SelectStarts {
     /// [`correspond_both_ways`] takes them.
     pub fn starts(&self) -> Vec<Option<FmapStart>> {
         let mut out: Vec<Option<FmapStart>> = self
-            .basis_sizes
+            .fits
             .iter()
-            .filter(|&&k| k > 0)
-            .map(|&k| {
+            .filter(|c| c.k > 0)
+            .map(|c| {
                 Some(FmapStart {
-                    fit: FmapFit { k, ..self.fmap.fit },
+                    fit: FmapFit {
+                        k: c.k,
+                        ..self.fmap.fit
+                    },
+                    orient_weight: c.orient_weight,
                     ..self.fmap
                 })
             })
@@ -325,7 +356,8 @@ impl RefineStart {
     pub const NAMES: [&'static str; 4] = ["pointwise", "fmap", "best", "select"];
 
     /// This start with [`FmapStart::orient_weight`] set to `weight` (unchanged for
-    /// [`RefineStart::Pointwise`], which fits no functional map).
+    /// [`RefineStart::Pointwise`], which fits no functional map; for [`RefineStart::Select`],
+    /// every candidate with a non-zero weight gets `weight`, those without the term keep 0).
     pub fn with_orient_weight(self, weight: f64) -> RefineStart {
         match self {
             RefineStart::Pointwise => RefineStart::Pointwise,
@@ -337,13 +369,20 @@ impl RefineStart {
                 orient_weight: weight,
                 ..f
             }),
-            RefineStart::Select(s) => RefineStart::Select(SelectStarts {
-                fmap: FmapStart {
-                    orient_weight: weight,
-                    ..s.fmap
-                },
-                ..s
-            }),
+            RefineStart::Select(s) => {
+                let mut fits = s.fits;
+                for c in fits.iter_mut().filter(|c| c.orient_weight > 0.0) {
+                    c.orient_weight = weight;
+                }
+                RefineStart::Select(SelectStarts {
+                    fmap: FmapStart {
+                        orient_weight: weight,
+                        ..s.fmap
+                    },
+                    fits,
+                    ..s
+                })
+            }
         }
     }
 
@@ -1043,13 +1082,29 @@ mod tests {
                 },
                 ..FmapStart::default()
             },
-            basis_sizes: [20, 10, 0],
+            fits: [
+                SelectFit {
+                    k: 20,
+                    orient_weight: 0.3,
+                },
+                SelectFit {
+                    k: 10,
+                    orient_weight: 0.0,
+                },
+                SelectFit {
+                    k: 0,
+                    orient_weight: 0.0,
+                },
+            ],
             pointwise: true,
             criterion: SelectCriterion::Cycle,
         };
         let starts = select.starts();
         assert_eq!(starts.len(), 3);
-        assert_eq!(starts[1].map(|f| f.fit.k), Some(10));
+        assert_eq!(
+            starts[1].map(|f| (f.fit.k, f.orient_weight)),
+            Some((10, 0.0))
+        );
         assert!(starts[2].is_none());
         let params = CorrespondParams {
             refine: Some(ZoomOutParams {
@@ -1084,13 +1139,17 @@ mod tests {
             RefineStart::from_name("select"),
             Some(RefineStart::Select(SelectStarts::default()))
         );
-        assert_eq!(
-            RefineStart::Select(select)
-                .with_orient_weight(0.0)
-                .fmap()
-                .map(|f| f.orient_weight),
-            Some(0.0)
-        );
+        let RefineStart::Select(w) = RefineStart::Select(select).with_orient_weight(1.5) else {
+            unreachable!()
+        };
+        let weights: Vec<f64> = w.fits.iter().map(|c| c.orient_weight).collect();
+        assert_eq!(weights, vec![1.5, 0.0, 0.0]);
+        let d = SelectStarts::default().starts();
+        let d: Vec<_> = d
+            .iter()
+            .map(|f| f.map(|f| (f.fit.k, f.orient_weight)))
+            .collect();
+        assert_eq!(d, vec![Some((50, DEFAULT_ORIENT_WEIGHT)), Some((50, 0.0))]);
     }
 
     #[test]
