@@ -265,10 +265,10 @@ pub enum Command {
         no_orientation: bool,
         /// Where the refinement starts: `pointwise` (the nearest-code map), `fmap` (the map of a
         /// functional map fitted to the codes and the orientation cue), `best` (both, keeping
-        /// the refined map with the lower final ZoomOut energy) or `select` (the `fmap` start at
-        /// basis sizes 50 and 30 and the pointwise start, each refined A → B and B → A, keeping
-        /// the one whose two maps are most cycle-consistent: 6 ZoomOut runs instead of 1). See
-        /// docs/correspondence.md.
+        /// the refined map with the lower final ZoomOut energy) or `select` (the `fmap` start
+        /// with and without the orientation-operator term, each refined A → B and B → A,
+        /// keeping the one whose two maps are more cycle-consistent: 4 ZoomOut runs instead of
+        /// 1; validated but not adopted). See docs/correspondence.md.
         #[arg(long, value_parser = crate::evaluation::mapping::RefineStart::NAMES)]
         start: Option<String>,
         /// Weight of the orientation-preserving operator term (Ren et al. 2018) in the fitted

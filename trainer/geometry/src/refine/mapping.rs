@@ -12,7 +12,9 @@
 //!    reflection-odd descriptors of both shapes ([`super::odd_descriptors`]) are appended,
 //!    weighted by [`OrientationCue::init_weight`].
 //! 2. **Refinement**: ZoomOut ([`super::zoomout()`]), by default started from the pointwise map
-//!    of a functional map fitted to the descriptors and the odd descriptors ([`RefineStart`]);
+//!    of a functional map fitted to the descriptors and the odd descriptors ([`RefineStart`];
+//!    [`RefineStart::Select`] runs several starts both ways and keeps one by a
+//!    ground-truth-free score of [`super::consistency`], [`correspond_both_ways`]);
 //!    with the cue, the odd descriptors are appended to every nearest-neighbour search too
 //!    ([`OrientationCue::refine_weight`]).
 //! 3. **Orientation check**: the share of A's triangles whose mapped triangles on B keep their
