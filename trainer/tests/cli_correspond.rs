@@ -70,6 +70,15 @@ fn correspond_writes_one_image_per_vertex_of_a() {
     assert_eq!(map.len(), 642);
     assert!(map.iter().all(|&j| j < 642));
     assert!(d.join("plys/a.ply").exists() && d.join("plys/b.ply").exists());
+    // The select start (two fitted starts, each both ways): a map of the same shape.
+    let (code, err) = lbssd_in(
+        &d,
+        "correspond {d}/a.off {d}/b.off --model {d}/m.lbssd -o {d}/select.txt --k-end 30 --samples 0 --start select",
+    );
+    assert_eq!(code, Some(0), "{err}");
+    let select = lines(&d.join("select.txt"));
+    assert_eq!(select.len(), 642);
+    assert!(select.iter().all(|&j| j < 642));
     // The raw map: also one line per vertex of A.
     let (code, err) = lbssd_in(
         &d,
