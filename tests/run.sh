@@ -75,6 +75,10 @@ fi
 # The workspace clippy above never sees the aarch64-only code (fastmatch/neon.rs).
 cargo clippy -p lbssd-trainer --target aarch64-unknown-linux-gnu --lib --tests -- -D warnings
 cargo test -p lbssd-trainer --target aarch64-unknown-linux-gnu --lib -- encoding::fastmatch
+# The batched encoder has no hand-written NEON path (NEON is in the aarch64 baseline, so its
+# element-wise loops are auto-vectorised to NEON already; docs/benchmarks.md): its bits are
+# checked against lbssd_core's encoder under qemu-user too.
+cargo test -p lbssd-trainer --target aarch64-unknown-linux-gnu --test batch_encoder
 
 step "cargo test --workspace"
 # The cross-crate tests run the real `lbssd` binary: build it first.
