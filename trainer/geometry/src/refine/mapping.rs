@@ -982,6 +982,21 @@ mod tests {
     use crate::shapes::icosphere;
     use crate::spectrum::compute;
 
+    /// A bumpy sphere and its first 40 eigenpairs: the shape that the self-map tests map onto
+    /// itself (descriptors: eigenvectors 1–8).
+    fn bumpy_fixture() -> (crate::mesh::Mesh, crate::spectrum::Computed) {
+        let mesh = crate::shapes::bumpy::bumpy_sphere(3);
+        let c = compute(
+            &mesh,
+            &EigenParams {
+                k: 40,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        (mesh, c)
+    }
+
     #[test]
     fn signs_follow_the_core_bit_order_and_reject_bad_lengths() {
         // Vertex 0: bit 0 and bit 9 set; vertex 1: every bit.
@@ -1008,15 +1023,7 @@ mod tests {
 
     #[test]
     fn the_operator_terms_and_wks_columns_keep_a_shape_mapped_to_itself() {
-        let mesh = crate::shapes::bumpy::bumpy_sphere(3);
-        let c = compute(
-            &mesh,
-            &EigenParams {
-                k: 40,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let (mesh, c) = bumpy_fixture();
         let shape = MapShape::new(&mesh, &c.record.values, c.record.vectors.as_ref()).unwrap();
         let d = c.record.vectors.subcols(1, 8);
         let zo = ZoomOutParams {
@@ -1065,15 +1072,7 @@ mod tests {
 
     #[test]
     fn select_runs_every_candidate_both_ways_and_keeps_a_self_map_exact() {
-        let mesh = crate::shapes::bumpy::bumpy_sphere(3);
-        let c = compute(
-            &mesh,
-            &EigenParams {
-                k: 40,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let (mesh, c) = bumpy_fixture();
         let shape = MapShape::new(&mesh, &c.record.values, c.record.vectors.as_ref()).unwrap();
         let d = c.record.vectors.subcols(1, 8);
         let select = SelectStarts {
