@@ -982,10 +982,8 @@ mod tests {
     use crate::shapes::icosphere;
     use crate::spectrum::compute;
 
-    /// A bumpy sphere and its first 40 eigenpairs: the shape that the self-map tests map onto
-    /// itself (descriptors: eigenvectors 1–8).
-    fn bumpy_fixture() -> (crate::mesh::Mesh, crate::spectrum::Computed) {
-        let mesh = crate::shapes::bumpy::bumpy_sphere(3);
+    /// `mesh` and its first 40 eigenpairs: the shapes the self-map tests map onto themselves.
+    fn with_40_pairs(mesh: crate::mesh::Mesh) -> (crate::mesh::Mesh, crate::spectrum::Computed) {
         let c = compute(
             &mesh,
             &EigenParams {
@@ -995,6 +993,11 @@ mod tests {
         )
         .unwrap();
         (mesh, c)
+    }
+
+    /// A bumpy sphere (no symmetry) with 40 eigenpairs (descriptors: eigenvectors 1–8).
+    fn bumpy_fixture() -> (crate::mesh::Mesh, crate::spectrum::Computed) {
+        with_40_pairs(crate::shapes::bumpy::bumpy_sphere(3))
     }
 
     #[test]
@@ -1184,15 +1187,7 @@ mod tests {
 
     #[test]
     fn a_shape_maps_to_itself_and_inconsistent_faces_are_refused_with_the_cue() {
-        let mesh = icosphere(3, 1.0);
-        let c = compute(
-            &mesh,
-            &EigenParams {
-                k: 40,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let (mesh, c) = with_40_pairs(icosphere(3, 1.0));
         let shape = MapShape::new(&mesh, &c.record.values, c.record.vectors.as_ref()).unwrap();
         // Descriptors: the first eigenfunctions themselves (real start), no cue.
         let d = c.record.vectors.subcols(1, 8);
