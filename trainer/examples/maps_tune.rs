@@ -360,14 +360,8 @@ fn main() -> Result<(), Error> {
                     .collect();
                 let zo = params.refine.unwrap_or_default();
                 let map = lbssd_trainer::geometry::refine::zoomout(
-                    lbssd_trainer::geometry::refine::SpectralShape {
-                        vectors: v.val[i].vectors.as_ref(),
-                        mass: &shapes[i].mass,
-                    },
-                    lbssd_trainer::geometry::refine::SpectralShape {
-                        vectors: v.val[j].vectors.as_ref(),
-                        mass: &shapes[j].mass,
-                    },
+                    shapes[i].spectral(),
+                    shapes[j].spectral(),
                     &init,
                     &zo,
                     None,
@@ -510,14 +504,8 @@ fn diagnose(
             // with every vertex (no cue): the "other direction, inverted" start's map.
             let ct = c.ba.fmap.transpose().to_owned();
             let inv = pointwise_from_fmap(
-                lbssd_trainer::geometry::refine::SpectralShape {
-                    vectors: v.val[i].vectors.as_ref(),
-                    mass: &shapes[i].mass,
-                },
-                lbssd_trainer::geometry::refine::SpectralShape {
-                    vectors: v.val[j].vectors.as_ref(),
-                    mass: &shapes[j].mass,
-                },
+                shapes[i].spectral(),
+                shapes[j].spectral(),
                 ct.as_ref(),
                 None::<Cue<'_>>,
             )?;

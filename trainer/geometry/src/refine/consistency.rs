@@ -7,6 +7,7 @@
 //! Conventions as in [`super::zoomout()`]: a map `A → B` is one 0-based index into B per vertex
 //! of A; masses are the lumped vertex areas (any common scale: only their ratios enter).
 
+use super::spectral_ops::coefficients;
 use super::zoomout::SpectralShape;
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, Par};
@@ -83,17 +84,8 @@ pub fn orthogonality_defect(
 ) -> f64 {
     let n = ab.len();
     assert_eq!(a.vectors.nrows(), n, "rows of A and map A → B");
-    let pa = Mat::from_fn(n, k, |i, c| a.mass[i] * a.vectors[(i, c)]);
     let pb = Mat::from_fn(n, k, |i, c| b.vectors[(ab[i] as usize, c)]);
-    let mut c = Mat::<f64>::zeros(k, k);
-    matmul(
-        c.as_mut(),
-        Accum::Replace,
-        pa.transpose(),
-        pb.as_ref(),
-        1.0,
-        Par::Seq,
-    );
+    let c = coefficients(a, pb.as_ref(), k);
     let mut g = Mat::<f64>::zeros(k, k);
     matmul(
         g.as_mut(),

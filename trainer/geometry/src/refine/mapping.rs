@@ -76,7 +76,8 @@ impl<'a> MapShape<'a> {
         })
     }
 
-    fn spectral(&self) -> SpectralShape<'_> {
+    /// The eigenvectors and mass as the refinement functions take them.
+    pub fn spectral(&self) -> SpectralShape<'_> {
         SpectralShape {
             vectors: self.vectors,
             mass: &self.mass,
@@ -861,10 +862,9 @@ pub fn correspond(
                 }
                 RefineStart::Select(s) => {
                     let starts = s.starts();
-                    let all = candidates(a, b, &p, &zo, &starts, Some(&initial))?;
-                    let best = pick(&all, s.criterion);
-                    let c = &all[best];
-                    (c.ab.map.clone(), Some(c.ab.energy), c.fmap.is_some())
+                    let mut all = candidates(a, b, &p, &zo, &starts, Some(&initial))?;
+                    let c = all.swap_remove(pick(&all, s.criterion));
+                    (c.ab.map, Some(c.ab.energy), c.fmap.is_some())
                 }
             }
         }
