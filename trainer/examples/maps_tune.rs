@@ -30,7 +30,11 @@
 //! `coverage`, `orth` or `energy`) the score. `diag=true` with `init=select`: no selection by
 //! `correspond`; instead every candidate is printed per pair with its true error and every
 //! score (and the error of the inverted `B → A` map's functional map), followed by the result
-//! each criterion's choice (and the best choice by the ground truth) would give.
+//! each criterion's choice (and the best choice by the ground truth) would give. `coll=pick` /
+//! `coll=refine`: the maps of every validation class chosen across the class
+//! (`refine::collection::correspond_collection`: each pair's own map against its routes through
+//! the class's other shapes; `refine`: a kept route is refined again), printed next to the
+//! pair's own map.
 //! Prints per pair the mean geodesic error (fraction of the diameter), whether it fails (> 0.10)
 //! and whether the map is mirrored, then the means.
 
@@ -59,6 +63,8 @@ struct Validation {
     train: Vec<PreparedShape>,
     val: Vec<PreparedShape>,
     pairs: Vec<(usize, usize)>,
+    /// The classes of `val` (index ranges); `pairs` are the pairs within each.
+    groups: Vec<std::ops::Range<usize>>,
     recipe: fn(usize) -> TrainConfig,
 }
 
@@ -116,6 +122,7 @@ fn split(which: &str, ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
                 train,
                 val,
                 pairs: pairs_among(&[0..3, 3..5, 5..7]),
+                groups: vec![0..3, 3..5, 5..7],
                 recipe: TrainConfig::tosca_recipe,
             }
         }
@@ -141,6 +148,7 @@ fn split(which: &str, ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
                 train,
                 val,
                 pairs: pairs_among(&[0..4, 4..8]),
+                groups: vec![0..4, 4..8],
                 recipe: TrainConfig::transfer_recipe,
             }
         }
@@ -157,6 +165,7 @@ fn split(which: &str, ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
                 train: scape_poses(ds, train, cache)?,
                 val: scape_poses(ds, val, cache)?,
                 pairs: lbssd_trainer::evaluation::protocol::unordered_pairs(6),
+                groups: vec![0..6],
                 recipe: TrainConfig::default_recipe,
             }
         }
@@ -164,6 +173,7 @@ fn split(which: &str, ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
             train: scape_poses(ds, &[0, 6, 24, 30, 36, 48, 54, 60, 70], cache)?,
             val: scape_poses(ds, &[12, 42, 66], cache)?,
             pairs: vec![(0, 1), (0, 2), (1, 2)],
+            groups: vec![0..3],
             recipe: TrainConfig::default_recipe,
         },
     })
@@ -204,6 +214,7 @@ fn main() -> Result<(), Error> {
         let (mut refine, mut use_cue, mut start, mut seed) = (true, true, "lbssd", 1u64);
         let mut noise = 0.0f64;
         let (mut cand, mut crit, mut diag) = ("50,30,p".to_string(), SelectCriterion::Cycle, false);
+        let mut coll: Option<bool> = None;
         for kv in spec.split_whitespace() {
             let (k, val) = kv.split_once('=').ok_or(format!("{kv}: not key=value"))?;
             match k {
@@ -249,6 +260,14 @@ fn main() -> Result<(), Error> {
                 "cand" => cand = val.to_string(),
                 "crit" => crit = criterion(val)?,
                 "diag" => diag = val.parse()?,
+                "coll" => {
+                    coll = match val {
+                        "pick" => Some(false),
+                        "refine" => Some(true),
+                        "off" => None,
+                        _ => return Err(format!("coll={val}: pick, refine or off").into()),
+                    }
+                }
                 other => return Err(format!("unknown key {other}").into()),
             }
         }
@@ -326,6 +345,10 @@ fn main() -> Result<(), Error> {
                 .map(|p| model.encode_exact(&p.values, p.vectors.as_ref()))
                 .collect::<Result<_, _>>()?;
             descs = codes.iter().map(Start::Codes).collect();
+        }
+        if let Some(refine_composed) = coll {
+            collection_run(&v, &shapes, &geo, &descs, &params, refine_composed, spec, bits)?;
+            continue;
         }
         if diag {
             let starts = candidates(&cand, &fstart)?;
@@ -416,6 +439,94 @@ fn main() -> Result<(), Error> {
             secs / n
         );
     }
+    Ok(())
+}
+
+/// `coll=pick|refine`: every validation group's maps chosen across the group
+/// (`correspond_collection`), scored against each pair's own map.
+#[allow(clippy::too_many_arguments)]
+fn collection_run(
+    v: &Validation,
+    shapes: &[MapShape<'_>],
+    geo: &[lbssd_trainer::evaluation::geodesics::EvalGeodesics],
+    descs: &[Start<'_>],
+    params: &CorrespondParams,
+    refine_composed: bool,
+    spec: &str,
+    bits: usize,
+) -> Result<(), Error> {
+    use lbssd_trainer::geometry::refine::collection::{correspond_collection, CollectionParams};
+    let rows = |s: &Start<'_>| match s {
+        Start::Codes(c) => c.signs(),
+        Start::Real(m) => m.to_owned(),
+    };
+    let signs: Vec<faer::Mat<f64>> = descs.iter().map(rows).collect();
+    let t = Instant::now();
+    let (mut own, mut kept) = ((0.0f64, 0usize, 0usize), (0.0f64, 0usize, 0usize));
+    let mut switched = 0usize;
+    let mut line = String::new();
+    for g in &v.groups {
+        let starts: Vec<GeoStart<'_>> = signs[g.clone()]
+            .iter()
+            .zip(&descs[g.clone()])
+            .map(|(m, d)| match d {
+                Start::Codes(_) => GeoStart::Signs(m.as_ref()),
+                Start::Real(_) => GeoStart::Real(m.as_ref()),
+            })
+            .collect();
+        let maps = correspond_collection(
+            &shapes[g.clone()],
+            &starts,
+            &CollectionParams {
+                pair: *params,
+                refine_composed,
+            },
+        )?;
+        for &(i, j) in v.pairs.iter().filter(|(i, _)| g.contains(i)) {
+            let m = maps
+                .iter()
+                .find(|m| m.from == i - g.start && m.to == j - g.start)
+                .ok_or("pair missing from the collection's maps")?;
+            let so = score_map(&m.direct, &geo[j], &geo[j].samples);
+            let sk = score_map(&m.kept.map, &geo[j], &geo[j].samples);
+            let mirrored = m.kept.orientation.is_mirrored();
+            let direct_mirrored =
+                lbssd_trainer::geometry::refine::map_orientation(&v.val[i].mesh, &v.val[j].mesh, &m.direct)
+                    .is_mirrored();
+            own.0 += so.mean_error;
+            own.1 += usize::from(so.failed());
+            own.2 += usize::from(direct_mirrored);
+            kept.0 += sk.mean_error;
+            kept.1 += usize::from(sk.failed());
+            kept.2 += usize::from(mirrored);
+            switched += usize::from(m.via.is_some());
+            line += &format!(
+                "\n    {}-{} own {:.4}{} kept {:.4}{}{} via {} (disagreement {:.4})",
+                v.val[i].name,
+                v.val[j].name,
+                so.mean_error,
+                if so.failed() { " F" } else { "" },
+                sk.mean_error,
+                if sk.failed() { " F" } else { "" },
+                if mirrored { " M" } else { "" },
+                m.via.map_or("-".to_string(), |c| v.val[g.start + c].name.clone()),
+                m.disagreement,
+            );
+        }
+    }
+    let n = v.pairs.len() as f64;
+    println!(
+        "{bits} [{spec}]: own maps mean error {:.4} failed {}/{} mirrored {}; collection {:.4} failed {}/{} mirrored {}; {switched} pairs switched; {:.1} s/pair\n   {line}",
+        own.0 / n,
+        own.1,
+        v.pairs.len(),
+        own.2,
+        kept.0 / n,
+        kept.1,
+        v.pairs.len(),
+        kept.2,
+        t.elapsed().as_secs_f64() / n,
+    );
     Ok(())
 }
 

@@ -881,6 +881,45 @@ pub fn correspond(
     })
 }
 
+/// Refines a given map `initial: A → B` with the settings of `params` as [`correspond`] refines
+/// its pointwise start (ZoomOut with `params.refine`, the cue's refinement columns when
+/// `params.cue` is set; `params.start` is ignored). The report's `initial` is `initial`. Used to
+/// polish a map composed through a third shape ([`super::collection`]).
+///
+/// # Errors
+/// As [`correspond`]; [`MapError::Length`] when `initial` is not one index per vertex of A;
+/// [`MapError::Refine`] when `params.refine` is `None` or an index of `initial` is out of range.
+pub fn refine_map(
+    a: &MapShape<'_>,
+    b: &MapShape<'_>,
+    start_a: Start<'_>,
+    start_b: Start<'_>,
+    params: &CorrespondParams,
+    initial: &[u32],
+) -> Result<Correspondence, MapError> {
+    if initial.len() != a.mesh.vertices.len() {
+        return Err(MapError::Length {
+            what: "initial map",
+            expected: a.mesh.vertices.len(),
+            found: initial.len(),
+        });
+    }
+    let zo = params
+        .refine
+        .ok_or_else(|| RefineError::Schedule("refining a map needs a schedule".into()))?;
+    let t = Stopwatch::start();
+    let p = prepare(a, b, start_a, start_b, params)?;
+    let r = refine_from(a, b, &p.fa, &p.fb, p.odd(false), initial, &zo, None)?;
+    Ok(Correspondence {
+        orientation: map_orientation(a.mesh, b.mesh, &r.map),
+        map: r.map,
+        initial: initial.to_vec(),
+        seconds: (0.0, t.seconds()),
+        energy: Some(r.energy),
+        from_fmap: false,
+    })
+}
+
 /// The index of the candidate with the lowest [`Candidate::score`] (the first on ties).
 ///
 /// # Panics

@@ -12,6 +12,9 @@
 //!   term of Ren et al. 2018) with the operators of [`spectral_ops`].
 //! - [`consistency`]: ground-truth-free scores of a pair of maps `A → B`, `B → A` (cycle
 //!   error, coverage, orthogonality), by which [`correspond`] can choose among starts.
+//! - [`collection`]: maps across a collection of shapes, each pair's own map checked against
+//!   its routes through the other shapes and the one most routes agree with kept
+//!   ([`collection::correspond_collection`]).
 //! - [`knn`]: the nearest-neighbour search (blocked brute force on faer's GEMM, [`PointSet`]).
 //! - [`orientation`]: consistent face orientation ([`check_orientation`]), reflection-odd
 //!   descriptors ([`odd_descriptors`]) and the orientation of a map's triangles
@@ -24,6 +27,7 @@
 //! Builds for `wasm32-unknown-unknown` without the `parallel` feature (the only parallel loop,
 //! over blocks of queries, goes through the crate's `par` module).
 
+pub mod collection;
 pub mod consistency;
 pub mod fmap;
 pub mod knn;

@@ -1,0 +1,265 @@
+//! Consistency across a collection of shapes: a map `A → B` checked against the maps that go
+//! through a third shape `C` of the same collection (`A → C → B`, [`compose`]). How far two maps
+//! into the same shape disagree ([`disagreement`]), the candidate the others agree with most
+//! ([`consensus`]), and the whole collection's maps chosen that way
+//! ([`correspond_collection`]). None of it reads a ground truth: a pair whose own map went wrong
+//! (a pose the pair's codes do not bridge) is outvoted when most routes through the other shapes
+//! agree on another map.
+//!
+//! Conventions as in [`super::mapping`]: a map `A → B` is one 0-based index into B per vertex of
+//! A; masses are lumped vertex areas (any common scale: only their ratios enter); positions are
+//! in the mesh's own units.
+
+use super::mapping::{correspond, refine_map, CorrespondParams, Correspondence, MapError};
+use super::mapping::{MapShape, Start};
+
+/// The map `A → C` that follows `ab: A → B`, then `bc: B → C`.
+///
+/// # Panics
+/// When an index of `ab` is not below `bc.len()`.
+pub fn compose(ab: &[u32], bc: &[u32]) -> Vec<u32> {
+    ab.iter().map(|&y| bc[y as usize]).collect()
+}
+
+/// The mass-weighted mean Euclidean distance on B between the images of each vertex of A under
+/// two maps `m1`, `m2: A → B`, divided by `√area` of B (`positions_b` in B's units, `area_b` its
+/// surface area in the same units). 0 for equal maps; a map that sends an arm to the other arm
+/// scores a sizeable fraction of the arm's length. Returns 0 when A has no mass or B no area.
+///
+/// # Panics
+/// When `mass_a`, `m1` and `m2` differ in length, or an index is not below `positions_b.len()`.
+pub fn disagreement(
+    positions_b: &[[f64; 3]],
+    area_b: f64,
+    mass_a: &[f64],
+    m1: &[u32],
+    m2: &[u32],
+) -> f64 {
+    assert_eq!(mass_a.len(), m1.len(), "mass and first map");
+    assert_eq!(mass_a.len(), m2.len(), "mass and second map");
+    let (mut num, mut den) = (0.0, 0.0);
+    for ((&x, &y), &m) in m1.iter().zip(m2).zip(mass_a) {
+        let (p, q) = (positions_b[x as usize], positions_b[y as usize]);
+        num += m * ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt();
+        den += m;
+    }
+    if den > 0.0 && area_b > 0.0 {
+        num / den / area_b.sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// The index of the candidate map `A → B` whose summed [`disagreement`] with all the others is
+/// least (the medoid; the first on ties), and that sum divided by the number of others (0 for a
+/// single candidate).
+///
+/// # Panics
+/// When `candidates` is empty, or as [`disagreement`].
+pub fn consensus(
+    candidates: &[&[u32]],
+    positions_b: &[[f64; 3]],
+    area_b: f64,
+    mass_a: &[f64],
+) -> (usize, f64) {
+    assert!(!candidates.is_empty(), "no candidate maps");
+    let n = candidates.len();
+    let mut sums = vec![0.0; n];
+    for i in 0..n {
+        for j in i + 1..n {
+            let d = disagreement(positions_b, area_b, mass_a, candidates[i], candidates[j]);
+            sums[i] += d;
+            sums[j] += d;
+        }
+    }
+    let mut best = 0;
+    for (i, s) in sums.iter().enumerate().skip(1) {
+        if *s < sums[best] {
+            best = i;
+        }
+    }
+    (best, sums[best] / (n - 1).max(1) as f64)
+}
+
+/// One map of [`correspond_collection`].
+#[derive(Clone, Debug)]
+pub struct CollectionMap {
+    /// The source shape's index in the collection.
+    pub from: usize,
+    /// The target shape's index.
+    pub to: usize,
+    /// The kept map and its report: the pair's own [`correspond`] result, or (when `via` is set)
+    /// the composed map, refined when [`CollectionParams::refine_composed`] is set.
+    pub kept: Correspondence,
+    /// `None`: the pair's own map was kept; `Some(c)`: the route through shape `c` was.
+    pub via: Option<usize>,
+    /// The kept candidate's mean [`disagreement`] with the other candidates.
+    pub disagreement: f64,
+    /// The pair's own map (what [`correspond`] alone returns), kept for comparison.
+    pub direct: Vec<u32>,
+}
+
+/// How [`correspond_collection`] runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CollectionParams {
+    /// The settings of every pair's own map (and of the refinement of a composed one).
+    pub pair: CorrespondParams,
+    /// Refine a kept composed map once more from its composition (ZoomOut with `pair.refine`
+    /// and the cue's refinement columns), instead of keeping the composition as it is.
+    pub refine_composed: bool,
+}
+
+/// The maps between every ordered pair of `shapes` (`shapes[i] → shapes[j]`, `i ≠ j`, in row
+/// order), each chosen among the pair's own map and its routes through every other shape
+/// (`i → c → j`) by [`consensus`]. `starts[i]` are shape `i`'s descriptors. Runs [`correspond`]
+/// `n·(n − 1)` times, plus one refinement per kept route when `refine_composed` is set; with
+/// fewer than three shapes every pair keeps its own map.
+///
+/// # Errors
+/// As [`correspond`]; [`MapError::Length`] when `starts` and `shapes` differ in length.
+pub fn correspond_collection(
+    shapes: &[MapShape<'_>],
+    starts: &[Start<'_>],
+    params: &CollectionParams,
+) -> Result<Vec<CollectionMap>, MapError> {
+    let n = shapes.len();
+    if starts.len() != n {
+        return Err(MapError::Length {
+            what: "descriptor sets of the collection",
+            expected: n,
+            found: starts.len(),
+        });
+    }
+    let mut own: Vec<Option<Correspondence>> = Vec::with_capacity(n * n);
+    for i in 0..n {
+        for j in 0..n {
+            own.push(if i == j {
+                None
+            } else {
+                Some(correspond(
+                    &shapes[i],
+                    &shapes[j],
+                    starts[i],
+                    starts[j],
+                    &params.pair,
+                )?)
+            });
+        }
+    }
+    let map = |i: usize, j: usize| &own[i * n + j].as_ref().expect("i ≠ j").map;
+    let mut out = Vec::with_capacity(n * n.saturating_sub(1));
+    for i in 0..n {
+        for j in (0..n).filter(|&j| j != i) {
+            let routes: Vec<usize> = (0..n).filter(|&c| c != i && c != j).collect();
+            let composed: Vec<Vec<u32>> =
+                routes.iter().map(|&c| compose(map(i, c), map(c, j))).collect();
+            let mut cands: Vec<&[u32]> = vec![map(i, j)];
+            cands.extend(composed.iter().map(Vec::as_slice));
+            let (b, score) = consensus(
+                &cands,
+                &shapes[j].mesh.vertices,
+                shapes[j].mesh.area(),
+                &shapes[i].mass,
+            );
+            let direct = map(i, j).clone();
+            let (kept, via) = if b == 0 {
+                (own[i * n + j].clone().expect("i ≠ j"), None)
+            } else if params.refine_composed {
+                let r = refine_map(
+                    &shapes[i],
+                    &shapes[j],
+                    starts[i],
+                    starts[j],
+                    &params.pair,
+                    &composed[b - 1],
+                )?;
+                (r, Some(routes[b - 1]))
+            } else {
+                let m = composed[b - 1].clone();
+                let c = Correspondence {
+                    orientation: super::map_orientation(shapes[i].mesh, shapes[j].mesh, &m),
+                    initial: m.clone(),
+                    map: m,
+                    seconds: (0.0, 0.0),
+                    energy: None,
+                    from_fmap: false,
+                };
+                (c, Some(routes[b - 1]))
+            };
+            out.push(CollectionMap {
+                from: i,
+                to: j,
+                kept,
+                via,
+                disagreement: score,
+                direct,
+            });
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shapes::icosphere;
+
+    #[test]
+    fn composing_with_the_identity_changes_nothing() {
+        let ab = [2u32, 0, 1, 1];
+        assert_eq!(compose(&ab, &[0, 1, 2]), ab.to_vec());
+        assert_eq!(compose(&[0, 1, 2], &ab[..3]), vec![2, 0, 1]);
+        // A 3-cycle composed three times is the identity.
+        let cyc = [1u32, 2, 0];
+        assert_eq!(compose(&compose(&cyc, &cyc), &cyc), vec![0, 1, 2]);
+    }
+
+    #[test]
+    fn disagreement_is_zero_for_equal_maps_and_scales_with_the_distance() {
+        // Two points at distance 3 on a "shape" of area 9: one of two equal-mass vertices sent
+        // to the other point gives 0.5 · 3 / √9 = 0.5.
+        let pos = [[0.0, 0.0, 0.0], [3.0, 0.0, 0.0]];
+        let mass = [1.0, 1.0];
+        assert_eq!(disagreement(&pos, 9.0, &mass, &[0, 1], &[0, 1]), 0.0);
+        assert!((disagreement(&pos, 9.0, &mass, &[0, 1], &[0, 0]) - 0.5).abs() < 1e-15);
+        // Symmetric, and the mass weights the vertices.
+        let heavy = [3.0, 1.0];
+        let d = disagreement(&pos, 9.0, &heavy, &[1, 1], &[0, 1]);
+        assert!((d - 0.75).abs() < 1e-15, "{d}");
+        assert_eq!(d, disagreement(&pos, 9.0, &heavy, &[0, 1], &[1, 1]));
+    }
+
+    #[test]
+    fn the_majority_outvotes_a_wrong_map() {
+        // On a sphere: the identity three times and the antipodal map once, in every order of
+        // the candidates; the medoid is always an identity, with a mean disagreement of a third
+        // of the antipodal distance.
+        let mesh = icosphere(2, 1.0);
+        let n = mesh.vertices.len();
+        let id: Vec<u32> = (0..n as u32).collect();
+        let anti: Vec<u32> = (0..n)
+            .map(|i| {
+                let p = mesh.vertices[i];
+                let d = |j: usize| {
+                    let v = mesh.vertices[j];
+                    (v[0] + p[0]).powi(2) + (v[1] + p[1]).powi(2) + (v[2] + p[2]).powi(2)
+                };
+                (0..n).min_by(|&x, &y| d(x).total_cmp(&d(y))).expect("vertices") as u32
+            })
+            .collect();
+        let mass = vec![1.0; n];
+        let area = mesh.area();
+        let far = disagreement(&mesh.vertices, area, &mass, &id, &anti);
+        assert!((far - 2.0 / area.sqrt()).abs() < 1e-9, "{far}");
+        for wrong in 0..4 {
+            let mut cands: Vec<&[u32]> = vec![&id; 4];
+            cands[wrong] = &anti;
+            let (k, score) = consensus(&cands, &mesh.vertices, area, &mass);
+            assert_ne!(k, wrong);
+            assert_eq!(k, usize::from(wrong == 0));
+            assert!((score - far / 3.0).abs() < 1e-12, "{score}");
+        }
+        // One candidate: itself, with no disagreement.
+        assert_eq!(consensus(&[&anti], &mesh.vertices, area, &mass), (0, 0.0));
+    }
+}
