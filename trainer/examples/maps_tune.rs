@@ -347,7 +347,16 @@ fn main() -> Result<(), Error> {
             descs = codes.iter().map(Start::Codes).collect();
         }
         if let Some(refine_composed) = coll {
-            collection_run(&v, &shapes, &geo, &descs, &params, refine_composed, spec, bits)?;
+            collection_run(
+                &v,
+                &shapes,
+                &geo,
+                &descs,
+                &params,
+                refine_composed,
+                spec,
+                bits,
+            )?;
             continue;
         }
         if diag {
@@ -490,9 +499,12 @@ fn collection_run(
             let so = score_map(&m.direct, &geo[j], &geo[j].samples);
             let sk = score_map(&m.kept.map, &geo[j], &geo[j].samples);
             let mirrored = m.kept.orientation.is_mirrored();
-            let direct_mirrored =
-                lbssd_trainer::geometry::refine::map_orientation(&v.val[i].mesh, &v.val[j].mesh, &m.direct)
-                    .is_mirrored();
+            let direct_mirrored = lbssd_trainer::geometry::refine::map_orientation(
+                &v.val[i].mesh,
+                &v.val[j].mesh,
+                &m.direct,
+            )
+            .is_mirrored();
             own.0 += so.mean_error;
             own.1 += usize::from(so.failed());
             own.2 += usize::from(direct_mirrored);
@@ -509,7 +521,8 @@ fn collection_run(
                 sk.mean_error,
                 if sk.failed() { " F" } else { "" },
                 if mirrored { " M" } else { "" },
-                m.via.map_or("-".to_string(), |c| v.val[g.start + c].name.clone()),
+                m.via
+                    .map_or("-".to_string(), |c| v.val[g.start + c].name.clone()),
                 m.disagreement,
             );
         }

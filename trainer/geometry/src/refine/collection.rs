@@ -2,7 +2,8 @@
 //! through a third shape `C` of the same collection (`A → C → B`, [`compose`]). How far two maps
 //! into the same shape disagree ([`disagreement`]), the candidate the others agree with most
 //! ([`consensus`]), and the whole collection's maps chosen that way
-//! ([`correspond_collection`]). None of it reads a ground truth: a pair whose own map went wrong
+//! ([`correspond_collection`]; [`OwnMaps`] and [`choose_routes`] when the own maps are needed
+//! on their own as well). None of it reads a ground truth: a pair whose own map went wrong
 //! (a pose the pair's codes do not bridge) is outvoted when most routes through the other shapes
 //! agree on another map.
 //!
@@ -109,94 +110,170 @@ pub struct CollectionParams {
     pub refine_composed: bool,
 }
 
-/// The maps between every ordered pair of `shapes` (`shapes[i] → shapes[j]`, `i ≠ j`, in row
-/// order), each chosen among the pair's own map and its routes through every other shape
-/// (`i → c → j`) by [`consensus`]. `starts[i]` are shape `i`'s descriptors. Runs [`correspond`]
-/// `n·(n − 1)` times, plus one refinement per kept route when `refine_composed` is set; with
-/// fewer than three shapes every pair keeps its own map.
+/// Every ordered pair's own map in a collection (`own[i][j]`: [`correspond`] `shapes[i] →
+/// shapes[j]`), the input of [`choose_routes`].
+#[derive(Clone, Debug)]
+pub struct OwnMaps {
+    n: usize,
+    maps: Vec<Option<Correspondence>>,
+}
+
+impl OwnMaps {
+    /// Runs [`correspond`] for every ordered pair `i ≠ j` of `shapes` (`n·(n − 1)` runs;
+    /// `starts[i]` are shape `i`'s descriptors).
+    ///
+    /// # Errors
+    /// As [`correspond`]; [`MapError::Length`] when `starts` and `shapes` differ in length.
+    pub fn compute(
+        shapes: &[MapShape<'_>],
+        starts: &[Start<'_>],
+        params: &CorrespondParams,
+    ) -> Result<OwnMaps, MapError> {
+        let n = shapes.len();
+        if starts.len() != n {
+            return Err(MapError::Length {
+                what: "descriptor sets of the collection",
+                expected: n,
+                found: starts.len(),
+            });
+        }
+        let mut maps = Vec::with_capacity(n * n);
+        for i in 0..n {
+            for j in 0..n {
+                maps.push(if i == j {
+                    None
+                } else {
+                    Some(correspond(
+                        &shapes[i], &shapes[j], starts[i], starts[j], params,
+                    )?)
+                });
+            }
+        }
+        Ok(OwnMaps { n, maps })
+    }
+
+    /// The number of shapes.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether the collection is empty.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// The own map `i → j` (`None` for `i = j` or an index out of range).
+    pub fn get(&self, i: usize, j: usize) -> Option<&Correspondence> {
+        if i < self.n && j < self.n {
+            self.maps[i * self.n + j].as_ref()
+        } else {
+            None
+        }
+    }
+}
+
+/// The maps of the ordered `pairs` (indices into `shapes`, `i ≠ j`), each chosen among the
+/// pair's own map in `own` and its routes through every other shape (`i → c → j`) by
+/// [`consensus`]; a chosen route is refined again when `params.refine_composed` is set (one
+/// [`refine_map`] run). With fewer than three shapes every pair keeps its own map.
 ///
 /// # Errors
-/// As [`correspond`]; [`MapError::Length`] when `starts` and `shapes` differ in length.
+/// As [`refine_map`]; [`MapError::Length`] when `own` is not of `shapes`' size, or a pair is
+/// out of range or has `i = j`.
+pub fn choose_routes(
+    shapes: &[MapShape<'_>],
+    starts: &[Start<'_>],
+    own: &OwnMaps,
+    params: &CollectionParams,
+    pairs: &[(usize, usize)],
+) -> Result<Vec<CollectionMap>, MapError> {
+    let n = shapes.len();
+    if own.len() != n || starts.len() != n {
+        return Err(MapError::Length {
+            what: "own maps and descriptor sets of the collection",
+            expected: n,
+            found: if own.len() != n {
+                own.len()
+            } else {
+                starts.len()
+            },
+        });
+    }
+    let map = |i: usize, j: usize| &own.get(i, j).expect("checked pair").map;
+    let mut out = Vec::with_capacity(pairs.len());
+    for &(i, j) in pairs {
+        if i >= n || j >= n || i == j {
+            return Err(MapError::Length {
+                what: "pair of the collection (two different shapes)",
+                expected: n,
+                found: i.max(j),
+            });
+        }
+        let routes: Vec<usize> = (0..n).filter(|&c| c != i && c != j).collect();
+        let composed: Vec<Vec<u32>> = routes
+            .iter()
+            .map(|&c| compose(map(i, c), map(c, j)))
+            .collect();
+        let mut cands: Vec<&[u32]> = vec![map(i, j)];
+        cands.extend(composed.iter().map(Vec::as_slice));
+        let (b, score) = consensus(
+            &cands,
+            &shapes[j].mesh.vertices,
+            shapes[j].mesh.area(),
+            &shapes[i].mass,
+        );
+        let (kept, via) = if b == 0 {
+            (own.get(i, j).expect("checked pair").clone(), None)
+        } else if params.refine_composed {
+            let r = refine_map(
+                &shapes[i],
+                &shapes[j],
+                starts[i],
+                starts[j],
+                &params.pair,
+                &composed[b - 1],
+            )?;
+            (r, Some(routes[b - 1]))
+        } else {
+            let m = composed[b - 1].clone();
+            let c = Correspondence {
+                orientation: super::map_orientation(shapes[i].mesh, shapes[j].mesh, &m),
+                initial: m.clone(),
+                map: m,
+                seconds: (0.0, 0.0),
+                energy: None,
+                from_fmap: false,
+            };
+            (c, Some(routes[b - 1]))
+        };
+        out.push(CollectionMap {
+            from: i,
+            to: j,
+            kept,
+            via,
+            disagreement: score,
+            direct: map(i, j).clone(),
+        });
+    }
+    Ok(out)
+}
+
+/// The maps between every ordered pair of `shapes` (`i ≠ j`, in row order): [`OwnMaps::compute`]
+/// then [`choose_routes`] on all pairs. `starts[i]` are shape `i`'s descriptors.
+///
+/// # Errors
+/// As [`OwnMaps::compute`] and [`choose_routes`].
 pub fn correspond_collection(
     shapes: &[MapShape<'_>],
     starts: &[Start<'_>],
     params: &CollectionParams,
 ) -> Result<Vec<CollectionMap>, MapError> {
+    let own = OwnMaps::compute(shapes, starts, &params.pair)?;
     let n = shapes.len();
-    if starts.len() != n {
-        return Err(MapError::Length {
-            what: "descriptor sets of the collection",
-            expected: n,
-            found: starts.len(),
-        });
-    }
-    let mut own: Vec<Option<Correspondence>> = Vec::with_capacity(n * n);
-    for i in 0..n {
-        for j in 0..n {
-            own.push(if i == j {
-                None
-            } else {
-                Some(correspond(
-                    &shapes[i],
-                    &shapes[j],
-                    starts[i],
-                    starts[j],
-                    &params.pair,
-                )?)
-            });
-        }
-    }
-    let map = |i: usize, j: usize| &own[i * n + j].as_ref().expect("i ≠ j").map;
-    let mut out = Vec::with_capacity(n * n.saturating_sub(1));
-    for i in 0..n {
-        for j in (0..n).filter(|&j| j != i) {
-            let routes: Vec<usize> = (0..n).filter(|&c| c != i && c != j).collect();
-            let composed: Vec<Vec<u32>> =
-                routes.iter().map(|&c| compose(map(i, c), map(c, j))).collect();
-            let mut cands: Vec<&[u32]> = vec![map(i, j)];
-            cands.extend(composed.iter().map(Vec::as_slice));
-            let (b, score) = consensus(
-                &cands,
-                &shapes[j].mesh.vertices,
-                shapes[j].mesh.area(),
-                &shapes[i].mass,
-            );
-            let direct = map(i, j).clone();
-            let (kept, via) = if b == 0 {
-                (own[i * n + j].clone().expect("i ≠ j"), None)
-            } else if params.refine_composed {
-                let r = refine_map(
-                    &shapes[i],
-                    &shapes[j],
-                    starts[i],
-                    starts[j],
-                    &params.pair,
-                    &composed[b - 1],
-                )?;
-                (r, Some(routes[b - 1]))
-            } else {
-                let m = composed[b - 1].clone();
-                let c = Correspondence {
-                    orientation: super::map_orientation(shapes[i].mesh, shapes[j].mesh, &m),
-                    initial: m.clone(),
-                    map: m,
-                    seconds: (0.0, 0.0),
-                    energy: None,
-                    from_fmap: false,
-                };
-                (c, Some(routes[b - 1]))
-            };
-            out.push(CollectionMap {
-                from: i,
-                to: j,
-                kept,
-                via,
-                disagreement: score,
-                direct,
-            });
-        }
-    }
-    Ok(out)
+    let pairs: Vec<(usize, usize)> = (0..n)
+        .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
+        .collect();
+    choose_routes(shapes, starts, &own, params, &pairs)
 }
 
 #[cfg(test)]
@@ -244,7 +321,9 @@ mod tests {
                     let v = mesh.vertices[j];
                     (v[0] + p[0]).powi(2) + (v[1] + p[1]).powi(2) + (v[2] + p[2]).powi(2)
                 };
-                (0..n).min_by(|&x, &y| d(x).total_cmp(&d(y))).expect("vertices") as u32
+                (0..n)
+                    .min_by(|&x, &y| d(x).total_cmp(&d(y)))
+                    .expect("vertices") as u32
             })
             .collect();
         let mass = vec![1.0; n];
@@ -261,5 +340,94 @@ mod tests {
         }
         // One candidate: itself, with no disagreement.
         assert_eq!(consensus(&[&anti], &mesh.vertices, area, &mass), (0, 0.0));
+    }
+
+    #[test]
+    fn a_wrong_own_map_is_replaced_by_the_routes_that_agree() {
+        use crate::eigen::EigenParams;
+        use crate::spectrum::compute;
+        let mesh = icosphere(2, 1.0);
+        let n = mesh.vertices.len();
+        let c = compute(
+            &mesh,
+            &EigenParams {
+                k: 12,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let shape = MapShape::new(&mesh, &c.record.values, c.record.vectors.as_ref()).unwrap();
+        let id: Vec<u32> = (0..n as u32).collect();
+        let anti: Vec<u32> = (0..n)
+            .map(|i| {
+                let p = mesh.vertices[i];
+                let d = |j: usize| {
+                    let v = mesh.vertices[j];
+                    (v[0] + p[0]).powi(2) + (v[1] + p[1]).powi(2) + (v[2] + p[2]).powi(2)
+                };
+                (0..n)
+                    .min_by(|&x, &y| d(x).total_cmp(&d(y)))
+                    .expect("vertices") as u32
+            })
+            .collect();
+        let report = |m: &[u32]| Correspondence {
+            orientation: super::super::map_orientation(&mesh, &mesh, m),
+            initial: m.to_vec(),
+            map: m.to_vec(),
+            seconds: (0.0, 0.0),
+            energy: None,
+            from_fmap: false,
+        };
+        // Four copies of one sphere; every own map is the identity except 0 → 3, antipodal.
+        let k = 4;
+        let own = OwnMaps {
+            n: k,
+            maps: (0..k * k)
+                .map(|x| {
+                    let (i, j) = (x / k, x % k);
+                    (i != j).then(|| report(if (i, j) == (0, 3) { &anti } else { &id }))
+                })
+                .collect(),
+        };
+        let shapes = vec![shape; k];
+        let signs = faer::Mat::<f64>::zeros(n, 4);
+        let starts = vec![Start::Signs(signs.as_ref()); k];
+        let params = CollectionParams {
+            pair: CorrespondParams::default(),
+            refine_composed: false,
+        };
+        let out =
+            choose_routes(&shapes, &starts, &own, &params, &[(0, 3), (3, 0), (1, 2)]).unwrap();
+        // 0 → 3: both routes (through 1 and 2) are the identity and outvote the own map; the
+        // first of them is kept.
+        assert_eq!(out[0].via, Some(1));
+        assert_eq!(out[0].kept.map, id);
+        assert_eq!(out[0].direct, anti);
+        assert!(out[0].kept.orientation.preserved > 0.99);
+        // 3 → 0 and 1 → 2 are right: their own maps stay, agreeing with every route but the
+        // one through the wrong map.
+        for m in &out[1..] {
+            assert_eq!(m.via, None);
+            assert_eq!(m.kept.map, id);
+        }
+        // Three shapes give one route against the own map: a tie, and the own map stays.
+        let three = OwnMaps {
+            n: 3,
+            maps: (0..9)
+                .map(|x| {
+                    let (i, j) = (x / 3, x % 3);
+                    (i != j).then(|| report(if (i, j) == (0, 2) { &anti } else { &id }))
+                })
+                .collect(),
+        };
+        let out = choose_routes(&shapes[..3], &starts[..3], &three, &params, &[(0, 2)]).unwrap();
+        assert_eq!((out[0].via, &out[0].kept.map), (None, &anti));
+        // Bad pairs are errors, not panics.
+        for bad in [(0, 0), (0, 4)] {
+            assert!(matches!(
+                choose_routes(&shapes, &starts, &own, &params, &[bad]),
+                Err(MapError::Length { .. })
+            ));
+        }
     }
 }
