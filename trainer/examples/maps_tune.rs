@@ -165,7 +165,7 @@ fn split(which: &str, ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
                 train: scape_poses(ds, train, cache)?,
                 val: scape_poses(ds, val, cache)?,
                 pairs: lbssd_trainer::evaluation::protocol::unordered_pairs(6),
-                groups: vec![0..6],
+                groups: std::iter::once(0..6).collect(),
                 recipe: TrainConfig::default_recipe,
             }
         }
@@ -173,7 +173,7 @@ fn split(which: &str, ds: &Dataset, cache: &Path) -> Result<Validation, Error> {
             train: scape_poses(ds, &[0, 6, 24, 30, 36, 48, 54, 60, 70], cache)?,
             val: scape_poses(ds, &[12, 42, 66], cache)?,
             pairs: vec![(0, 1), (0, 2), (1, 2)],
-            groups: vec![0..3],
+            groups: std::iter::once(0..3).collect(),
             recipe: TrainConfig::default_recipe,
         },
     })
