@@ -451,6 +451,22 @@ fn main() -> Result<(), Error> {
     Ok(())
 }
 
+/// A shape's descriptors as the rows the geometry crate's starts take (codes as ±1 signs).
+fn start_rows(s: &Start<'_>) -> faer::Mat<f64> {
+    match s {
+        Start::Codes(c) => c.signs(),
+        Start::Real(m) => m.to_owned(),
+    }
+}
+
+/// The geometry crate's start over `rows` (from [`start_rows`] of `s`).
+fn geo_start<'m>(s: &Start<'_>, rows: &'m faer::Mat<f64>) -> GeoStart<'m> {
+    match s {
+        Start::Codes(_) => GeoStart::Signs(rows.as_ref()),
+        Start::Real(_) => GeoStart::Real(rows.as_ref()),
+    }
+}
+
 /// `coll=pick|refine`: every validation group's maps chosen across the group
 /// (`correspond_collection`), scored against each pair's own map.
 #[allow(clippy::too_many_arguments)]
@@ -465,11 +481,7 @@ fn collection_run(
     bits: usize,
 ) -> Result<(), Error> {
     use lbssd_trainer::geometry::refine::collection::{correspond_collection, CollectionParams};
-    let rows = |s: &Start<'_>| match s {
-        Start::Codes(c) => c.signs(),
-        Start::Real(m) => m.to_owned(),
-    };
-    let signs: Vec<faer::Mat<f64>> = descs.iter().map(rows).collect();
+    let signs: Vec<faer::Mat<f64>> = descs.iter().map(start_rows).collect();
     let t = Instant::now();
     let (mut own, mut kept) = ((0.0f64, 0usize, 0usize), (0.0f64, 0usize, 0usize));
     let mut switched = 0usize;
@@ -478,10 +490,7 @@ fn collection_run(
         let starts: Vec<GeoStart<'_>> = signs[g.clone()]
             .iter()
             .zip(&descs[g.clone()])
-            .map(|(m, d)| match d {
-                Start::Codes(_) => GeoStart::Signs(m.as_ref()),
-                Start::Real(_) => GeoStart::Real(m.as_ref()),
-            })
+            .map(|(m, d)| geo_start(d, m))
             .collect();
         let maps = correspond_collection(
             &shapes[g.clone()],
@@ -600,17 +609,7 @@ fn diagnose(
     let t = Instant::now();
     println!("{bits} [{spec}] diagnostic (candidates {cand}):");
     for &(i, j) in &v.pairs {
-        let rows = |s: &Start<'_>| match s {
-            Start::Codes(c) => c.signs(),
-            Start::Real(m) => m.to_owned(),
-        };
-        let (ra, rb) = (rows(&descs[i]), rows(&descs[j]));
-        fn geo_start<'m>(s: &Start<'_>, m: &'m faer::Mat<f64>) -> GeoStart<'m> {
-            match s {
-                Start::Codes(_) => GeoStart::Signs(m.as_ref()),
-                Start::Real(_) => GeoStart::Real(m.as_ref()),
-            }
-        }
+        let (ra, rb) = (start_rows(&descs[i]), start_rows(&descs[j]));
         let all = correspond_both_ways(
             &shapes[i],
             &shapes[j],

@@ -279,7 +279,26 @@ pub fn correspond_collection(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mesh::Mesh;
     use crate::shapes::icosphere;
+
+    /// The map of a centrally symmetric mesh onto itself that sends each vertex to the vertex
+    /// nearest its antipode.
+    fn antipodal(mesh: &Mesh) -> Vec<u32> {
+        let n = mesh.vertices.len();
+        (0..n)
+            .map(|i| {
+                let p = mesh.vertices[i];
+                let d = |j: usize| {
+                    let v = mesh.vertices[j];
+                    (v[0] + p[0]).powi(2) + (v[1] + p[1]).powi(2) + (v[2] + p[2]).powi(2)
+                };
+                (0..n)
+                    .min_by(|&x, &y| d(x).total_cmp(&d(y)))
+                    .expect("vertices") as u32
+            })
+            .collect()
+    }
 
     #[test]
     fn composing_with_the_identity_changes_nothing() {
@@ -314,18 +333,7 @@ mod tests {
         let mesh = icosphere(2, 1.0);
         let n = mesh.vertices.len();
         let id: Vec<u32> = (0..n as u32).collect();
-        let anti: Vec<u32> = (0..n)
-            .map(|i| {
-                let p = mesh.vertices[i];
-                let d = |j: usize| {
-                    let v = mesh.vertices[j];
-                    (v[0] + p[0]).powi(2) + (v[1] + p[1]).powi(2) + (v[2] + p[2]).powi(2)
-                };
-                (0..n)
-                    .min_by(|&x, &y| d(x).total_cmp(&d(y)))
-                    .expect("vertices") as u32
-            })
-            .collect();
+        let anti = antipodal(&mesh);
         let mass = vec![1.0; n];
         let area = mesh.area();
         let far = disagreement(&mesh.vertices, area, &mass, &id, &anti);
@@ -358,18 +366,7 @@ mod tests {
         .unwrap();
         let shape = MapShape::new(&mesh, &c.record.values, c.record.vectors.as_ref()).unwrap();
         let id: Vec<u32> = (0..n as u32).collect();
-        let anti: Vec<u32> = (0..n)
-            .map(|i| {
-                let p = mesh.vertices[i];
-                let d = |j: usize| {
-                    let v = mesh.vertices[j];
-                    (v[0] + p[0]).powi(2) + (v[1] + p[1]).powi(2) + (v[2] + p[2]).powi(2)
-                };
-                (0..n)
-                    .min_by(|&x, &y| d(x).total_cmp(&d(y)))
-                    .expect("vertices") as u32
-            })
-            .collect();
+        let anti = antipodal(&mesh);
         let report = |m: &[u32]| Correspondence {
             orientation: super::super::map_orientation(&mesh, &mesh, m),
             initial: m.to_vec(),
