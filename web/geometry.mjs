@@ -175,10 +175,11 @@ export class Geometry {
   }
 
   /**
-   * The dense map A → B, exactly as `lbssd correspond A B --model M` computes it
+   * The dense map A → B, exactly as `lbssd correspond A B --model M --samples 2000` computes it
    * (lbssd_geometry::refine::mapping::correspond with its defaults: initial map from the codes
-   * with the orientation cue, ZoomOut 20 → 120 step 5 on 2,000 samples, orthogonal projection,
-   * then the mirror check). Both shapes need a spectrum() of at least refineEigenpairs(s) pairs.
+   * with the orientation cue, ZoomOut 20 → 120 step 5, orthogonal projection, then the mirror
+   * check; the iterations run on 2,000 farthest points of A, where the command line's default
+   * runs on every vertex, since the page has one thread and accepts 60,000 vertices). Both shapes need a spectrum() of at least refineEigenpairs(s) pairs.
    * @param {MeshShape} a query shape A
    * @param {MeshShape} b target shape B
    * @param {{bits: number, bytes: Uint8Array}} codesA A's codes (lbssd.mjs Descriptors: bits/8 bytes per vertex)

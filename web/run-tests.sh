@@ -71,9 +71,10 @@ k=$((s_model > 120 ? s_model : 120))
         exit 1
     fi
     cat broken.stderr
-    # The refined map the page must reproduce (the CLI's defaults, spectra computed by it), and
-    # the CLI's refusal of a mesh with inconsistently oriented faces.
-    "$lbssd_bin" correspond worm_a.obj worm_b.ply --model "$model" -o map.txt | tee correspond.stdout
+    # The refined map the page must reproduce (the CLI's defaults with the page's 2,000-vertex
+    # sample, spectra computed by it), and the CLI's refusal of a mesh with inconsistently
+    # oriented faces.
+    "$lbssd_bin" correspond worm_a.obj worm_b.ply --model "$model" --samples 2000 -o map.txt | tee correspond.stdout
     if "$lbssd_bin" correspond worm_flip.obj worm_b.ply --model "$model" -o flip.txt 2> flip.stderr; then
         echo "error: lbssd correspond accepted worm_flip.obj" >&2
         exit 1

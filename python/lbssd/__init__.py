@@ -271,7 +271,7 @@ def correspond(
     k_start: int = 20,
     k_end: int = 120,
     step: int = 5,
-    samples: int = 2000,
+    samples: int = 0,
     threads: Optional[int] = None,
     return_info: bool = False,
 ):

@@ -44,7 +44,7 @@ def correspond(
     k_start: int = 20,
     k_end: int = 120,
     step: int = 5,
-    samples: int = 2000,
+    samples: int = 0,
     threads: Optional[int] = None,
 ) -> Tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], bool]: ...
 def check_code_width(bytes: int) -> None: ...

@@ -504,7 +504,7 @@ fn map_shape<'s>(
 #[pyfunction]
 #[pyo3(signature = (
     v_a, f_a, v_b, f_b, model, spectrum_a = None, spectrum_b = None, refine = true,
-    orientation = true, k_start = 20, k_end = 120, step = 5, samples = 2000, threads = None
+    orientation = true, k_start = 20, k_end = 120, step = 5, samples = 0, threads = None
 ))]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 fn correspond<'py>(

@@ -285,9 +285,9 @@ pub enum Command {
         /// Eigenfunctions added per step.
         #[arg(long, default_value_t = 5)]
         step: usize,
-        /// Vertices of A the refinement iterates on (spectral farthest points; 0 = all); the
-        /// last step maps every vertex.
-        #[arg(long, default_value_t = 2000)]
+        /// Vertices of A the refinement iterates on (Euclidean farthest points; 0 = every
+        /// vertex, the default; the browser page uses 2000); the last step maps every vertex.
+        #[arg(long, default_value_t = crate::geometry::refine::zoomout::ZoomOutParams::default().samples)]
         samples: usize,
         /// A precomputed `.spec` of mesh A (checked against it).
         #[arg(long)]

@@ -36,8 +36,10 @@ use faer::{Accum, Mat, MatRef, Par, Side};
 
 /// The iteration schedule of [`zoomout`]. Defaults: `k_start` 20, `k_end` 120, `step` 5 (the
 /// schedule the paper and pyFM use on human shapes: about 15 eigenfunctions tell front from
-/// back), `samples` 2000, no polish, orthogonal projection on (chosen on validation splits,
-/// `docs/correspondence.md`).
+/// back), `samples` 0 (every vertex; adopted 2026-12-24 over 2,000 samples: fewer failures and
+/// a lower mean on the SCAPE validation folds), no polish, orthogonal projection on (chosen on
+/// validation splits, `docs/correspondence.md`). The browser keeps a sample
+/// ([`BROWSER_SAMPLES`]): it has one thread, and every vertex costs `#A · #B` per step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ZoomOutParams {
     /// Basis size of the first step (≥ 1).
@@ -57,13 +59,17 @@ pub struct ZoomOutParams {
     pub orthogonal: bool,
 }
 
+/// The sample the browser page's refinement iterates on (`web/geometry.mjs`; the command line
+/// runs on every vertex by default). `lbssd correspond --samples 2000` gives the page's map.
+pub const BROWSER_SAMPLES: usize = 2000;
+
 impl Default for ZoomOutParams {
     fn default() -> Self {
         ZoomOutParams {
             k_start: 20,
             k_end: 120,
             step: 5,
-            samples: 2000,
+            samples: 0,
             polish: 0,
             orthogonal: true,
         }

@@ -8,7 +8,9 @@
 //! default [`EigenParams`]), reporting the eigensolver's progress through an imported function,
 //! and refines a correspondence from the core module's codes exactly as `lbssd correspond` does
 //! ([`lbssd_geometry::refine::mapping::correspond`], the function the CLI calls, with its
-//! defaults: the orientation cue, ZoomOut 20 → 120 step 5 on 2,000 samples).
+//! defaults: the orientation cue, ZoomOut 20 → 120 step 5, except that the iterations run on
+//! 2,000 farthest points of A, [`lbssd_geometry::refine::zoomout::BROWSER_SAMPLES`], rather
+//! than on every vertex).
 //!
 //! ## Conventions of every export
 //! - **Numbers.** Addresses, lengths and counts are `i32`/`usize` (`usize` is 32 bits on

@@ -6,6 +6,7 @@ use lbssd_geometry::mesh::{parse_named, Mesh};
 use lbssd_geometry::refine::mapping::{
     correspond, signs_from_bytes, CorrespondParams, MapShape, Start,
 };
+use lbssd_geometry::refine::zoomout::{ZoomOutParams, BROWSER_SAMPLES};
 use lbssd_geometry::spectrum::SpectrumRecord;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -363,8 +364,9 @@ impl State {
     /// buffers of `bits / 8` bytes per vertex in the core's serialised order (what
     /// `web/lbssd.mjs`'s `encode` returns), `cue` the orientation cue (`lbssd correspond`'s
     /// default; `false` is `--no-orientation`). The defaults otherwise
-    /// ([`CorrespondParams::default`]: ZoomOut 20 → 120 step 5 on 2,000 samples, orthogonal
-    /// projection), so both spectra need [`CorrespondParams::eigenpairs`] eigenpairs. With the
+    /// ([`CorrespondParams::default`]: ZoomOut 20 → 120 step 5, orthogonal projection), except
+    /// that the iterations run on [`BROWSER_SAMPLES`] farthest points of A rather than on every
+    /// vertex (one thread; `lbssd correspond --samples 2000` gives the same map), so both spectra need [`CorrespondParams::eigenpairs`] eigenpairs. With the
     /// cue, a mesh whose faces are not consistently oriented is refused with the CLI's message
     /// (`NAME: faces are not consistently oriented: …; \`lbssd correspond --no-orientation\` runs
     /// without the cue`), A checked first. Returns a map handle.
@@ -399,6 +401,10 @@ impl State {
                 } else {
                     None
                 },
+                refine: Some(ZoomOutParams {
+                    samples: BROWSER_SAMPLES,
+                    ..ZoomOutParams::default()
+                }),
                 ..CorrespondParams::default()
             };
             if params.cue.is_some() {
