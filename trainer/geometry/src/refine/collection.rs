@@ -352,18 +352,9 @@ mod tests {
 
     #[test]
     fn a_wrong_own_map_is_replaced_by_the_routes_that_agree() {
-        use crate::eigen::EigenParams;
-        use crate::spectrum::compute;
         let mesh = icosphere(2, 1.0);
         let n = mesh.vertices.len();
-        let c = compute(
-            &mesh,
-            &EigenParams {
-                k: 12,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let c = crate::spectrum::computed(&mesh, 12);
         let shape = MapShape::new(&mesh, &c.record.values, c.record.vectors.as_ref()).unwrap();
         let id: Vec<u32> = (0..n as u32).collect();
         let anti = antipodal(&mesh);

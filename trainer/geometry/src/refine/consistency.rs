@@ -158,21 +158,12 @@ pub fn map_scores(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eigen::EigenParams;
     use crate::shapes::icosphere;
-    use crate::spectrum::compute;
 
     #[test]
     fn the_identity_is_consistent_and_a_folding_map_is_not() {
         let mesh = icosphere(3, 1.0);
-        let c = compute(
-            &mesh,
-            &EigenParams {
-                k: 20,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let c = crate::spectrum::computed(&mesh, 20);
         let spectral = SpectralShape {
             vectors: c.record.vectors.as_ref(),
             mass: &c.operators.mass,

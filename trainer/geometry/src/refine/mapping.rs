@@ -1017,20 +1017,11 @@ fn fit_columns(groups: &[(&Mat<f64>, &Mat<f64>, f64)]) -> (Mat<f64>, Mat<f64>, V
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eigen::EigenParams;
     use crate::shapes::icosphere;
-    use crate::spectrum::compute;
 
     /// `mesh` and its first 40 eigenpairs: the shapes the self-map tests map onto themselves.
     fn with_40_pairs(mesh: crate::mesh::Mesh) -> (crate::mesh::Mesh, crate::spectrum::Computed) {
-        let c = compute(
-            &mesh,
-            &EigenParams {
-                k: 40,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let c = crate::spectrum::computed(&mesh, 40);
         (mesh, c)
     }
 

@@ -273,10 +273,8 @@ pub fn coefficients(shape: SpectralShape<'_>, g: MatRef<'_, f64>, k: usize) -> M
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eigen::EigenParams;
     use crate::refine::check_orientation;
     use crate::shapes::icosphere;
-    use crate::spectrum::compute;
 
     fn frob(m: &Mat<f64>) -> f64 {
         let mut s = 0.0;
@@ -294,14 +292,7 @@ mod tests {
         // ⟨n × ∇z, ∇x⟩ = y. On the unit-area copy (positions · s, s = 1/√area) the function
         // values are unchanged and each gradient gains 1/s: O_z x = y · area.
         let mesh = icosphere(4, 1.0);
-        let c = compute(
-            &mesh,
-            &EigenParams {
-                k: 4,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let c = crate::spectrum::computed(&mesh, 4);
         let shape = SpectralShape {
             vectors: c.record.vectors.as_ref(),
             mass: &c.operators.mass,
@@ -336,14 +327,7 @@ mod tests {
     #[test]
     fn operators_are_nearly_antisymmetric_and_flip_under_a_mirror() {
         let mesh = crate::shapes::bumpy::bumpy_sphere(3);
-        let c = compute(
-            &mesh,
-            &EigenParams {
-                k: 12,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let c = crate::spectrum::computed(&mesh, 12);
         let shape = SpectralShape {
             vectors: c.record.vectors.as_ref(),
             mass: &c.operators.mass,
@@ -384,14 +368,7 @@ mod tests {
     #[test]
     fn multiplication_operators_of_the_constant_are_the_identity_and_errors_are_clear() {
         let mesh = icosphere(2, 1.0);
-        let c = compute(
-            &mesh,
-            &EigenParams {
-                k: 6,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let c = crate::spectrum::computed(&mesh, 6);
         let shape = SpectralShape {
             vectors: c.record.vectors.as_ref(),
             mass: &c.operators.mass,

@@ -90,6 +90,20 @@ pub fn compute(mesh: &Mesh, params: &crate::eigen::EigenParams) -> Result<Comput
     })
 }
 
+/// Tests' shorthand: [`compute`] with `k` eigenpairs and the default solver settings (panics on
+/// an error, which a test set-up never expects).
+#[cfg(test)]
+pub(crate) fn computed(mesh: &Mesh, k: usize) -> Computed {
+    compute(
+        mesh,
+        &crate::eigen::EigenParams {
+            k,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
 /// A shape ready for training and evaluation: its mesh and its unit-area spectrum.
 #[derive(Clone, Debug)]
 pub struct PreparedShape {
