@@ -11,7 +11,7 @@
 //! number of threads, so results are deterministic.
 
 use faer::linalg::matmul::matmul;
-use faer::{Accum, Mat, MatRef, Par};
+use faer::{Accum, Mat, MatMut, MatRef, Par};
 
 /// Queries per block: one block's product is `QUERY_BLOCK × POINT_BLOCK` `f32` (512 KiB).
 const QUERY_BLOCK: usize = 256;
@@ -81,35 +81,103 @@ impl PointSet {
         let qf = Mat::from_fn(q, queries.ncols(), |i, k| queries[(i, k)] as f32);
         let mut best = vec![f32::INFINITY; q];
         let mut arg = vec![0u32; q];
-        let mut dots = Mat::<f32>::zeros(q, POINT_BLOCK);
+        // The block's products, column-major without padding (column `j` at `j · q`).
+        let mut dots = vec![0.0f32; q * POINT_BLOCK];
         let n = self.len();
         let mut p0 = 0;
         while p0 < n {
             let w = POINT_BLOCK.min(n - p0);
-            let mut d = dots.as_mut().subcols_mut(0, w);
             matmul(
-                d.as_mut(),
+                MatMut::from_column_major_slice_mut(&mut dots[..q * w], q, w),
                 Accum::Replace,
                 qf.as_ref(),
                 self.points.as_ref().subcols(p0, w),
                 1.0f32,
                 Par::Seq,
             );
-            for j in 0..w {
-                let col = d.as_ref().col(j);
-                let yn = self.norms[p0 + j];
-                for i in 0..q {
-                    // ‖q‖² is the same for every point: left out.
-                    let s = yn - 2.0 * col[i];
-                    if s < best[i] {
-                        best[i] = s;
-                        arg[i] = (p0 + j) as u32;
-                    }
-                }
-            }
+            let block = Scores {
+                dots: &dots[..q * w],
+                norms: &self.norms[p0..p0 + w],
+                first: p0 as u32,
+            };
+            block.scan(&mut best, &mut arg);
             p0 += w;
         }
         arg
+    }
+}
+
+/// One block's products `q·y` (`q × w`, column-major: one column of `q` per point) and its
+/// points' squared norms (`w`).
+struct Scores<'s> {
+    dots: &'s [f32],
+    norms: &'s [f32],
+    /// The index of the block's first point.
+    first: u32,
+}
+
+impl Scores<'_> {
+    /// For every query `i` and point `j` of the block, in increasing `j`: the score `s = ‖y_j‖²
+    /// − 2 q_i·y_j` (`‖q‖²` is the same for every point, so it is left out); where `s` is
+    /// strictly below `best[i]`, `j` replaces the query's best (so ties keep the lowest index).
+    /// The AVX2 build is picked at run time where the CPU has it; it gives the same result,
+    /// since each score is the same one rounding of the same two numbers and the order over `j`
+    /// is the same.
+    fn scan(&self, best: &mut [f32], arg: &mut [u32]) {
+        // What the AVX2 loads and stores rely on.
+        assert!(best.len() == arg.len() && self.dots.len() == best.len() * self.norms.len());
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked above).
+            return unsafe { self.scan_avx2(best, arg) };
+        }
+        self.scan_rows(best, arg, 0);
+    }
+
+    /// [`Scores::scan`] of queries `from..` one at a time.
+    fn scan_rows(&self, best: &mut [f32], arg: &mut [u32], from: usize) {
+        for (j, &norm) in self.norms.iter().enumerate() {
+            let col = &self.dots[j * best.len()..];
+            let index = self.first + j as u32;
+            for i in from..best.len() {
+                let s = norm - 2.0 * col[i];
+                if s < best[i] {
+                    best[i] = s;
+                    arg[i] = index;
+                }
+            }
+        }
+    }
+
+    /// [`Scores::scan`] eight queries at a time, their bests held in registers over the block's
+    /// points.
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn scan_avx2(&self, best: &mut [f32], arg: &mut [u32]) {
+        use std::arch::x86_64::*;
+        let q = best.len();
+        let full = q - q % 8;
+        let two = _mm256_set1_ps(2.0);
+        for i0 in (0..full).step_by(8) {
+            // SAFETY (all loads and stores): `i0 + 8 ≤ q`, and column `j` holds `q` scores
+            // from `j · q` (the lengths are checked by `scan`).
+            let mut b = _mm256_loadu_ps(best.as_ptr().add(i0));
+            let mut a = _mm256_loadu_si256(arg.as_ptr().add(i0).cast());
+            for (j, &norm) in self.norms.iter().enumerate() {
+                let d = _mm256_loadu_ps(self.dots.as_ptr().add(j * q + i0));
+                let s = _mm256_sub_ps(_mm256_set1_ps(norm), _mm256_mul_ps(two, d));
+                let below = _mm256_cmp_ps::<_CMP_LT_OQ>(s, b);
+                b = _mm256_blendv_ps(b, s, below);
+                let index = _mm256_set1_epi32((self.first + j as u32) as i32);
+                a = _mm256_blendv_epi8(a, index, _mm256_castps_si256(below));
+            }
+            _mm256_storeu_ps(best.as_mut_ptr().add(i0), b);
+            _mm256_storeu_si256(arg.as_mut_ptr().add(i0).cast(), a);
+        }
+        self.scan_rows(best, arg, full);
     }
 }
 
@@ -153,6 +221,37 @@ mod tests {
                 .unwrap();
             // f32 products: the found point is the nearest up to rounding.
             assert!(d(got[i] as usize) <= d(best) + 1e-4, "query {i}");
+        }
+    }
+
+    #[test]
+    fn the_vector_scan_equals_the_scalar_one_bit_for_bit() {
+        // Queries not a multiple of 8 (the scalar tail), scores from a few values (many ties),
+        // bests carried over from an earlier block.
+        let mut rng = SplitMix64(5);
+        for q in [1usize, 7, 8, 13, 256] {
+            let w = 37;
+            let dots: Vec<f32> = (0..q * w)
+                .map(|_| (rng.next_u64() % 5) as f32 * 0.25)
+                .collect();
+            let norms: Vec<f32> = (0..w).map(|_| (rng.next_u64() % 3) as f32 * 0.5).collect();
+            let block = Scores {
+                dots: &dots,
+                norms: &norms,
+                first: 1_000,
+            };
+            let start: Vec<f32> = (0..q)
+                .map(|i| if i % 3 == 0 { f32::INFINITY } else { -0.5 })
+                .collect();
+            let (mut best, mut arg) = (start.clone(), vec![7u32; q]);
+            block.scan(&mut best, &mut arg);
+            let (mut best_s, mut arg_s) = (start, vec![7u32; q]);
+            block.scan_rows(&mut best_s, &mut arg_s, 0);
+            assert_eq!(arg, arg_s, "q = {q}");
+            assert!(best
+                .iter()
+                .zip(&best_s)
+                .all(|(x, y)| x.to_bits() == y.to_bits()));
         }
     }
 
