@@ -113,8 +113,9 @@ pub fn orientation_basis(
     let nf = faces.len();
     let mut grad = [0, 1, 2].map(|_| Mat::<f64>::zeros(nf, k));
     let mut mean = Mat::<f64>::zeros(nf, k);
-    for (t, (f, area, _, hats)) in faces.iter().enumerate() {
-        for j in 0..k {
+    // Column by column: the matrices are column-major.
+    for j in 0..k {
+        for (t, (f, area, _, hats)) in faces.iter().enumerate() {
             let v = f.map(|c| phi[(c as usize, j)]);
             for (d, g) in grad.iter_mut().enumerate() {
                 g[(t, j)] = v[0] * hats[0][d] + v[1] * hats[1][d] + v[2] * hats[2][d];
@@ -122,15 +123,24 @@ pub fn orientation_basis(
             mean[(t, j)] = area * (v[0] + v[1] + v[2]) / 3.0;
         }
     }
+    fn col(m: &Mat<f64>, j: usize) -> &[f64] {
+        m.col(j)
+            .try_as_col_major()
+            .expect("an owned matrix is column-major")
+            .as_slice()
+    }
     let ops = crate::par::map_range(k, |l| {
         // V[t, j] = n_t · (∇φ_l × ∇φ_j) = (n_t × ∇φ_l) · ∇φ_j.
+        let r: Vec<[f64; 3]> = faces
+            .iter()
+            .enumerate()
+            .map(|(t, (_, _, n, _))| cross(*n, [grad[0][(t, l)], grad[1][(t, l)], grad[2][(t, l)]]))
+            .collect();
         let mut v = Mat::<f64>::zeros(nf, k);
-        for (t, (_, _, n, _)) in faces.iter().enumerate() {
-            let gl = [grad[0][(t, l)], grad[1][(t, l)], grad[2][(t, l)]];
-            let r = cross(*n, gl);
-            for j in 0..k {
-                v[(t, j)] =
-                    r[0] * grad[0][(t, j)] + r[1] * grad[1][(t, j)] + r[2] * grad[2][(t, j)];
+        for j in 0..k {
+            let g = [col(&grad[0], j), col(&grad[1], j), col(&grad[2], j)];
+            for (t, (out, r)) in v.col_mut(j).iter_mut().zip(&r).enumerate() {
+                *out = r[0] * g[0][t] + r[1] * g[1][t] + r[2] * g[2][t];
             }
         }
         let mut o = Mat::<f64>::zeros(k, k);
