@@ -5,7 +5,7 @@
 
 use super::encode::encode_shape;
 use super::error::{io, JobError, UsageError};
-use super::inputs::{load_spectrum, LoadedSpectrum};
+use super::inputs::{load_spectra, LoadedSpectrum};
 use crate::evaluation::correspond::map_colors;
 use crate::evaluation::mapping::{correspond, CorrespondParams, Correspondence, MapShape, Start};
 use crate::formats::atomic::Transaction;
@@ -97,8 +97,7 @@ pub fn run(job: &CorrespondJob<'_>) -> Result<Correspondence, JobError> {
     }
     let m = TrainedModel::load(job.model)?;
     let k = job.params.eigenpairs(m.eigenpairs);
-    let sa = load_spectrum(pa, job.spectra[0], k)?;
-    let sb = load_spectrum(pb, job.spectra[1], k)?;
+    let (sa, sb) = load_spectra((pa, job.spectra[0]), (pb, job.spectra[1]), k)?;
     let (ma, mb) = (mesh_of(&sa, pa)?, mesh_of(&sb, pb)?);
     let (a, b) = (map_shape(&sa, ma, pa)?, map_shape(&sb, mb, pb)?);
     if job.params.cue.is_some() {

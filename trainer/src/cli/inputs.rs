@@ -60,6 +60,23 @@ pub fn load_spectrum(
     })
 }
 
+/// Both shapes of a pair, each as [`load_spectrum`] reads it (`a`, `b`: the input and its
+/// optional precomputed `.spec`), side by side where two threads are available. Each spectrum
+/// is still computed on one thread, so the results are those of two calls in turn; a pair of
+/// 12,500-vertex meshes then takes one solve's time instead of two (the solve is only about 1.6×
+/// faster on two threads than on one), at twice one solve's peak memory.
+///
+/// # Errors
+/// As [`load_spectrum`]; when both inputs fail, A's error (the one two calls in turn report).
+pub fn load_spectra(
+    a: (&Path, Option<&Path>),
+    b: (&Path, Option<&Path>),
+    k: usize,
+) -> Result<(LoadedSpectrum, LoadedSpectrum), JobError> {
+    let (sa, sb) = rayon::join(|| load_spectrum(a.0, a.1, k), || load_spectrum(b.0, b.1, k));
+    Ok((sa?, sb?))
+}
+
 /// A shape's spectrum as [`load_spectrum`] found it.
 #[derive(Clone, Debug)]
 pub struct LoadedSpectrum {

@@ -3,7 +3,7 @@
 
 use super::encode::encode_shape;
 use super::error::{io, JobError, UsageError};
-use super::inputs::load_spectrum;
+use super::inputs::load_spectra;
 use crate::encoding::fastmatch::Backend;
 use crate::evaluation::correspond::pair_colors;
 use crate::formats::atomic::Transaction;
@@ -40,8 +40,7 @@ pub fn match_meshes(
     backend: Backend,
 ) -> Result<Vec<lbssd_core::Match>, JobError> {
     let m = TrainedModel::load(model)?;
-    let sa = load_spectrum(a, spectra[0], m.eigenpairs)?;
-    let sb = load_spectrum(b, spectra[1], m.eigenpairs)?;
+    let (sa, sb) = load_spectra((a, spectra[0]), (b, spectra[1]), m.eigenpairs)?;
     if ply_dir.is_some() && (sa.mesh.is_none() || sb.mesh.is_none()) {
         return Err(
             UsageError("--ply needs mesh inputs (a .spec file has no faces)".into()).into(),
