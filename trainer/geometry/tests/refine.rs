@@ -144,14 +144,28 @@ fn a_retriangulated_copy_converges_to_the_identity() {
             k_end: 50,
             step: 3,
             samples: 600,
+            full_from: 0,
             polish: 2,
             orthogonal: true,
+        },
+        // Sampled up to a basis of 29, every vertex from 30 on.
+        ZoomOutParams {
+            k_start: 8,
+            k_end: 50,
+            step: 3,
+            samples: 600,
+            full_from: 30,
+            ..ZoomOutParams::default()
         },
     ] {
         let r = zoomout(shape(&sa), shape(&sb), &init, &params, None).unwrap();
         let (share, ring) = (exact_share(&r.map), within_one_ring(&a, &r.map));
         // Sampled: the last step maps every vertex from a C fitted on 600 of them.
-        let floor = if params.samples == 0 { 0.97 } else { 0.9 };
+        let floor = if params.samples == 0 || params.full_from > 0 {
+            0.97
+        } else {
+            0.9
+        };
         assert!(share > floor, "{params:?}: {share} of the vertices exact");
         assert!(ring > 0.995, "{params:?}: {ring} within one ring");
         assert_eq!(r.fmap.nrows(), 50);

@@ -51,6 +51,11 @@ pub struct ZoomOutParams {
     /// Vertices of A the iterations run on (Euclidean farthest-point sample from vertex 0); 0 or
     /// at least `#A` runs on every vertex.
     pub samples: usize,
+    /// With a sample (`samples` above 0 and below `#A`): the basis size from which the steps
+    /// run on every vertex of A instead (the map of the sample is carried to every vertex by
+    /// that step's `C`). 0: never; the sample runs the whole schedule and only the last map
+    /// covers every vertex.
+    pub full_from: usize,
     /// Extra iterations at `k_end` after the schedule (each refits `C` and the map at the full
     /// basis size; the low-`k` steps leave an error that these remove).
     pub polish: usize,
@@ -70,6 +75,7 @@ impl Default for ZoomOutParams {
             k_end: 120,
             step: 5,
             samples: 0,
+            full_from: 0,
             polish: 0,
             orthogonal: true,
         }
@@ -158,14 +164,16 @@ pub fn zoomout(
 ) -> Result<Refined, RefineError> {
     let (na, nb) = (a.vectors.nrows(), b.vectors.nrows());
     check(a, b, init, params, cue)?;
-    let sample: Vec<usize> = if params.samples == 0 || params.samples >= na {
+    let mut sample: Vec<usize> = if params.samples == 0 || params.samples >= na {
         (0..na).collect()
     } else {
         euclidean_fps(a.vectors, params.samples)
     };
     let mut map_s: Vec<u32> = sample.iter().map(|&i| init[i]).collect();
     let schedule = params.schedule();
-    let steps = schedule.len() + usize::from(sample.len() != na);
+    let widens = |k: usize| params.full_from > 0 && k >= params.full_from;
+    let carried = sample.len() != na && !widens(params.k_end);
+    let steps = schedule.len() + usize::from(carried);
     let report = |done: usize, k: usize| {
         crate::progress::report(crate::progress::Progress {
             stage: crate::progress::Stage::ZoomOut,
@@ -184,6 +192,9 @@ pub fn zoomout(
         fmap = fit_fmap(a, b, &sample, &map_s, k)?;
         if params.orthogonal {
             fmap = nearest_orthogonal(&fmap)?;
+        }
+        if sample.len() != na && widens(k) {
+            sample = (0..na).collect();
         }
         (map_s, energy) = recover(a, b, &sample, &fmap, k, cue);
         report(step + 1, k);
@@ -400,6 +411,7 @@ mod tests {
             k_end: 32,
             step: 5,
             samples: 0,
+            full_from: 0,
             polish: 0,
             orthogonal: false,
         };
