@@ -8,8 +8,8 @@ use std::path::Path;
 #[test]
 fn the_web_tests_reference_map_uses_the_pages_sample() {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../web/run-tests.sh");
-    let text = std::fs::read_to_string(&script)
-        .unwrap_or_else(|e| panic!("{}: {e}", script.display()));
+    let text =
+        std::fs::read_to_string(&script).unwrap_or_else(|e| panic!("{}: {e}", script.display()));
     // The one `lbssd correspond` line that writes the reference map.
     let line = text
         .lines()
