@@ -37,8 +37,10 @@ use faer::{Accum, Mat, MatRef, Par, Side};
 /// The iteration schedule of [`zoomout`]. Defaults: `k_start` 20, `k_end` 120, `step` 5 (the
 /// schedule the paper and pyFM use on human shapes: about 15 eigenfunctions tell front from
 /// back), `samples` 0 (every vertex; adopted 2026-12-24 over 2,000 samples: fewer failures and
-/// a lower mean on the SCAPE validation folds), no polish, orthogonal projection on (chosen on
-/// validation splits, `docs/correspondence.md`). The browser keeps a sample
+/// a lower mean on the SCAPE validation folds), `full_from` 0 (running only the steps from a
+/// basis of 90 or 105 on every vertex was faster but failed 9 of 35 validation pairs against
+/// 6), no polish, orthogonal projection on (chosen on validation splits,
+/// `docs/correspondence.md`). The browser keeps a sample
 /// ([`BROWSER_SAMPLES`]): it has one thread, and every vertex costs `#A · #B` per step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ZoomOutParams {
