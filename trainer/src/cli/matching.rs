@@ -23,7 +23,7 @@ fn ply_name(input: &Path) -> String {
 /// `lbssd match`: for every vertex of shape `a`, its raw Hamming top-1 on shape `b` (lowest index
 /// among ties; codes from the batched encoder) and the distance,
 /// written to `output`; with `ply_dir`, both meshes coloured so matched vertices share a colour.
-/// `spectra` are optional precomputed spectra of mesh inputs `a` and `b` (see [`load_spectrum`]);
+/// `spectra` are optional precomputed spectra of mesh inputs `a` and `b` (see [`load_spectra`]);
 /// `backend` is the matching backend (`--backend`; every backend gives the same matches).
 /// Every input is checked before the first file is written, and the files are committed together
 /// (a [`Transaction`]): after an error none of them is new and none it would replace is changed.
