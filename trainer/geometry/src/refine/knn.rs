@@ -120,18 +120,52 @@ impl Scores<'_> {
     /// For every query `i` and point `j` of the block, in increasing `j`: the score `s = ‖y_j‖²
     /// − 2 q_i·y_j` (`‖q‖²` is the same for every point, so it is left out); where `s` is
     /// strictly below `best[i]`, `j` replaces the query's best (so ties keep the lowest index).
-    /// The AVX2 build is picked at run time where the CPU has it; it gives the same result,
-    /// since each score is the same one rounding of the same two numbers and the order over `j`
-    /// is the same.
+    /// [`LANES`] queries at a time, their bests held in registers over the block's points; the
+    /// loop is compiled for AVX2 as well (`pulp`'s runtime dispatch, as the eigensolver's
+    /// sweeps) and picked where the CPU has it. Every build gives the same result, since each
+    /// score is the same one rounding of the same two numbers and the order over `j` is the
+    /// same.
     fn scan(&self, best: &mut [f32], arg: &mut [u32]) {
-        // What the AVX2 loads and stores rely on.
         assert!(best.len() == arg.len() && self.dots.len() == best.len() * self.norms.len());
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked above).
-            return unsafe { self.scan_avx2(best, arg) };
+        if let Some(v3) = pulp::x86::V3::try_new() {
+            return pulp::Simd::vectorize(
+                v3,
+                Scan {
+                    scores: self,
+                    best,
+                    arg,
+                },
+            );
         }
-        self.scan_rows(best, arg, 0);
+        self.scan_lanes(best, arg);
+    }
+
+    /// [`Scores::scan`], written so that the compiler keeps each group of [`LANES`] queries in
+    /// vector registers (a compare and two selects per score).
+    #[inline(always)]
+    fn scan_lanes(&self, best: &mut [f32], arg: &mut [u32]) {
+        let q = best.len();
+        let full = q - q % LANES;
+        for i0 in (0..full).step_by(LANES) {
+            let mut b: [f32; LANES] = best[i0..i0 + LANES].try_into().expect("LANES scores");
+            let mut a: [u32; LANES] = arg[i0..i0 + LANES].try_into().expect("LANES indices");
+            for (j, &norm) in self.norms.iter().enumerate() {
+                let id = self.first + j as u32;
+                let d: &[f32; LANES] = self.dots[j * q + i0..j * q + i0 + LANES]
+                    .try_into()
+                    .expect("LANES products");
+                for l in 0..LANES {
+                    let s = norm - 2.0 * d[l];
+                    let below = s < b[l];
+                    b[l] = if below { s } else { b[l] };
+                    a[l] = if below { id } else { a[l] };
+                }
+            }
+            best[i0..i0 + LANES].copy_from_slice(&b);
+            arg[i0..i0 + LANES].copy_from_slice(&a);
+        }
+        self.scan_rows(best, arg, full);
     }
 
     /// [`Scores::scan`] of queries `from..` one at a time.
@@ -148,36 +182,26 @@ impl Scores<'_> {
             }
         }
     }
+}
 
-    /// [`Scores::scan`] eight queries at a time, their bests held in registers over the block's
-    /// points.
-    ///
-    /// # Safety
-    /// The CPU must have AVX2.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn scan_avx2(&self, best: &mut [f32], arg: &mut [u32]) {
-        use std::arch::x86_64::*;
-        let q = best.len();
-        let full = q - q % 8;
-        let two = _mm256_set1_ps(2.0);
-        for i0 in (0..full).step_by(8) {
-            // SAFETY (all loads and stores): `i0 + 8 ≤ q`, and column `j` holds `q` scores
-            // from `j · q` (the lengths are checked by `scan`).
-            let mut b = _mm256_loadu_ps(best.as_ptr().add(i0));
-            let mut a = _mm256_loadu_si256(arg.as_ptr().add(i0).cast());
-            for (j, &norm) in self.norms.iter().enumerate() {
-                let d = _mm256_loadu_ps(self.dots.as_ptr().add(j * q + i0));
-                let s = _mm256_sub_ps(_mm256_set1_ps(norm), _mm256_mul_ps(two, d));
-                let below = _mm256_cmp_ps::<_CMP_LT_OQ>(s, b);
-                b = _mm256_blendv_ps(b, s, below);
-                let index = _mm256_set1_epi32((self.first + j as u32) as i32);
-                a = _mm256_blendv_epi8(a, index, _mm256_castps_si256(below));
-            }
-            _mm256_storeu_ps(best.as_mut_ptr().add(i0), b);
-            _mm256_storeu_si256(arg.as_mut_ptr().add(i0).cast(), a);
-        }
-        self.scan_rows(best, arg, full);
+/// Queries per group of [`Scores::scan_lanes`]: one AVX2 register of `f32`.
+const LANES: usize = 8;
+
+/// [`Scores::scan`] as `pulp` runs it under a target feature set.
+#[cfg(target_arch = "x86_64")]
+struct Scan<'a, 's> {
+    scores: &'a Scores<'s>,
+    best: &'a mut [f32],
+    arg: &'a mut [u32],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl pulp::WithSimd for Scan<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        self.scores.scan_lanes(self.best, self.arg);
     }
 }
 
@@ -245,13 +269,18 @@ mod tests {
                 .collect();
             let (mut best, mut arg) = (start.clone(), vec![7u32; q]);
             block.scan(&mut best, &mut arg);
+            // The lanes as built without the dispatch (the wasm and non-AVX2 path).
+            let (mut best_l, mut arg_l) = (start.clone(), vec![7u32; q]);
+            block.scan_lanes(&mut best_l, &mut arg_l);
             let (mut best_s, mut arg_s) = (start, vec![7u32; q]);
             block.scan_rows(&mut best_s, &mut arg_s, 0);
-            assert_eq!(arg, arg_s, "q = {q}");
-            assert!(best
-                .iter()
-                .zip(&best_s)
-                .all(|(x, y)| x.to_bits() == y.to_bits()));
+            for (b, a) in [(&best, &arg), (&best_l, &arg_l)] {
+                assert_eq!(a, &arg_s, "q = {q}");
+                assert!(b
+                    .iter()
+                    .zip(&best_s)
+                    .all(|(x, y)| x.to_bits() == y.to_bits()));
+            }
         }
     }
 
