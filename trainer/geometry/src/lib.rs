@@ -20,6 +20,7 @@
 #![deny(missing_docs)]
 
 mod clock;
+mod cols;
 pub mod eigen;
 pub mod geodesic;
 pub mod interrupt;

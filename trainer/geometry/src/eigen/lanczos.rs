@@ -13,8 +13,9 @@
 //! columns of `Q` form the pending block whose image has not been computed yet.
 
 use super::factor::LdltFactor;
-use super::sparse_ops::{cholesky_lower, col_slice, scale_rows, spmm_scaled, sym_eigen};
+use super::sparse_ops::{cholesky_lower, scale_rows, spmm_scaled, sym_eigen};
 use super::{EigenError, EigenParams, SolveStats, SpdFactor};
+use crate::cols::{col_ref, col_slice};
 use faer::linalg::matmul::matmul;
 use faer::prelude::{IntoConst, Reborrow, ReborrowMut};
 use faer::{Accum, Mat, MatMut, MatRef, Par};
@@ -838,12 +839,7 @@ fn orthonormalize_block(
 /// Column `i` (read) and column `j` (write), `i < j`, as slices.
 fn two_cols(w: MatMut<'_, f64>, i: usize, j: usize) -> (&[f64], &mut [f64]) {
     let (left, right) = w.split_at_col_mut(j);
-    let wi = left
-        .into_const()
-        .col(i)
-        .try_as_col_major()
-        .expect("column-major")
-        .as_slice();
+    let wi = col_ref(left.into_const(), i);
     let wj = col_slice(right, 0);
     (wi, wj)
 }

@@ -513,7 +513,7 @@ fn finish(
 ) -> Result<Spectrum, EigenError> {
     let k = vectors.ncols();
     for j in 0..k {
-        let col = sparse_ops::col_slice(vectors.as_mut(), j);
+        let col = crate::cols::col_slice(vectors.as_mut(), j);
         apply_sign_rule(col);
     }
     // The two checks are independent: on several threads they run side by side (each alone

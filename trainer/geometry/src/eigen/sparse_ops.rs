@@ -1,5 +1,6 @@
 //! Small dense/sparse kernels shared by the eigensolver and the heat method.
 
+use crate::cols::{col_ref, col_slice};
 use faer::prelude::ReborrowMut;
 use faer::{Mat, MatMut, MatRef};
 use sprs::CsMat;
@@ -17,11 +18,7 @@ pub(crate) fn spmm_scaled(
     let indptr = a.indptr();
     let (indices, data) = (a.indices(), a.data());
     let kernel = |j: usize, yj: &mut [f64]| {
-        let xj = x
-            .col(j)
-            .try_as_col_major()
-            .expect("column-major")
-            .as_slice();
+        let xj = col_ref(x, j);
         if a.is_csr() {
             for (o, yo) in yj.iter_mut().enumerate() {
                 let mut s = 0.0;
@@ -77,11 +74,7 @@ pub(crate) fn residual_sums(
     let indptr = a.indptr();
     let (indices, data) = (a.indices(), a.data());
     let column = |j: usize| {
-        let xj = x
-            .col(j)
-            .try_as_col_major()
-            .expect("column-major")
-            .as_slice();
+        let xj = col_ref(x, j);
         let lam = values[j];
         let mut sums = [0.0; 4];
         for (o, (&m, &xo)) in mass.iter().zip(xj).enumerate() {
@@ -104,15 +97,6 @@ pub(crate) fn residual_sums(
     } else {
         (0..x.ncols()).map(column).collect()
     }
-}
-
-/// The contiguous slice of column `j` of a column-major `MatMut` (every matrix this crate makes
-/// is column-major with unit row stride).
-pub(crate) fn col_slice(m: MatMut<'_, f64>, j: usize) -> &mut [f64] {
-    m.col_mut(j)
-        .try_as_col_major_mut()
-        .expect("column-major storage")
-        .as_slice_mut()
 }
 
 /// Multiplies row `i` of `m` by `d[i]`.

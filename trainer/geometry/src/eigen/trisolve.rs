@@ -64,7 +64,7 @@ impl SupernodalSolve<'_> {
         buf.clear();
         buf.resize(n * R, 0.0);
         for c in 0..R {
-            let col = super::sparse_ops::col_slice(x.rb_mut(), c);
+            let col = crate::cols::col_slice(x.rb_mut(), c);
             match self.fwd {
                 Some(fwd) => {
                     for (i, &f) in fwd.iter().enumerate() {
@@ -84,7 +84,7 @@ impl SupernodalSolve<'_> {
         };
         sweeps.dispatch();
         for c in 0..R {
-            let col = super::sparse_ops::col_slice(x.rb_mut(), c);
+            let col = crate::cols::col_slice(x.rb_mut(), c);
             match self.fwd {
                 Some(fwd) => {
                     for (i, &f) in fwd.iter().enumerate() {

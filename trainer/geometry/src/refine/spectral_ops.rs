@@ -22,6 +22,7 @@
 use super::orientation::OrientationReport;
 use super::zoomout::SpectralShape;
 use super::RefineError;
+use crate::cols::col_ref;
 use crate::mesh::Mesh;
 use crate::vec3::{cross, norm, sub};
 use faer::linalg::matmul::matmul;
@@ -123,12 +124,6 @@ pub fn orientation_basis(
             mean[(t, j)] = area * (v[0] + v[1] + v[2]) / 3.0;
         }
     }
-    fn col(m: &Mat<f64>, j: usize) -> &[f64] {
-        m.col(j)
-            .try_as_col_major()
-            .expect("an owned matrix is column-major")
-            .as_slice()
-    }
     let ops = crate::par::map_range(k, |l| {
         // V[t, j] = n_t · (∇φ_l × ∇φ_j) = (n_t × ∇φ_l) · ∇φ_j.
         let r: Vec<[f64; 3]> = faces
@@ -138,7 +133,11 @@ pub fn orientation_basis(
             .collect();
         let mut v = Mat::<f64>::zeros(nf, k);
         for j in 0..k {
-            let g = [col(&grad[0], j), col(&grad[1], j), col(&grad[2], j)];
+            let g = [
+                col_ref(grad[0].as_ref(), j),
+                col_ref(grad[1].as_ref(), j),
+                col_ref(grad[2].as_ref(), j),
+            ];
             for (t, (out, r)) in v.col_mut(j).iter_mut().zip(&r).enumerate() {
                 *out = r[0] * g[0][t] + r[1] * g[1][t] + r[2] * g[2][t];
             }
