@@ -8,7 +8,10 @@ use lbssd_geometry::spectrum::{SpectrumFileError, SpectrumRecord};
 use sprs::CsMat;
 use std::path::Path;
 
-const CRC32: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+/// The zip entries' CRC-32, slice-by-16 (the same checksum as the bytewise table, faster on
+/// large arrays).
+const CRC32: crc::Crc<u32, crc::Table<16>> =
+    crc::Crc::<u32, crc::Table<16>>::new(&crc::CRC_32_ISO_HDLC);
 
 /// One `.npy` array: `descr` is the NumPy dtype string (`<f8`, `<i8`, `<u8`), `shape` its shape,
 /// `fortran` true for column-major data.

@@ -14,8 +14,9 @@ use crate::clock::Stopwatch;
 use crate::mesh::Mesh;
 use faer::Mat;
 
-/// The CRC of mesh checksums and `.spec` files.
-const CRC64: crc::Crc<u64> = crc::Crc::<u64>::new(&crc::CRC_64_XZ);
+/// The CRC of mesh checksums and `.spec` files, slice-by-16 (a 32 KiB table; several times the
+/// bytewise table's speed on the tens of megabytes of a `.spec`, the same checksum).
+const CRC64: crc::Crc<u64, crc::Table<16>> = crc::Crc::<u64, crc::Table<16>>::new(&crc::CRC_64_XZ);
 
 /// CRC-64/XZ of a mesh: over `#V` and `#F` as `u64`, then every vertex coordinate as `f64`
 /// (x, y, z per vertex), then every face index as `u32`, all little-endian. Any change of
