@@ -272,6 +272,7 @@ def correspond(
     k_end: int = 120,
     step: int = 5,
     samples: int = 0,
+    local_from: int = 90,
     threads: Optional[int] = None,
     return_info: bool = False,
 ):
@@ -282,7 +283,9 @@ def correspond(
     map; ZoomOut refinement (``refine``) starts from the pointwise map of a functional map fitted
     to the codes and the orientation cue (``lbssd correspond``'s default ``--start fmap``), then
     grows the spectral basis from ``k_start`` to ``k_end`` eigenfunctions by ``step``, iterating
-    on ``samples`` farthest points of A (0: every vertex). The orientation cue (``orientation``, reflection-odd descriptors) keeps the map
+    on ``samples`` farthest points of A (0: every vertex); from a basis of ``local_from`` on,
+    each step on every vertex searches only the vertices of B within 3 edge rings of the previous
+    image (0: all of B at every step). The orientation cue (``orientation``, reflection-odd descriptors) keeps the map
     from flipping left and right; it needs both meshes' faces consistently oriented, else
     :class:`MeshError` names the mesh (pass ``orientation=False`` for such meshes).
 
@@ -294,7 +297,7 @@ def correspond(
     """
     m, initial, mirrored = _native.correspond(
         V_a, F_a, V_b, F_b, model._m, spectrum_a, spectrum_b,
-        refine, orientation, k_start, k_end, step, samples, threads,
+        refine, orientation, k_start, k_end, step, samples, local_from, threads,
     )
     if return_info:
         return m, initial, mirrored

@@ -45,6 +45,7 @@ def correspond(
     k_end: int = 120,
     step: int = 5,
     samples: int = 0,
+    local_from: int = 90,
     threads: Optional[int] = None,
 ) -> Tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], bool]: ...
 def check_code_width(bytes: int) -> None: ...

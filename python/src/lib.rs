@@ -504,7 +504,8 @@ fn map_shape<'s>(
 #[pyfunction]
 #[pyo3(signature = (
     v_a, f_a, v_b, f_b, model, spectrum_a = None, spectrum_b = None, refine = true,
-    orientation = true, k_start = 20, k_end = 120, step = 5, samples = 0, threads = None
+    orientation = true, k_start = 20, k_end = 120, step = 5, samples = 0, local_from = 90,
+    threads = None
 ))]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 fn correspond<'py>(
@@ -522,6 +523,7 @@ fn correspond<'py>(
     k_end: usize,
     step: usize,
     samples: usize,
+    local_from: usize,
     threads: Option<usize>,
 ) -> PyResult<(Py1<'py, i64>, Py1<'py, i64>, bool)> {
     use lbssd_trainer::evaluation::mapping::{self, CorrespondParams, OrientationCue};
@@ -540,6 +542,7 @@ fn correspond<'py>(
             k_end,
             step,
             samples,
+            local_from,
             ..Default::default()
         }),
         cue: orientation.then(OrientationCue::default),

@@ -15,7 +15,7 @@
 //! Models are trained once per split, width and seed and kept in `CACHE/maps-tune-*.lbssd`.
 //!
 //! Each `VARIANT` is `key=value` overrides: `start` (`lbssd` or `wks`), `refine` (`true`/`false`),
-//! `k0`, `kend`, `step`, `samples`, `full` (the schedule), `cue` (`true`/`false`), `iw` and `rw` (the
+//! `k0`, `kend`, `step`, `samples`, `full`, `local`, `rings` (the schedule), `cue` (`true`/`false`), `iw` and `rw` (the
 //! cue's weights in the initial map and in the refinement), `times`, `eig`, `smooth` (the odd
 //! descriptors), `seed` (the model's), `noise` (with `start=truth`: the share of vertices
 //! sent elsewhere), `init` (`points`, `fmap` or `best`: the refinement's
@@ -232,6 +232,8 @@ fn main() -> Result<(), Error> {
                 "step" => zo.step = val.parse()?,
                 "samples" => zo.samples = val.parse()?,
                 "full" => zo.full_from = val.parse()?,
+                "local" => zo.local_from = val.parse()?,
+                "rings" => zo.local_rings = val.parse()?,
                 "polish" => zo.polish = val.parse()?,
                 "ortho" => zo.orthogonal = val.parse()?,
                 "iw" => cue.init_weight = val.parse()?,

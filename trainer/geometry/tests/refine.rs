@@ -15,8 +15,8 @@ use lbssd_geometry::mesh::Mesh;
 use lbssd_geometry::refine::spectral_ops::{coefficients, combine, orientation_basis};
 use lbssd_geometry::refine::{
     check_orientation, fit_descriptor_fmap, fit_energy, fit_fmap_with_operators, map_orientation,
-    odd_descriptors, pointwise_from_fmap, zoomout, FitInputs, FmapFit, OddParams, OperatorPair,
-    RefineError, SpectralShape, ZoomOutParams,
+    odd_descriptors, pointwise_from_fmap, zoomout, zoomout_with, FitInputs, FmapFit, Neighbours,
+    OddParams, OperatorPair, RefineError, SpectralShape, ZoomOutParams,
 };
 use lbssd_geometry::shapes::bumpy::bumpy_sphere;
 use lbssd_geometry::spectrum::{compute, Computed};
@@ -145,6 +145,8 @@ fn a_retriangulated_copy_converges_to_the_identity() {
             step: 3,
             samples: 600,
             full_from: 0,
+            local_from: 0,
+            local_rings: 3,
             polish: 2,
             orthogonal: true,
         },
@@ -157,8 +159,19 @@ fn a_retriangulated_copy_converges_to_the_identity() {
             full_from: 30,
             ..ZoomOutParams::default()
         },
+        // Every vertex, searching near the previous images from a basis of 30 on.
+        ZoomOutParams {
+            k_start: 8,
+            k_end: 50,
+            step: 3,
+            samples: 0,
+            local_from: 30,
+            local_rings: 2,
+            ..ZoomOutParams::default()
+        },
     ] {
-        let r = zoomout(shape(&sa), shape(&sb), &init, &params, None).unwrap();
+        let nb = Neighbours::from_faces(b.vertices.len(), &b.faces).unwrap();
+        let r = zoomout_with(shape(&sa), shape(&sb), &init, &params, None, Some(&nb)).unwrap();
         let (share, ring) = (exact_share(&r.map), within_one_ring(&a, &r.map));
         // Sampled: the last step maps every vertex from a C fitted on 600 of them.
         let floor = if params.samples == 0 || params.full_from > 0 {
@@ -173,6 +186,48 @@ fn a_retriangulated_copy_converges_to_the_identity() {
         let o = map_orientation(&a, &b, &r.map);
         assert!(!o.is_mirrored() && o.score() > 0.95, "{o:?}");
     }
+}
+
+#[test]
+fn the_local_search_runs_only_with_the_adjacency_of_b() {
+    let a = bumpy_sphere(3);
+    let b = retriangulate(&a);
+    let (sa, sb) = (spectrum(&a, 40), spectrum(&b, 40));
+    let n = a.vertices.len();
+    let init = noisy_identity(n, 0.3, 5);
+    let params = ZoomOutParams {
+        k_start: 8,
+        k_end: 35,
+        step: 3,
+        local_from: 20,
+        local_rings: 1,
+        ..ZoomOutParams::default()
+    };
+    let full = ZoomOutParams {
+        local_from: 0,
+        ..params
+    };
+    // Without B's adjacency every step searches all of B.
+    let plain = zoomout(shape(&sa), shape(&sb), &init, &params, None).unwrap();
+    let everywhere = zoomout(shape(&sa), shape(&sb), &init, &full, None).unwrap();
+    assert_eq!(plain.map, everywhere.map);
+    let other = Neighbours::from_faces(n - 1, &[[0, 1, 2]]).unwrap();
+    let err = zoomout_with(shape(&sa), shape(&sb), &init, &params, None, Some(&other)).unwrap_err();
+    assert_eq!(
+        err,
+        RefineError::Length {
+            what: "B's adjacency",
+            expected: n,
+            found: n - 1
+        }
+    );
+    // With it, from a basis of 20 on: another search, and nearly the same identity map.
+    let nb = Neighbours::from_faces(n, &b.faces).unwrap();
+    let local = zoomout_with(shape(&sa), shape(&sb), &init, &params, None, Some(&nb)).unwrap();
+    assert_ne!(local.map, everywhere.map);
+    let (share, full_share) = (exact_share(&local.map), exact_share(&everywhere.map));
+    assert!(share > full_share - 0.05, "{share} against {full_share}");
+    assert!(within_one_ring(&a, &local.map) > 0.99);
 }
 
 #[test]

@@ -289,6 +289,11 @@ pub enum Command {
         /// vertex, the default; the browser page uses 2000); the last step maps every vertex.
         #[arg(long, default_value_t = crate::geometry::refine::zoomout::ZoomOutParams::default().samples)]
         samples: usize,
+        /// The basis size from which each refinement step (on every vertex) searches only the
+        /// vertices of B within 3 edge rings of the previous image instead of all of B (0 = all
+        /// of B at every step, the default before 2026-12-24). See docs/correspondence.md.
+        #[arg(long, default_value_t = crate::geometry::refine::zoomout::ZoomOutParams::default().local_from)]
+        local_from: usize,
         /// A precomputed `.spec` of mesh A (checked against it).
         #[arg(long)]
         spectrum_a: Option<PathBuf>,

@@ -196,6 +196,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
             k_end,
             step,
             samples,
+            local_from,
             spectrum_a,
             spectrum_b,
         } => {
@@ -205,6 +206,7 @@ fn dispatch(command: Command) -> anyhow::Result<()> {
                     k_end,
                     step,
                     samples,
+                    local_from,
                     ..Default::default()
                 }),
                 cue: (!raw && !no_orientation)

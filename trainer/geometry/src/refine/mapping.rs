@@ -25,9 +25,9 @@ use super::consistency::{map_scores, MapScores, ScoredShape};
 use super::spectral_ops::{coefficients, combine, multiplication_basis, orientation_basis, wks};
 use super::{
     check_orientation, fit_descriptor_fmap, fit_fmap_with_operators, map_orientation, nearest_rows,
-    odd_descriptors, pointwise_from_fmap, zoomout, Cue, FitInputs, FmapFit, MapOrientation,
-    OddParams, OperatorPair, OrientationError, OrientationReport, RefineError, SpectralShape,
-    ZoomOutParams,
+    odd_descriptors, pointwise_from_fmap, zoomout_with, Cue, FitInputs, FmapFit, MapOrientation,
+    Neighbours, OddParams, OperatorPair, OrientationError, OrientationReport, RefineError,
+    SpectralShape, ZoomOutParams,
 };
 use crate::clock::Stopwatch;
 use crate::mesh::Mesh;
@@ -639,7 +639,7 @@ fn refine_from(
 ) -> Result<super::Refined, MapError> {
     let cue = refine_cue(odd);
     let Some(f) = fmap else {
-        return Ok(zoomout(a.spectral(), b.spectral(), initial, zo, cue)?);
+        return refine_zoomout(a, b, initial, zo, cue);
     };
     for (what, w) in [
         ("orientation-operator", f.orient_weight),
@@ -705,7 +705,33 @@ fn refine_from(
         )?
     };
     let start = pointwise_from_fmap(a.spectral(), b.spectral(), c.as_ref(), cue)?;
-    Ok(zoomout(a.spectral(), b.spectral(), &start, zo, cue)?)
+    refine_zoomout(a, b, &start, zo, cue)
+}
+
+/// [`zoomout_with`] `A → B`, with B's adjacency when `zo` asks for the local search.
+fn refine_zoomout(
+    a: &MapShape<'_>,
+    b: &MapShape<'_>,
+    start: &[u32],
+    zo: &ZoomOutParams,
+    cue: Option<Cue<'_>>,
+) -> Result<super::Refined, MapError> {
+    let neighbours = if zo.local_from > 0 {
+        Some(Neighbours::from_faces(
+            b.mesh.vertices.len(),
+            &b.mesh.faces,
+        )?)
+    } else {
+        None
+    };
+    Ok(zoomout_with(
+        a.spectral(),
+        b.spectral(),
+        start,
+        zo,
+        cue,
+        neighbours.as_ref(),
+    )?)
 }
 
 /// One refinement start run in both directions, with its ground-truth-free scores (what

@@ -16,6 +16,8 @@
 //!   its routes through the other shapes and the one most routes agree with kept
 //!   ([`collection::correspond_collection`]).
 //! - [`knn`]: the nearest-neighbour search (blocked brute force on faer's GEMM, [`PointSet`]).
+//! - [`local`]: the local search of ZoomOut's late steps (near each previous image on B's mesh,
+//!   [`Neighbours`]), when [`ZoomOutParams::local_from`] asks for it.
 //! - [`orientation`]: consistent face orientation ([`check_orientation`]), reflection-odd
 //!   descriptors ([`odd_descriptors`]) and the orientation of a map's triangles
 //!   ([`map_orientation`]).
@@ -31,6 +33,7 @@ pub mod collection;
 pub mod consistency;
 pub mod fmap;
 pub mod knn;
+pub mod local;
 pub mod mapping;
 pub mod orientation;
 pub mod spectral_ops;
@@ -41,6 +44,7 @@ pub use fmap::{
     FmapFit, OperatorPair, MAX_COUPLED_K,
 };
 pub use knn::{nearest_rows, PointSet};
+pub use local::Neighbours;
 pub use mapping::{
     correspond, signs_from_bytes, CorrespondParams, Correspondence, MapError, MapShape,
     OrientationCue, Start,
@@ -49,7 +53,7 @@ pub use orientation::{
     check_orientation, map_orientation, odd_descriptors, MapOrientation, OddParams,
     OrientationError, OrientationReport,
 };
-pub use zoomout::{zoomout, Cue, Refined, SpectralShape, ZoomOutParams};
+pub use zoomout::{zoomout, zoomout_with, Cue, Refined, SpectralShape, ZoomOutParams};
 
 /// Why a refinement could not run.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]

@@ -29,6 +29,7 @@
 //! cue agrees.
 
 use super::knn::PointSet;
+use super::local::{nearest_near, Neighbours};
 use super::RefineError;
 use faer::linalg::matmul::matmul;
 use faer::linalg::solvers::Solve;
@@ -39,7 +40,9 @@ use faer::{Accum, Mat, MatRef, Par, Side};
 /// back), `samples` 0 (every vertex; adopted 2026-12-24 over 2,000 samples: fewer failures and
 /// a lower mean on the SCAPE validation folds), `full_from` 0 (running only the steps from a
 /// basis of 90 or 105 on every vertex was faster but failed 9 of 35 validation pairs against
-/// 6), no polish, orthogonal projection on (chosen on validation splits,
+/// 6), `local_from` 90 with `local_rings` 3 (adopted 2026-12-24: the same 6 failures of 35 and
+/// the folds' mean 0.0002 higher, for about a quarter less time per pair; from 70 it failed 7),
+/// no polish, orthogonal projection on (chosen on validation splits,
 /// `docs/correspondence.md`). The browser keeps a sample
 /// ([`BROWSER_SAMPLES`]): it has one thread, and every vertex costs `#A · #B` per step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -58,6 +61,14 @@ pub struct ZoomOutParams {
     /// that step's `C`). 0: never; the sample runs the whole schedule and only the last map
     /// covers every vertex.
     pub full_from: usize,
+    /// The basis size from which each step searches, for every vertex of A, only the vertices
+    /// of B within [`ZoomOutParams::local_rings`] edge rings of its previous image (exact
+    /// distances, [`super::local`]) instead of all of B. Needs B's adjacency
+    /// ([`zoomout_with`]); applies only to steps on every vertex (not to a sample's steps). 0:
+    /// never (every step searches all of B).
+    pub local_from: usize,
+    /// The rings of the local search (`local_from` above 0).
+    pub local_rings: usize,
     /// Extra iterations at `k_end` after the schedule (each refits `C` and the map at the full
     /// basis size; the low-`k` steps leave an error that these remove).
     pub polish: usize,
@@ -78,6 +89,8 @@ impl Default for ZoomOutParams {
             step: 5,
             samples: 0,
             full_from: 0,
+            local_from: 90,
+            local_rings: 3,
             polish: 0,
             orthogonal: true,
         }
@@ -138,7 +151,8 @@ pub struct Refined {
 }
 
 /// Refines the pointwise map `init: A → B` (one index into B per vertex of A) by ZoomOut (the
-/// [module docs](self) give the conventions), optionally with a [`Cue`].
+/// [module docs](self) give the conventions), optionally with a [`Cue`]. Every step searches
+/// all of B ([`ZoomOutParams::local_from`] is not used: it needs B's mesh, [`zoomout_with`]).
 ///
 /// # Errors
 /// [`RefineError`] for a schedule that does not fit the bases, an `init` or `mass` of the wrong
@@ -164,8 +178,35 @@ pub fn zoomout(
     params: &ZoomOutParams,
     cue: Option<Cue<'_>>,
 ) -> Result<Refined, RefineError> {
+    zoomout_with(a, b, init, params, cue, None)
+}
+
+/// [`zoomout`] with B's vertex adjacency, which the local search of
+/// [`ZoomOutParams::local_from`] needs (`None`: every step searches all of B, as [`zoomout`]).
+///
+/// # Errors
+/// As [`zoomout`]; [`RefineError::Length`] for an adjacency over another vertex count than B's.
+pub fn zoomout_with(
+    a: SpectralShape<'_>,
+    b: SpectralShape<'_>,
+    init: &[u32],
+    params: &ZoomOutParams,
+    cue: Option<Cue<'_>>,
+    neighbours: Option<&Neighbours>,
+) -> Result<Refined, RefineError> {
     let (na, nb) = (a.vectors.nrows(), b.vectors.nrows());
     check(a, b, init, params, cue)?;
+    let local = match (params.local_from, neighbours) {
+        (0, _) | (_, None) => None,
+        (_, Some(n)) if n.len() != nb => {
+            return Err(RefineError::Length {
+                what: "B's adjacency",
+                expected: nb,
+                found: n.len(),
+            })
+        }
+        (from, Some(n)) => Some((from, n)),
+    };
     let mut sample: Vec<usize> = if params.samples == 0 || params.samples >= na {
         (0..na).collect()
     } else {
@@ -198,7 +239,13 @@ pub fn zoomout(
         if sample.len() != na && widens(k) {
             sample = (0..na).collect();
         }
-        (map_s, energy) = recover(a, b, &sample, &fmap, k, cue);
+        let near = match local {
+            Some((from, n)) if k >= from && sample.len() == na && map_s.len() == na => {
+                Some((&map_s[..], n, params.local_rings))
+            }
+            _ => None,
+        };
+        (map_s, energy) = recover(a, b, &sample, &fmap, k, cue, near);
         report(step + 1, k);
     }
     let (map, energy) = if sample.len() == na {
@@ -210,7 +257,7 @@ pub fn zoomout(
         if params.orthogonal {
             fmap = nearest_orthogonal(&fmap)?;
         }
-        let refined = recover(a, b, &(0..na).collect::<Vec<_>>(), &fmap, k, cue);
+        let refined = recover(a, b, &(0..na).collect::<Vec<_>>(), &fmap, k, cue, None);
         report(steps, k);
         refined
     };
@@ -343,7 +390,9 @@ fn nearest_orthogonal(c: &Mat<f64>) -> Result<Mat<f64>, RefineError> {
 }
 
 /// `T(i) = argmin_j ‖[(Φ_A[i, :k] C), w·cue_A(i)] − [Φ_B[j, :k], w·cue_B(j)]‖` for every `i` of
-/// `rows`, and the mass-weighted mean of the squared distances to the chosen images.
+/// `rows`, and the mass-weighted mean of the squared distances to the chosen images. With
+/// `near` (the previous images of `rows`, B's adjacency and the rings) only the vertices near
+/// each previous image are searched ([`super::local`]).
 fn recover(
     a: SpectralShape<'_>,
     b: SpectralShape<'_>,
@@ -351,10 +400,14 @@ fn recover(
     fmap: &Mat<f64>,
     k: usize,
     cue: Option<Cue<'_>>,
+    near: Option<(&[u32], &Neighbours, usize)>,
 ) -> (Vec<u32>, f64) {
     debug_assert_eq!(fmap.nrows(), k);
     let (q, pts) = super::fmap::search_rows(a, b, Some(rows), fmap.as_ref(), cue);
-    let map = PointSet::new(pts.as_ref()).nearest(q.as_ref());
+    let map = match near {
+        Some((previous, n, rings)) => nearest_near(q.as_ref(), pts.as_ref(), previous, n, rings),
+        None => PointSet::new(pts.as_ref()).nearest(q.as_ref()),
+    };
     let (mut num, mut den) = (0.0, 0.0);
     for (r, (&i, &j)) in rows.iter().zip(&map).enumerate() {
         let d2: f64 = (0..q.ncols())
@@ -414,6 +467,8 @@ mod tests {
             step: 5,
             samples: 0,
             full_from: 0,
+            local_from: 0,
+            local_rings: 3,
             polish: 0,
             orthogonal: false,
         };
