@@ -8,6 +8,7 @@
 //! are nearly equidistant.
 
 use super::RefineError;
+use crate::cols::col_ref;
 use faer::MatRef;
 
 /// The vertex adjacency of a triangle mesh (which vertices share an edge), in compressed rows.
@@ -97,17 +98,11 @@ pub(crate) fn nearest_near(
         previous.iter().all(|&p| (p as usize) < n),
         "previous image out of range"
     );
-    // Row-major copies: each candidate is then one contiguous row.
-    let rows = |m: MatRef<'_, f64>| -> Vec<f64> {
-        let mut out = vec![0.0; m.nrows() * d];
-        for c in 0..d {
-            for (r, &x) in m.col(c).iter().enumerate() {
-                out[r * d + c] = x;
-            }
-        }
-        out
-    };
-    let (qr, pr) = (rows(queries), rows(points));
+    // Transposed copies: each query and each candidate is then one contiguous column.
+    let (qt, pt) = (
+        queries.transpose().to_owned(),
+        points.transpose().to_owned(),
+    );
     let chunks = q.div_ceil(CHUNK);
     let found = crate::par::map_range(chunks, |c| {
         let lo = c * CHUNK;
@@ -137,10 +132,10 @@ pub(crate) fn nearest_near(
                     cand.extend_from_slice(&next);
                     std::mem::swap(&mut ring, &mut next);
                 }
-                let x = &qr[r * d..(r + 1) * d];
+                let x = col_ref(qt.as_ref(), r);
                 let mut best = (f64::INFINITY, u32::MAX);
                 for &j in &cand {
-                    let y = &pr[j as usize * d..(j as usize + 1) * d];
+                    let y = col_ref(pt.as_ref(), j as usize);
                     let dist: f64 = x.iter().zip(y).map(|(a, b)| (a - b) * (a - b)).sum();
                     if dist < best.0 || (dist == best.0 && j < best.1) {
                         best = (dist, j);
