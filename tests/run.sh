@@ -43,8 +43,8 @@ fi
 
 step "lbssd-geometry on its own: wasm32 without threads, and its sequential code paths"
 # The browser's eigensolver and the Python package build on this crate: it must build for
-# wasm32-unknown-unknown without rayon, clap, indicatif or plotters.
-cargo build -p lbssd-geometry --no-default-features --release --target wasm32-unknown-unknown
+# wasm32-unknown-unknown without rayon, clap, indicatif or plotters. Clippy's check build proves
+# that it compiles; the release build for wasm32 is web/run-tests.sh's (the geometry module).
 cargo clippy -p lbssd-geometry --no-default-features --target wasm32-unknown-unknown -- -D warnings
 if cargo tree -p lbssd-geometry --no-default-features -e normal --target wasm32-unknown-unknown \
     | grep -E '^[^a-z]*(rayon|clap|indicatif|plotters|ctrlc) '; then
@@ -57,8 +57,8 @@ cargo test -p lbssd-geometry --no-default-features --lib --tests --quiet
 step "aarch64: NEON matching built for aarch64-unknown-linux-gnu, checked against lbssd_core under qemu-user"
 # Issue 21: the fastmatch tests (every backend, NEON included, equal to lbssd_core with ties) run
 # as aarch64 code under user-mode QEMU. Needs Debian's cross gcc (linker, arm64 libc) and
-# qemu-user; the runner and linker are set in .cargo/config.toml. About 4-5 minutes (cross
-# clippy and build; the tests take seconds under QEMU).
+# qemu-user; the runner and linker are set in .cargo/config.toml. About 7.5 minutes on 2 cores
+# (the cross build of the trainer and its dependencies; the tests take seconds under QEMU).
 rustup target list --installed | grep -qx aarch64-unknown-linux-gnu \
     || rustup target add aarch64-unknown-linux-gnu
 need_apt=()
@@ -72,13 +72,22 @@ if ((${#need_apt[@]})); then
     apt-get update -qq >/dev/null
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${need_apt[@]}" >/dev/null
 fi
-# The workspace clippy above never sees the aarch64-only code (fastmatch/neon.rs).
-cargo clippy -p lbssd-trainer --target aarch64-unknown-linux-gnu --lib --tests -- -D warnings
-cargo test -p lbssd-trainer --target aarch64-unknown-linux-gnu --lib -- encoding::fastmatch
+# The workspace clippy above never sees the aarch64-only code (fastmatch/neon.rs). Instead of a
+# separate `cargo clippy` (a check build of every dependency for aarch64, about 3.5 minutes),
+# clippy-driver compiles the workspace's crates in the test build itself and fails it on any lint
+# (-D warnings): the lib, its unit tests and tests/batch_encoder.rs, the targets that hold or
+# call the aarch64 code. Both test binaries are built by one cargo call, then run.
+clippy_driver="$(rustc --print sysroot)/bin/clippy-driver"
+aarch64_test() {
+    RUSTC_WORKSPACE_WRAPPER="$clippy_driver" RUSTFLAGS="-D warnings" \
+        cargo test -p lbssd-trainer --target aarch64-unknown-linux-gnu "$@"
+}
+aarch64_test --lib --test batch_encoder --no-run
+aarch64_test --lib -- encoding::fastmatch
 # The batched encoder has no hand-written NEON path (NEON is in the aarch64 baseline, so its
 # element-wise loops are auto-vectorised to NEON already; docs/benchmarks.md): its bits are
 # checked against lbssd_core's encoder under qemu-user too.
-cargo test -p lbssd-trainer --target aarch64-unknown-linux-gnu --test batch_encoder
+aarch64_test --test batch_encoder
 
 step "cargo test --workspace"
 # The cross-crate tests run the real `lbssd` binary: build it first.
