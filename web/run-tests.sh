@@ -39,8 +39,12 @@ GEO_DIR=$(cd ../trainer/geometry/wasm && pwd)
 geo_cargo() { (cd "$GEO_DIR" && CARGO_TARGET_DIR="$GEO_DIR/target" cargo "$@"); }
 geo_cargo fmt -- --check
 geo_cargo clippy --locked --target wasm32-unknown-unknown -- -D warnings
-geo_cargo clippy --locked --all-targets -- -D warnings
-geo_cargo test --locked --quiet
+# The host builds go to the main workspace's target directory (the crate's Cargo.toml has the
+# same dev profile): lbssd-geometry's dependencies without default features are already built
+# there by tests/run.sh's sequential-path tests, so this compiles only the export crate.
+geo_host_cargo() { (cd "$GEO_DIR" && CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$GEO_DIR/../../../target}" cargo "$@"); }
+geo_host_cargo clippy --locked --all-targets -- -D warnings
+geo_host_cargo test --locked --quiet
 
 step "native-core fixtures (web/out/fixtures)"
 rm -rf out/fixtures
