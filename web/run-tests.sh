@@ -36,13 +36,15 @@ export_cargo build --locked --profile native -p lbssd-wasm-native
 
 step "geometry export crate: fmt, clippy (wasm32 and host), unit tests"
 GEO_DIR=$(cd ../trainer/geometry/wasm && pwd)
+# The main workspace's target directory (where `lbssd` and tests/run.sh's builds are).
+main_target="${CARGO_TARGET_DIR:-$(cd .. && pwd)/target}"
 geo_cargo() { (cd "$GEO_DIR" && CARGO_TARGET_DIR="$GEO_DIR/target" cargo "$@"); }
 geo_cargo fmt -- --check
 geo_cargo clippy --locked --target wasm32-unknown-unknown -- -D warnings
 # The host builds go to the main workspace's target directory (the crate's Cargo.toml has the
 # same dev profile): lbssd-geometry's dependencies without default features are already built
 # there by tests/run.sh's sequential-path tests, so this compiles only the export crate.
-geo_host_cargo() { (cd "$GEO_DIR" && CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$GEO_DIR/../../../target}" cargo "$@"); }
+geo_host_cargo() { (cd "$GEO_DIR" && CARGO_TARGET_DIR="$main_target" cargo "$@"); }
 geo_host_cargo clippy --locked --all-targets -- -D warnings
 geo_host_cargo test --locked --quiet
 
@@ -53,7 +55,7 @@ rm -rf out/fixtures
 step "the meshes the browser uploads, and the native CLI on them (web/out/upload)"
 # The same files and the demo's model through lbssd spectrum / encode / match: what the page
 # must reproduce. The CLI's error on a broken file is what the page must show.
-lbssd_bin="${CARGO_TARGET_DIR:-$(cd .. && pwd)/target}/debug/lbssd"
+lbssd_bin="$main_target/debug/lbssd"
 rm -rf out/upload
 (cd .. && cargo run --quiet -p lbssd-trainer --example web_fixtures -- web/out/upload)
 s_model=$(node -e 'console.log(JSON.parse(require("fs").readFileSync("demo/expected.json","utf8")).eigenpairs)')
