@@ -57,8 +57,9 @@ cargo test -p lbssd-geometry --no-default-features --lib --tests --quiet
 step "aarch64: NEON matching built for aarch64-unknown-linux-gnu, checked against lbssd_core under qemu-user"
 # Issue 21: the fastmatch tests (every backend, NEON included, equal to lbssd_core with ties) run
 # as aarch64 code under user-mode QEMU. Needs Debian's cross gcc (linker, arm64 libc) and
-# qemu-user; the runner and linker are set in .cargo/config.toml. About 7.5 minutes on 2 cores
-# (the cross build of the trainer and its dependencies; the tests take seconds under QEMU).
+# qemu-user; the runner and linker are set in .cargo/config.toml. About 9 minutes on 2 cores from
+# a clean clone (the cross build of the trainer and its dependencies; the tests take seconds
+# under QEMU).
 rustup target list --installed | grep -qx aarch64-unknown-linux-gnu \
     || rustup target add aarch64-unknown-linux-gnu
 need_apt=()
