@@ -27,8 +27,8 @@ cargo fmt --all --check
 step "cargo clippy (workspace, all targets, -D warnings)"
 cargo clippy --workspace --all-targets -- -D warnings
 
-step "cargo doc (lbssd-core, lbssd-geometry, lbssd-trainer; -D warnings)"
-RUSTDOCFLAGS="-D warnings" cargo doc -p lbssd-core -p lbssd-geometry -p lbssd-trainer --no-deps --quiet
+step "cargo doc (lbssd-core, lbssd-geometry, lbssd-fastmatch, lbssd-trainer; -D warnings)"
+RUSTDOCFLAGS="-D warnings" cargo doc -p lbssd-core -p lbssd-geometry -p lbssd-fastmatch -p lbssd-trainer --no-deps --quiet
 
 step "lbssd-core for bare metal and WASM"
 cargo build -p lbssd-core --release --target thumbv7em-none-eabihf
@@ -55,11 +55,11 @@ fi
 cargo test -p lbssd-geometry --no-default-features --lib --tests --quiet
 
 step "aarch64: NEON matching built for aarch64-unknown-linux-gnu, checked against lbssd_core under qemu-user"
-# Issue 21: the fastmatch tests (every backend, NEON included, equal to lbssd_core with ties) run
-# as aarch64 code under user-mode QEMU. Needs Debian's cross gcc (linker, arm64 libc) and
-# qemu-user; the runner and linker are set in .cargo/config.toml. About 9 minutes on 2 cores from
-# a clean clone (the cross build of the trainer and its dependencies; the tests take seconds
-# under QEMU).
+# Issue 21: lbssd-fastmatch's tests (every backend, NEON included, equal to lbssd_core with ties)
+# run as aarch64 code under user-mode QEMU. Needs Debian's cross gcc (linker, arm64 libc) and
+# qemu-user; the runner and linker are set in .cargo/config.toml. The crate depends only on
+# lbssd-core and rayon, so the cross build takes about 1.5 minutes on 2 cores from a clean clone
+# (the trainer's dependencies, faer above all, took 9; docs/testing.md).
 rustup target list --installed | grep -qx aarch64-unknown-linux-gnu \
     || rustup target add aarch64-unknown-linux-gnu
 need_apt=()
@@ -73,22 +73,11 @@ if ((${#need_apt[@]})); then
     apt-get update -qq >/dev/null
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${need_apt[@]}" >/dev/null
 fi
-# The workspace clippy above never sees the aarch64-only code (fastmatch/neon.rs). Instead of a
-# separate `cargo clippy` (a check build of every dependency for aarch64, about 3.5 minutes),
-# clippy-driver compiles the workspace's crates in the test build itself and fails it on any lint
-# (-D warnings): the lib, its unit tests and tests/batch_encoder.rs, the targets that hold or
-# call the aarch64 code. Both test binaries are built by one cargo call, then run.
-clippy_driver="$(rustc --print sysroot)/bin/clippy-driver"
-aarch64_test() {
-    RUSTC_WORKSPACE_WRAPPER="$clippy_driver" RUSTFLAGS="-D warnings" \
-        cargo test -p lbssd-trainer --target aarch64-unknown-linux-gnu "$@"
-}
-aarch64_test --lib --test batch_encoder --no-run
-aarch64_test --lib -- encoding::fastmatch
-# The batched encoder has no hand-written NEON path (NEON is in the aarch64 baseline, so its
-# element-wise loops are auto-vectorised to NEON already; docs/benchmarks.md): its bits are
-# checked against lbssd_core's encoder under qemu-user too.
-aarch64_test --test batch_encoder
+# The workspace clippy above never sees the aarch64-only code (neon.rs). Instead of a separate
+# `cargo clippy` (a check build for aarch64), clippy-driver compiles the crate in the test build
+# itself and fails it on any lint (-D warnings).
+RUSTC_WORKSPACE_WRAPPER="$(rustc --print sysroot)/bin/clippy-driver" RUSTFLAGS="-D warnings" \
+    cargo test -p lbssd-fastmatch --target aarch64-unknown-linux-gnu
 
 step "cargo test --workspace"
 # The cross-crate tests run the real `lbssd` binary: build it first.

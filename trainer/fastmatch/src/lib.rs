@@ -1,9 +1,11 @@
+//! # lbssd-fastmatch
+//!
 //! Fast all-pairs Hamming matching on the host: every query against every database code, top-1
 //! and top-k, with results **identical** to [`lbssd_core::nearest`] and [`lbssd_core::top_k`]
 //! (distance first, then the lowest database index).
 //!
 //! `lbssd-core`'s matcher is written for a microcontroller (no `std`, no `unsafe`, no SIMD). On
-//! the host this module adds what a desktop core can do:
+//! the host this crate adds what a desktop core can do:
 //!
 //! - **Several codes per register.** 16-, 32- and 64-bit codes are compared 32, 16 and 8 at a
 //!   time in 512-bit lanes (AVX-512 `VPOPCNTW/D/Q`), 16, 8 and 4 at a time in 256-bit registers
@@ -32,6 +34,7 @@
 //! --backend`, `lbssd bench match --backend`, tests). Wider codes (`[u64; N]`) use the core's
 //! scalar scan on every backend. The AVX2 and NEON backends share one generic kernel
 //! (`simd.rs`); the AVX-512 one (`avx512.rs`) uses its mask registers instead.
+#![deny(missing_docs)]
 
 mod avx2;
 mod avx512;
@@ -369,7 +372,7 @@ fn check_db<C>(db: &[C]) -> Result<(), Error> {
 /// on the fastest backend of this CPU and every thread of the current rayon pool.
 ///
 /// ```
-/// use lbssd_trainer::encoding::fastmatch::nearest_all;
+/// use lbssd_fastmatch::nearest_all;
 /// let db = [0b1111u16, 0b0001, 0b0011, 0b0001];
 /// let m = nearest_all(&[0u16, 0b0111], &db).unwrap();
 /// assert_eq!((m[0].index, m[0].distance), (1, 1)); // index 1 and 3 tie: the lower wins
@@ -406,7 +409,7 @@ pub fn nearest_all_with<C: FastCode>(
 /// `k' = min(k, db.len())`. Returns `(out, k')`.
 ///
 /// ```
-/// use lbssd_trainer::encoding::fastmatch::top_k_all;
+/// use lbssd_fastmatch::top_k_all;
 /// let db = [0b1111u16, 0b0001, 0b0011, 0b0001];
 /// let (m, k) = top_k_all(&[0u16], &db, 3).unwrap();
 /// assert_eq!(k, 3);
