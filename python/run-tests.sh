@@ -20,14 +20,16 @@ export PATH="$venv/bin:$PATH"
 "$venv/bin/python" -m pip install -q --disable-pip-version-check \
     "maturin>=1.9,<2" "numpy>=1.21" "scipy>=1.8" "faiss-cpu>=1.7" "dask[distributed]>=2023.1" \
     "pytest>=7" "pyfmaps>=1.3"
-# The extension's own workspace gets the main one's checks: rustfmt and clippy -D warnings
-# (pyo3's build script finds the venv's interpreter through PYO3_PYTHON).
+# The extension's own workspace gets the main one's checks: rustfmt, and clippy with -D warnings.
+# Clippy runs inside maturin's release build: clippy-driver compiles the workspace's one member,
+# lbssd-python, and fails the build on any lint (RUSTC_WORKSPACE_WRAPPER), with the features the
+# wheel is built with. A separate `cargo clippy` was a check build of every dependency of its own
+# (pyo3's syn features differ from the main workspace's), about 1.7 minutes.
 cargo fmt --manifest-path python/Cargo.toml --check
-PYO3_PYTHON="$venv/bin/python" CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-$root/target} \
-    cargo clippy --manifest-path python/Cargo.toml --all-targets -- -D warnings
 # One target directory for both workspaces (the release artifacts of shared crates are reused).
 export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-$root/target}
-"$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation \
+RUSTC_WORKSPACE_WRAPPER="$(rustc --print sysroot)/bin/clippy-driver" RUSTFLAGS="-D warnings" \
+    "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation \
     --force-reinstall --no-deps ./python
 export LBSSD_BIN=${LBSSD_BIN:-$root/target/debug/lbssd}
 cd python/tests
