@@ -51,8 +51,11 @@ if cargo tree -p lbssd-geometry --no-default-features -e normal --target wasm32-
     echo "error: lbssd-geometry without default features depends on a CLI or threading crate" >&2
     exit 1
 fi
-# Without `parallel` every parallel loop runs sequentially: its unit tests on that path.
-cargo test -p lbssd-geometry --no-default-features --lib --tests --quiet
+# Without `parallel` every parallel loop runs sequentially: its unit tests on that path, linted
+# by clippy-driver in the same build, with the dependencies unoptimised (tests/sequential-path.toml).
+RUSTC_WORKSPACE_WRAPPER="$(rustc --print sysroot)/bin/clippy-driver" \
+    cargo test -p lbssd-geometry --no-default-features --lib --tests --quiet \
+    --config "$PWD/tests/sequential-path.toml"
 
 step "aarch64: NEON matching built for aarch64-unknown-linux-gnu, checked against lbssd_core under qemu-user"
 # Issue 21: lbssd-fastmatch's tests (every backend, NEON included, equal to lbssd_core with ties)

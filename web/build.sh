@@ -54,7 +54,18 @@ cp node_modules/three/LICENSE vendor/THREE-LICENSE
 
 step "build the geometry module (trainer/geometry/wasm: lbssd-geometry without threads, simd128)"
 GEO_DIR=$(cd ../trainer/geometry/wasm && pwd)
-(cd "$GEO_DIR" && CARGO_TARGET_DIR="$GEO_DIR/target" cargo build --locked --release --target wasm32-unknown-unknown)
+# Clippy runs inside this build: clippy-driver compiles the workspace's one member, the export
+# crate (RUSTC_WORKSPACE_WRAPPER), and `-D warnings` fails it on any lint. The flag is appended
+# to the target's rustflags (cargo joins the arrays, so .cargo/config.toml's simd128 stays). The
+# flag changes the crates' metadata hashes, so the module differs slightly from a plain build's
+# (936 functions against 938, both with simd128; 2026-12-24), but every build.sh run makes this
+# one and the web tests check it. A separate `cargo clippy` for wasm32 was a check build of every
+# dependency, about 1.5 minutes of web/run-tests.sh.
+rustup component list --installed | grep -q '^clippy' || rustup component add clippy
+(cd "$GEO_DIR" && CARGO_TARGET_DIR="$GEO_DIR/target" \
+    RUSTC_WORKSPACE_WRAPPER="$(rustc --print sysroot)/bin/clippy-driver" \
+    cargo build --locked --release --target wasm32-unknown-unknown \
+    --config 'target.wasm32-unknown-unknown.rustflags = ["-D", "warnings"]')
 cp "$GEO_DIR"/target/wasm32-unknown-unknown/release/lbssd_geometry_wasm.wasm geometry.wasm
 # No wasm-opt pass here: measured, -O3 shrinks the module by 9 % (714 kB -> 652 kB) but does
 # not make the eigensolver faster (medians within noise), and it costs build time.

@@ -34,19 +34,22 @@ export_cargo clippy --locked --workspace --all-targets -- -D warnings
 export_cargo test --locked -p lbssd-wasm --quiet
 export_cargo build --locked --profile native -p lbssd-wasm-native
 
-step "geometry export crate: fmt, clippy (wasm32 and host), unit tests"
+step "geometry export crate: fmt, clippy (host; wasm32 in build.sh), unit tests"
 GEO_DIR=$(cd ../trainer/geometry/wasm && pwd)
 # The main workspace's target directory (where `lbssd` and tests/run.sh's builds are).
 main_target="${CARGO_TARGET_DIR:-$(cd .. && pwd)/target}"
 geo_cargo() { (cd "$GEO_DIR" && CARGO_TARGET_DIR="$GEO_DIR/target" cargo "$@"); }
 geo_cargo fmt -- --check
-geo_cargo clippy --locked --target wasm32-unknown-unknown -- -D warnings
-# The host builds go to the main workspace's target directory (the crate's Cargo.toml has the
-# same dev profile): lbssd-geometry's dependencies without default features are already built
-# there by tests/run.sh's sequential-path tests, so this compiles only the export crate.
+# Its wasm32 clippy ran inside ./build.sh's release build of the module (-D warnings).
+# The host build goes to the main workspace's target directory with tests/run.sh's settings for
+# its sequential-path tests (the crate's Cargo.toml has the same dev profile, and
+# ../tests/sequential-path.toml is passed to both): lbssd-geometry's dependencies without default
+# features are already built there, so this compiles only lbssd-core, lbssd-geometry and the
+# export crate. clippy-driver lints the export crate (lib and unit tests) in that build
+# (-D warnings from the same file): no separate check build of every dependency.
 geo_host_cargo() { (cd "$GEO_DIR" && CARGO_TARGET_DIR="$main_target" cargo "$@"); }
-geo_host_cargo clippy --locked --all-targets -- -D warnings
-geo_host_cargo test --locked --quiet
+RUSTC_WORKSPACE_WRAPPER="$(rustc --print sysroot)/bin/clippy-driver" \
+    geo_host_cargo test --locked --quiet --config "$(cd .. && pwd)/tests/sequential-path.toml"
 
 step "native-core fixtures (web/out/fixtures)"
 rm -rf out/fixtures
