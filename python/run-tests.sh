@@ -24,11 +24,15 @@ export PATH="$venv/bin:$PATH"
 # Clippy runs inside maturin's release build: clippy-driver compiles the workspace's one member,
 # lbssd-python, and fails the build on any lint (RUSTC_WORKSPACE_WRAPPER), with the features the
 # wheel is built with. A separate `cargo clippy` was a check build of every dependency of its own
-# (pyo3's syn features differ from the main workspace's), about 1.7 minutes.
+# (pyo3's syn features differ from the main workspace's), about 1.7 minutes. `-D warnings` goes in
+# the host target's rustflags, which cargo joins with .cargo/config.toml's (+popcnt); RUSTFLAGS
+# would replace them.
 cargo fmt --manifest-path python/Cargo.toml --check
 # One target directory for both workspaces (the release artifacts of shared crates are reused).
 export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-$root/target}
-RUSTC_WORKSPACE_WRAPPER="$(rustc --print sysroot)/bin/clippy-driver" RUSTFLAGS="-D warnings" \
+host=$(rustc -vV | sed -n 's/^host: //p')
+host_rustflags="CARGO_TARGET_$(tr 'a-z-' 'A-Z_' <<< "$host")_RUSTFLAGS"
+env RUSTC_WORKSPACE_WRAPPER="$(rustc --print sysroot)/bin/clippy-driver" "$host_rustflags=-D warnings" \
     "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation \
     --force-reinstall --no-deps ./python
 export LBSSD_BIN=${LBSSD_BIN:-$root/target/debug/lbssd}

@@ -53,7 +53,8 @@ if cargo tree -p lbssd-geometry --no-default-features -e normal --target wasm32-
 fi
 # Without `parallel` every parallel loop runs sequentially: its unit tests on that path, linted
 # by clippy-driver in the same build, with the dependencies unoptimised (tests/sequential-path.toml).
-RUSTC_WORKSPACE_WRAPPER="$(rustc --print sysroot)/bin/clippy-driver" \
+clippy_driver="$(rustc --print sysroot)/bin/clippy-driver"
+RUSTC_WORKSPACE_WRAPPER="$clippy_driver" \
     cargo test -p lbssd-geometry --no-default-features --lib --tests --quiet \
     --config "$PWD/tests/sequential-path.toml"
 
@@ -79,7 +80,7 @@ fi
 # The workspace clippy above never sees the aarch64-only code (neon.rs). Instead of a separate
 # `cargo clippy` (a check build for aarch64), clippy-driver compiles the crate in the test build
 # itself and fails it on any lint (-D warnings).
-RUSTC_WORKSPACE_WRAPPER="$(rustc --print sysroot)/bin/clippy-driver" RUSTFLAGS="-D warnings" \
+RUSTC_WORKSPACE_WRAPPER="$clippy_driver" RUSTFLAGS="-D warnings" \
     cargo test -p lbssd-fastmatch --target aarch64-unknown-linux-gnu
 
 step "cargo test --workspace"
